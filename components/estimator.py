@@ -1,0 +1,202 @@
+"""UKF estimate of the target's inertial position and velocity (paper III).
+
+State X = [x, y, vx, vy] [m, m, m/s, m/s], constant velocity:
+
+    X(k+1) = F X(k),   F = [[1, 0, dt, 0], [0, 1, 0, dt], [0, 0, 1, 0], [0, 0, 0, 1]]
+    Q = q [[dt^3/3 I, dt^2/2 I], [dt^2/2 I, dt I]]   (white acceleration, PSD q [m^2/s^3])
+
+Measurement z = [range, bearing] from a sensor at (sx, sy) [m], heading spsi
+[rad], given with each ping:
+
+    h(X) = [hypot(x - sx, y - sy), wrap(atan2(y - sy, x - sx) - spsi)]
+    R = diag(sigma_range^2, sigma_bearing^2)
+
+filterpy's ``UnscentedKalmanFilter`` with ``MerweScaledSigmaPoints`` does the
+work; bearing residuals are wrapped to (-pi, pi] and the bearing mean of the
+sigma points is a circular mean (the central point plus the weighted mean of
+the wrapped deviations from it).  The filter is initialised from the first
+valid ping's polar fix, never from zeros.
+"""
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+from filterpy.common import Q_continuous_white_noise
+from filterpy.kalman import MerweScaledSigmaPoints, UnscentedKalmanFilter
+
+from components import validation
+from components.angles import wrap_angle
+
+_DIM_X = 4
+
+
+class Estimate(NamedTuple):
+    """Target x, y [m], vx, vy [m/s], position std devs std_x, std_y [m]."""
+    x: float
+    y: float
+    vx: float
+    vy: float
+    std_x: float
+    std_y: float
+    initialized: bool
+
+
+def constant_velocity(state, dt):
+    """Constant-velocity transition of [x, y, vx, vy] over dt [s]."""
+    out = state.copy()
+    out[0] += dt * state[2]
+    out[1] += dt * state[3]
+    return out
+
+
+def range_bearing(state, sx, sy, spsi):
+    """h(X): range [m] and body-frame bearing [rad] seen from (sx, sy, spsi)."""
+    dx = state[0] - sx
+    dy = state[1] - sy
+    return (math.hypot(dx, dy), wrap_angle(math.atan2(dy, dx) - spsi))
+
+
+def measurement_residual(a, b):
+    """z residual a - b with the bearing wrapped to (-pi, pi]."""
+    return np.array((a[0] - b[0], wrap_angle(a[1] - b[1])))
+
+
+def measurement_mean(sigmas, weights):
+    """Weighted mean of measurement sigma points, circular in the bearing."""
+    ref = sigmas[0]
+    dev = sigmas - ref
+    dev[:, 1] = [wrap_angle(d) for d in dev[:, 1]]
+    mean = ref + np.dot(weights, dev)
+    mean[1] = wrap_angle(mean[1])
+    return mean
+
+
+class TargetEstimator:
+    """Range/bearing UKF with a constant-velocity target model."""
+
+    def __init__(self, sigma_range=0.5, sigma_bearing=math.radians(1.0),
+                 accel_psd=1e-4, alpha=1e-3, beta=2.0, kappa=0.0,
+                 init_velocity_std=1.0):
+        self.sigma_range = validation.positive("sigma_range", sigma_range)
+        self.sigma_bearing = validation.positive("sigma_bearing", sigma_bearing)
+        self.accel_psd = validation.non_negative("accel_psd", accel_psd)
+        self.alpha = validation.positive("alpha", alpha)
+        self.beta = validation.real("beta", beta)
+        self.kappa = validation.greater_than("kappa", kappa, -_DIM_X, "-dim_x")
+        self.init_velocity_std = validation.positive("init_velocity_std",
+                                                     init_velocity_std)
+        self._points = MerweScaledSigmaPoints(_DIM_X, self.alpha, self.beta,
+                                              self.kappa)
+        self._ukf = UnscentedKalmanFilter(
+            dim_x=_DIM_X, dim_z=2, dt=1.0, hx=range_bearing,
+            fx=constant_velocity, points=self._points,
+            z_mean_fn=measurement_mean, residual_z=measurement_residual)
+        self._ukf.R = np.diag([self.sigma_range ** 2, self.sigma_bearing ** 2])
+        self._q_dt = None
+        self.reset()
+
+    def reset(self):
+        """Forget everything: uninitialised, no ping processed."""
+        self._ukf.x = np.zeros(_DIM_X)
+        self._ukf.P = np.eye(_DIM_X)
+        self._initialized = False
+        self._last_count = 0
+        self._seen_count = False
+        self._sigmas_fresh = False
+
+    @property
+    def initialized(self):
+        """True once a valid ping has initialised the filter."""
+        return self._initialized
+
+    def observe(self, count, valid, range, bearing, sensor_x, sensor_y,
+                sensor_psi):
+        """Process a ping once: initialise or update on a new valid count.
+
+        Returns True when the ping was used.  The count is recorded as
+        processed whether or not the ping was valid.
+        """
+        # pylint: disable=redefined-builtin,too-many-arguments
+        count = int(count)
+        if self._seen_count and count == self._last_count:
+            return False
+        self._last_count = count
+        self._seen_count = True
+        if not valid:
+            return False
+        for name, value in (("range", range), ("bearing", bearing),
+                            ("sensor_x", sensor_x), ("sensor_y", sensor_y),
+                            ("sensor_psi", sensor_psi)):
+            if not math.isfinite(value):
+                raise ValueError(f"{name} must be finite (got {value!r})")
+        if self._initialized:
+            ukf = self._ukf
+            if not self._sigmas_fresh:
+                # filterpy's update uses the sigma points predict() left for
+                # (x, P); rebuild them after an init, update or set_state.
+                ukf.sigmas_f = self._points.sigma_points(ukf.x, ukf.P)
+            ukf.update(np.array((range, bearing)), sx=sensor_x, sy=sensor_y,
+                       spsi=sensor_psi)
+            ukf.P = 0.5 * (ukf.P + ukf.P.T)
+        else:
+            self._initialize(range, bearing, sensor_x, sensor_y, sensor_psi)
+        self._sigmas_fresh = False
+        return True
+
+    def _initialize(self, rng, brg, sx, sy, spsi):
+        # Polar fix and its covariance J R J^T; the tangential spread uses
+        # max(range, sigma_range) so P stays positive definite at range 0.
+        theta = spsi + brg
+        c = math.cos(theta)
+        s = math.sin(theta)
+        rho = max(rng, self.sigma_range)
+        jac = np.array(((c, -rho * s), (s, rho * c)))
+        p = np.zeros((_DIM_X, _DIM_X))
+        p[:2, :2] = jac @ self._ukf.R @ jac.T
+        p[2, 2] = p[3, 3] = self.init_velocity_std ** 2
+        self._ukf.x = np.array((sx + rng * c, sy + rng * s, 0.0, 0.0))
+        self._ukf.P = p
+        self._initialized = True
+
+    def predict(self, dt):
+        """Propagate the estimate by dt [s] > 0 (no-op before initialisation)."""
+        validation.time_step("dt", dt)
+        if not self._initialized:
+            return
+        if dt != self._q_dt:
+            self._ukf.Q = Q_continuous_white_noise(
+                dim=2, dt=dt, spectral_density=self.accel_psd, block_size=2,
+                order_by_dim=False)
+            self._q_dt = dt
+        self._ukf.predict(dt=dt)
+        self._sigmas_fresh = True
+
+    def estimate(self):
+        """Current ``Estimate`` (zeros, initialized=False before any fix)."""
+        if not self._initialized:
+            return Estimate(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, False)
+        x = self._ukf.x.tolist()
+        p = self._ukf.P
+        return Estimate(x[0], x[1], x[2], x[3], math.sqrt(max(p[0, 0], 0.0)),
+                        math.sqrt(max(p[1, 1], 0.0)), True)
+
+    def get_state(self):
+        """JSON-serialisable state: x, P, last processed count, initialised."""
+        return {"x": self._ukf.x.tolist(), "P": self._ukf.P.tolist(),
+                "last_count": self._last_count, "seen_count": self._seen_count,
+                "initialized": self._initialized}
+
+    def set_state(self, state):
+        """Restore a state from ``get_state``."""
+        x = np.array(state["x"], dtype=float)
+        p = np.array(state["P"], dtype=float)
+        if x.shape != (_DIM_X,) or p.shape != (_DIM_X, _DIM_X):
+            raise ValueError(f"x must have shape (4,) and P (4, 4) "
+                             f"(got {x.shape} and {p.shape})")
+        self._ukf.x = x
+        self._ukf.P = p
+        self._last_count = int(state["last_count"])
+        self._seen_count = bool(state["seen_count"])
+        self._initialized = bool(state["initialized"])
+        self._sigmas_fresh = False

@@ -1,0 +1,201 @@
+import json
+import math
+
+import numpy as np
+import pytest
+
+from components.angles import wrap_angle
+from components.estimator import (Estimate, TargetEstimator,
+                                  measurement_mean, measurement_residual)
+from components.sonar import Sonar
+
+SR, SB = 0.5, math.radians(1.0)
+
+
+def test_uninitialised_until_first_valid_ping():
+    e = TargetEstimator()
+    assert e.estimate() == Estimate(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, False)
+    e.predict(0.1)                                   # no-op
+    assert not e.observe(1, False, 0.0, 0.0, 0.0, 0.0, 0.0)
+    assert not e.estimate().initialized
+
+
+def test_initialisation_from_polar_fix():
+    e = TargetEstimator(init_velocity_std=2.0)
+    rng, brg, sx, sy, spsi = 25.0, 0.5, 3.0, -4.0, 0.3
+    assert e.observe(1, True, rng, brg, sx, sy, spsi)
+    est = e.estimate()
+    th = spsi + brg
+    assert est.initialized
+    assert (est.x, est.y, est.vx, est.vy) == pytest.approx(
+        (sx + rng * math.cos(th), sy + rng * math.sin(th), 0.0, 0.0))
+    # J R J^T: radial variance SR^2, tangential (rng SB)^2.
+    var_x = (math.cos(th) * SR) ** 2 + (rng * math.sin(th) * SB) ** 2
+    var_y = (math.sin(th) * SR) ** 2 + (rng * math.cos(th) * SB) ** 2
+    assert (est.std_x, est.std_y) == pytest.approx((math.sqrt(var_x), math.sqrt(var_y)))
+    state = e.get_state()
+    assert state["P"][2][2] == state["P"][3][3] == 4.0
+    assert state["P"][0][2] == 0.0
+
+
+def test_same_count_used_once_and_invalid_ignored():
+    e = TargetEstimator()
+    assert e.observe(1, True, 20.0, 0.1, 0.0, 0.0, 0.0)
+    e.predict(0.1)
+    assert e.observe(2, True, 20.5, 0.1, 0.0, 0.0, 0.0)
+    after = e.get_state()
+    assert not e.observe(2, True, 20.5, 0.1, 0.0, 0.0, 0.0)   # same count
+    assert not e.observe(3, False, 99.0, 1.0, 0.0, 0.0, 0.0)  # invalid
+    assert not e.observe(3, True, 99.0, 1.0, 0.0, 0.0, 0.0)   # count 3 is done
+    assert e.get_state()["x"] == after["x"]
+    assert e.get_state()["P"] == after["P"]
+    assert e.get_state()["last_count"] == 3
+
+
+def test_an_update_moves_the_estimate_towards_the_measurement():
+    e = TargetEstimator()
+    e.observe(1, True, 20.0, 0.0, 0.0, 0.0, 0.0)
+    e.predict(0.1)
+    std_before = e.estimate().std_x
+    e.observe(2, True, 21.0, 0.0, 0.0, 0.0, 0.0)
+    est = e.estimate()
+    assert 20.0 < est.x < 21.0 and est.std_x < std_before
+    assert est.y == pytest.approx(0.0, abs=1e-9)
+
+
+def test_process_noise_is_continuous_white_acceleration():
+    q, dt = 2e-3, 0.4
+    e = TargetEstimator(accel_psd=q)
+    e.observe(1, True, 20.0, 0.0, 0.0, 0.0, 0.0)
+    p0 = np.array(e.get_state()["P"])
+    e.predict(dt)
+    f = np.array([[1, 0, dt, 0], [0, 1, 0, dt], [0, 0, 1, 0], [0, 0, 0, 1]])
+    a, b, c = dt ** 3 / 3, dt ** 2 / 2, dt
+    expected_q = q * np.array([[a, 0, b, 0], [0, a, 0, b], [b, 0, c, 0], [0, b, 0, c]])
+    assert np.allclose(np.array(e.get_state()["P"]), f @ p0 @ f.T + expected_q,
+                       rtol=1e-6, atol=1e-12)
+
+
+def _straight_line_run(sonar, steps=900, dt=0.1):
+    """Target on a straight line seen from a sensor on an arc; returns errors."""
+    e = TargetEstimator()
+    est_err, raw_err = [], []
+    for k in range(steps):
+        t = k * dt
+        tx, ty = 10.0 + 0.5 * t, 50.0 - 0.2 * t
+        sx, sy, spsi = 0.3 * t, 5.0 * math.sin(0.05 * t), 0.4 + 0.01 * t
+        if sonar.due(t, dt):
+            p = sonar.ping(t, sx, sy, spsi, tx, ty)
+            e.observe(p.count, p.valid, p.range, p.bearing, p.sensor_x,
+                      p.sensor_y, p.sensor_psi)
+            th = p.sensor_psi + p.bearing
+            if t >= 30.0:
+                raw_err.append(math.hypot(p.sensor_x + p.range * math.cos(th) - tx,
+                                          p.sensor_y + p.range * math.sin(th) - ty))
+                est = e.estimate()
+                est_err.append(math.hypot(est.x - tx, est.y - ty))
+        e.predict(dt)
+    return e, est_err, raw_err
+
+
+def _rms(v):
+    return math.sqrt(sum(x * x for x in v) / len(v))
+
+
+def test_filter_beats_the_raw_fix_on_a_straight_line():
+    e, est_err, raw_err = _straight_line_run(Sonar(seed=2))
+    assert _rms(est_err) < 0.5 * _rms(raw_err)
+    est = e.estimate()
+    assert (est.vx, est.vy) == pytest.approx((0.5, -0.2), abs=0.05)
+
+
+def test_bearing_wrap_near_pi():
+    # Target straight behind the sensor: bearings straddle +pi / -pi.
+    e, s = TargetEstimator(), Sonar(seed=9)
+    bearings = []
+    for k in range(600):
+        t = 0.1 * k
+        tx, ty = -30.0 - 0.1 * t, 0.0
+        p = s.ping(t, 0.0, 0.0, 0.0, tx, ty)
+        bearings.append(p.bearing)
+        e.observe(p.count, p.valid, p.range, p.bearing, 0.0, 0.0, 0.0)
+        e.predict(0.1)
+    assert min(bearings) < -3.1 and max(bearings) > 3.1
+    est = e.estimate()
+    assert math.hypot(est.x - (-30.0 - 0.1 * 60.0), est.y) < 1.0
+    assert est.std_y < 1.0
+
+
+def test_measurement_mean_and_residual_are_circular():
+    sig = np.array([[10.0, math.pi - 0.01], [10.0, -math.pi + 0.01], [10.0, math.pi]])
+    mean = measurement_mean(sig, np.array([0.25, 0.25, 0.5]))
+    assert mean[0] == pytest.approx(10.0)
+    assert abs(wrap_angle(mean[1] - math.pi)) < 1e-12
+    res = measurement_residual(np.array([1.0, -math.pi + 0.01]),
+                               np.array([0.5, math.pi - 0.01]))
+    assert res == pytest.approx([0.5, 0.02])
+
+
+def _drive(e, s, k0, k1):
+    out = []
+    for k in range(k0, k1):
+        t = 0.1 * k
+        p = s.ping(t, 0.2 * t, 0.0, 0.1, 20.0 + 0.3 * t, 15.0)
+        e.observe(p.count, p.valid, p.range, p.bearing, p.sensor_x, p.sensor_y,
+                  p.sensor_psi)
+        out.append(e.estimate())
+        e.predict(0.1)
+    return out
+
+
+@pytest.mark.parametrize("save_after_predict", [True, False])
+def test_state_round_trip_is_bit_identical(save_after_predict):
+    e, s = TargetEstimator(), Sonar(seed=4)
+    _drive(e, s, 0, 50)
+    if not save_after_predict:  # save between an update and the next predict
+        p = s.ping(5.0, 10.0, 0.0, 0.1, 35.0, 15.0)
+        e.observe(p.count, p.valid, p.range, p.bearing, p.sensor_x,
+                  p.sensor_y, p.sensor_psi)
+    saved_e = json.loads(json.dumps(e.get_state()))
+    saved_s = json.loads(json.dumps(s.get_state()))
+    if not save_after_predict:
+        e.predict(0.1)
+    first = _drive(e, s, 51, 100)
+    e.set_state(saved_e)
+    s.set_state(saved_s)
+    if not save_after_predict:
+        e.predict(0.1)
+    assert _drive(e, s, 51, 100) == first
+
+
+def test_reset():
+    e = TargetEstimator()
+    e.observe(1, True, 20.0, 0.0, 0.0, 0.0, 0.0)
+    e.reset()
+    assert not e.estimate().initialized
+    assert e.observe(1, True, 20.0, 0.0, 0.0, 0.0, 0.0)
+
+
+@pytest.mark.parametrize("dt", [0.0, -0.1, math.nan, math.inf])
+def test_predict_rejects_bad_dt(dt):
+    with pytest.raises(ValueError, match="dt must be > 0"):
+        TargetEstimator().predict(dt)
+
+
+def test_observe_rejects_non_finite_measurement():
+    with pytest.raises(ValueError, match="range must be finite"):
+        TargetEstimator().observe(1, True, math.nan, 0.0, 0.0, 0.0, 0.0)
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    ({"sigma_range": 0.0}, r"sigma_range must be > 0 \(got 0.0\)"),
+    ({"sigma_bearing": -1.0}, "sigma_bearing must be > 0"),
+    ({"accel_psd": -1e-4}, "accel_psd must be >= 0"),
+    ({"alpha": 0.0}, "alpha must be > 0"),
+    ({"beta": math.nan}, "beta must be finite"),
+    ({"kappa": -4.0}, "kappa must be > -dim_x"),
+    ({"init_velocity_std": 0.0}, "init_velocity_std must be > 0"),
+])
+def test_rejects_bad_parameters(kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        TargetEstimator(**kwargs)
