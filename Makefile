@@ -1,0 +1,31 @@
+# Set-up, build, run and test. `make run` and `make test` each create the virtual
+# environment and install the project first, so either works on a fresh clone.
+VENV   ?= .venv
+PYTHON ?= python3
+PY      = $(VENV)/bin/python
+STAMP   = $(VENV)/.installed-stamp
+
+.PHONY: install build run test clean distclean
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -e '.[dev]'
+	touch $@
+
+install: $(STAMP)
+
+build: $(STAMP)
+	$(VENV)/bin/auvtrack build
+
+run: $(STAMP)
+	$(VENV)/bin/auvtrack run
+
+test: $(STAMP)
+	$(PY) -m pytest
+
+clean:
+	rm -rf build results .pytest_cache
+
+distclean: clean
+	rm -rf $(VENV) *.egg-info

@@ -1,0 +1,148 @@
+"""The paper's claims (section V), measured on a results.csv of the tracking system.
+
+Columns used (instance names of the paper SSD): Target.x/y, Vehicle.x/y, Controller.F,
+Controller.distance (Z_e, to the estimate), Controller.psi_e, Estimator.x/y, and the Sonar's
+range, bearing, valid, ping_count, ping_time, sensor_x/y/psi.
+
+* true distance d(t) = |AUV(t) - target(t)| from the same row (both at time t);
+* UKF error: Estimator.(x, y) at row t is the estimate for time t;
+* raw sonar fix: sensor + range (cos(sensor_psi + bearing), sin(...)) of each valid ping,
+  compared with the true target at the ping's own time (ping_time), one sample per ping.
+"""
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from auvtrack import scenario
+
+REQUIRED = ("Target.x", "Target.y", "Vehicle.x", "Vehicle.y", "Controller.F",
+            "Controller.distance", "Controller.psi_e", "Estimator.x", "Estimator.y",
+            "Sonar.range", "Sonar.bearing", "Sonar.valid", "Sonar.ping_count",
+            "Sonar.ping_time", "Sonar.sensor_x", "Sonar.sensor_y", "Sonar.sensor_psi")
+
+
+@dataclass
+class Claim:
+    claim: str
+    measured: str
+    passed: bool | None          # None: not evaluated (e.g. the run is shorter than 60 s)
+
+
+@dataclass
+class Summary:
+    distance_min: float
+    distance_max: float
+    settled_distance_min: float
+    settled_distance_max: float
+    settled_heading_error_max_deg: float
+    ukf_rmse: float
+    raw_fix_rmse: float
+    pings: int
+    claims: list[Claim] = field(default_factory=list)
+
+    @property
+    def all_passed(self) -> bool:
+        return all(c.passed is not False for c in self.claims)
+
+    def to_dict(self) -> dict:
+        return asdict(self) | {"all_passed": self.all_passed}
+
+
+def load_columns(path: Path) -> dict[str, np.ndarray]:
+    """results.csv as column name -> float array."""
+    with open(path, newline="") as f:
+        header = next(csv.reader(f))
+    data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+    return {name: data[:, i] for i, name in enumerate(header)}
+
+
+def is_tracking_run(columns: dict[str, np.ndarray]) -> bool:
+    return all(name in columns for name in REQUIRED)
+
+
+def _rms(values: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(values ** 2))) if values.size else math.nan
+
+
+def evaluate(columns: dict[str, np.ndarray],
+             limit_distance: float = scenario.LIMIT_DISTANCE,
+             desired_distance: float = scenario.DESIRED_DISTANCE,
+             sonar_range: float = scenario.SONAR_RANGE) -> Summary:
+    """Measure the run against the paper's claims."""
+    c = columns
+    t = c["time"]
+    d = np.hypot(c["Vehicle.x"] - c["Target.x"], c["Vehicle.y"] - c["Target.y"])
+    settled = t >= t[0] + scenario.SETTLING_TIME
+    psi_e = np.abs(c["Controller.psi_e"])
+    ukf_err = np.hypot(c["Estimator.x"] - c["Target.x"], c["Estimator.y"] - c["Target.y"])
+
+    valid = c["Sonar.valid"] > 0.5
+    _, first = np.unique(c["Sonar.ping_count"][valid], return_index=True)
+    rows = np.flatnonzero(valid)[first]
+    ping_t = c["Sonar.ping_time"][rows]
+    angle = c["Sonar.sensor_psi"][rows] + c["Sonar.bearing"][rows]
+    fix_x = c["Sonar.sensor_x"][rows] + c["Sonar.range"][rows] * np.cos(angle)
+    fix_y = c["Sonar.sensor_y"][rows] + c["Sonar.range"][rows] * np.sin(angle)
+    raw_err = np.hypot(fix_x - np.interp(ping_t, t, c["Target.x"]),
+                       fix_y - np.interp(ping_t, t, c["Target.y"]))
+    raw_settled = raw_err[ping_t >= t[0] + scenario.SETTLING_TIME]
+
+    has_settled = bool(settled.any())
+    nan = math.nan
+    s = Summary(
+        distance_min=float(d.min()), distance_max=float(d.max()),
+        settled_distance_min=float(d[settled].min()) if has_settled else nan,
+        settled_distance_max=float(d[settled].max()) if has_settled else nan,
+        settled_heading_error_max_deg=(math.degrees(float(psi_e[settled].max()))
+                                       if has_settled else nan),
+        ukf_rmse=_rms(ukf_err[settled]), raw_fix_rmse=_rms(raw_settled),
+        pings=int(rows.size))
+    lo, hi = scenario.DISTANCE_BAND
+    coast = c["Controller.distance"] <= desired_distance
+    after = f"t >= {scenario.SETTLING_TIME:g} s"
+    s.claims = [
+        Claim(f"distance > l_l = {limit_distance:g} m throughout",
+              f"min {s.distance_min:.2f} m", s.distance_min > limit_distance),
+        Claim(f"target within sonar range l_m = {sonar_range:g} m throughout",
+              f"max {s.distance_max:.2f} m", s.distance_max <= sonar_range),
+        Claim(f"distance within [{lo:g}, {hi:g}] m for {after}",
+              f"{s.settled_distance_min:.2f} .. {s.settled_distance_max:.2f} m",
+              (lo <= s.settled_distance_min and s.settled_distance_max <= hi)
+              if has_settled else None),
+        Claim(f"|psi_e| <= {math.degrees(scenario.HEADING_ERROR_MAX):g} deg for {after}",
+              f"max {s.settled_heading_error_max_deg:.3f} deg",
+              (s.settled_heading_error_max_deg <= math.degrees(scenario.HEADING_ERROR_MAX))
+              if has_settled else None),
+        Claim(f"F = 0 whenever Z_e <= l_d = {desired_distance:g} m",
+              f"max |F| there {float(np.abs(c['Controller.F'][coast]).max(initial=0.0)):.3g} N"
+              f" over {int(coast.sum())} steps",
+              bool(np.all(c["Controller.F"][coast] == 0.0))),
+        Claim(f"UKF filters the sonar noise: RMSE <= 0.5 x raw fix RMSE ({after})",
+              f"{s.ukf_rmse:.3f} m vs {s.raw_fix_rmse:.3f} m",
+              (s.ukf_rmse <= 0.5 * s.raw_fix_rmse) if raw_settled.size and has_settled
+              else None),
+    ]
+    return s
+
+
+def format_summary(s: Summary) -> str:
+    """The human-readable summary printed at the end of a run."""
+    lines = [
+        f"distance AUV-target: {s.distance_min:.2f} .. {s.distance_max:.2f} m "
+        f"(after {scenario.SETTLING_TIME:g} s: {s.settled_distance_min:.2f} .. "
+        f"{s.settled_distance_max:.2f} m)",
+        f"heading error after {scenario.SETTLING_TIME:g} s: |psi_e| <= "
+        f"{s.settled_heading_error_max_deg:.3f} deg",
+        f"target position RMSE after {scenario.SETTLING_TIME:g} s: UKF {s.ukf_rmse:.3f} m, "
+        f"raw sonar fix {s.raw_fix_rmse:.3f} m ({s.pings} valid pings)",
+        "paper claims:",
+    ]
+    for claim in s.claims:
+        verdict = {True: "PASS", False: "FAIL", None: "n/a "}[claim.passed]
+        lines.append(f"  {verdict}  {claim.claim}: {claim.measured}")
+    return "\n".join(lines)

@@ -1,0 +1,43 @@
+"""Sonar FMU: noisy range/bearing pings of the target, gated at max_range, sampled periodically."""
+from components.sonar import Sonar as SonarModel
+from fmus.contract import INTEGER, par
+from fmus.slave import ComponentSlave, defaults_of
+
+_D = defaults_of(SonarModel)
+
+
+class Sonar(ComponentSlave):
+    """A ping due in [t, t+h) is taken in doStep(t, h) from the inputs at t and held."""
+
+    role = "sonar"
+    parameters = (
+        par("sigma_range", "m", "standard deviation of the range noise", _D["sigma_range"]),
+        par("sigma_bearing", "rad", "standard deviation of the bearing noise",
+            _D["sigma_bearing"]),
+        par("max_range", "m", "l_m: pings beyond this range are invalid", _D["max_range"]),
+        par("sample_period", "s", "time between pings (at most one ping per macro step)",
+            _D["sample_period"]),
+        par("seed", "", "seed of the noise generator (PCG64)", _D["seed"], type=INTEGER),
+    )
+
+    def build(self):
+        self.model = SonarModel(**self.parameter_values())
+        self.model.reset(self.start_time)
+
+    def _geometry(self):
+        return self.auv_x, self.auv_y, self.auv_psi, self.target_x, self.target_y
+
+    def refresh(self):
+        self._show(self.model.preview(self.start_time, *self._geometry()))
+
+    def finish_initialization(self):
+        self._show(self.model.ping(self.start_time, *self._geometry()))
+
+    def step(self, t, h):
+        if self.model.due(t, h):
+            self._show(self.model.ping(t, *self._geometry()))
+
+    def _show(self, ping):
+        self.publish(range=ping.range, bearing=ping.bearing, valid=ping.valid,
+                     ping_count=ping.count, ping_time=ping.time, sensor_x=ping.sensor_x,
+                     sensor_y=ping.sensor_y, sensor_psi=ping.sensor_psi)
