@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -138,5 +139,20 @@ def main(argv: list[str] | None = None) -> int:
         return 130
 
 
+def entry() -> None:
+    """Console-script entry point: ``main`` and then an immediate process exit.
+
+    pythonfmu 0.7.0's export library frees its interpreter state in a static destructor
+    and reads it again in its unload-time finalizer (a use-after-free that valgrind shows;
+    it aborts ~1 run in 3 with 'corrupted double-linked list'). So once the outputs are
+    flushed, the process ends with ``os._exit`` and skips the C exit handlers. See
+    docs/known-issues.md.
+    """
+    code = main()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()
