@@ -18,7 +18,8 @@ RUN_EPILOG = """\
 Without SSP, the built-in paper scenario is built (if its sources changed) into
 --build-dir and run: 0..1440 s at 0.1 s. Results: OUT/results.csv (column 'time', then
 'Component.connector'; the first row is the state after initialization, the row at t the
-values after the step that ends at t) and, for tracking runs, OUT/summary.json.
+values after the step that ends at t) and, for tracking runs, OUT/summary.json and
+the figures OUT/trajectory.png, distance.png, heading.png, controls.png.
 
 examples:
   auvtrack run
@@ -73,6 +74,8 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--build-dir", type=Path, default=Path("build"),
                    help="build folder for the paper scenario (default: ./build)")
     r.add_argument("--no-progress", action="store_true", help="no progress bar")
+    r.add_argument("--no-plots", action="store_true",
+                   help="do not write the figures of a tracking run (OUT/*.png)")
     r.add_argument("--strict", action="store_true",
                    help="exit with status 3 when a paper claim fails")
     return parser
@@ -117,6 +120,10 @@ def _cmd_run(args) -> int:
     summary = claims.evaluate(columns)
     (Path(args.out) / "summary.json").write_text(json.dumps(summary.to_dict(), indent=2) + "\n")
     print(claims.format_summary(summary))
+    if not args.no_plots:
+        from auvtrack.plots import write_figures
+        figures = write_figures(columns, args.out)
+        print(f"figures: {', '.join(str(p) for p in figures)}")
     return EXIT_CLAIMS if args.strict and not summary.all_passed else EXIT_OK
 
 
