@@ -1,0 +1,110 @@
+"""Start values for FMU variables: SSD parameter bindings, then user overrides.
+
+Both resolve to ``StartValue`` records, checked against the FMU's model
+description (name, type, settable before initialization), in the order they
+are to be set: later ones win.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from fmpy.model_description import ModelVariable
+
+from master.errors import MasterError
+from master.model import FmuModel
+from master.ssd import SystemStructure
+
+# SSV value type -> FMU variable types it may set
+_ACCEPTS = {"Real": ("Real",), "Integer": ("Integer", "Enumeration", "Real"),
+            "Boolean": ("Boolean",), "String": ("String",)}
+
+
+@dataclass(frozen=True)
+class StartValue:
+    """Value ``value`` for variable ``variable`` of component number ``index``."""
+
+    index: int
+    variable: ModelVariable
+    value: float | int | bool | str
+
+
+def not_settable_reason(var: ModelVariable) -> str | None:
+    """Why ``var`` may not be set before initialization (FMI 2.0 rules), or None."""
+    if var.variability == "constant":
+        return "it is a constant"
+    if var.causality == "independent":
+        return "it is the independent variable"
+    if var.causality in ("parameter", "input") or var.initial in ("exact", "approx"):
+        return None
+    return f"causality '{var.causality}' with initial '{var.initial or 'calculated'}' is computed by the FMU"
+
+
+def binding_values(system: SystemStructure, models: list[FmuModel]) -> list[StartValue]:
+    """The parameter bindings of every component, checked against its FMU."""
+    values = []
+    for i, (comp, model) in enumerate(zip(system.components, models)):
+        for p in comp.parameters:
+            where = f"{p.origin}: component '{comp.name}': parameter '{p.name}'"
+            var = model.variables.get(p.name)
+            if var is None:
+                raise MasterError(f"{where}: the FMU ({model.display}) has no such variable")
+            if var.type not in _ACCEPTS[p.type]:
+                raise MasterError(f"{where}: an ssv:{p.type} value cannot set a {var.type} variable")
+            reason = not_settable_reason(var)
+            if reason:
+                raise MasterError(f"{where}: cannot be set ({reason})")
+            value = float(p.value) if var.type == "Real" else p.value
+            values.append(StartValue(i, var, value))
+    return values
+
+
+def override_values(parameters: dict[str, str], system: SystemStructure,
+                    models: list[FmuModel]) -> list[StartValue]:
+    """``{"Component.variable": "text"}`` overrides, the text converted per variable type."""
+    values = []
+    names = [c.name for c in system.components]
+    for key, text in parameters.items():
+        where = f"--param '{key}={text}'"
+        matches = [n for n in names if key.startswith(n + ".")]
+        if not matches:
+            if "." not in key:
+                raise MasterError(f"{where}: expected Component.variable")
+            raise MasterError(f"{where}: no component '{key.split('.', 1)[0]}'")
+        comp_name = max(matches, key=len)
+        i = names.index(comp_name)
+        var_name = key[len(comp_name) + 1:]
+        var = models[i].variables.get(var_name)
+        if var is None:
+            raise MasterError(f"{where}: component '{comp_name}' has no variable '{var_name}'")
+        reason = not_settable_reason(var)
+        if reason:
+            raise MasterError(f"{where}: '{key}' cannot be set ({reason})")
+        try:
+            value = parse_value(str(text), var.type)
+        except ValueError as e:
+            raise MasterError(f"{where}: {e}") from None
+        values.append(StartValue(i, var, value))
+    return values
+
+
+def parse_value(text: str, var_type: str) -> float | int | bool | str:
+    """Text to a value of FMU type ``var_type``; ValueError says what is wrong."""
+    s = text.strip()
+    if var_type == "Real":
+        try:
+            return float(s)
+        except ValueError:
+            raise ValueError(f"{text!r} is not a Real number") from None
+    if var_type in ("Integer", "Enumeration"):
+        try:
+            return int(s)
+        except ValueError:
+            raise ValueError(f"{text!r} is not an Integer") from None
+    if var_type == "Boolean":
+        if s.lower() in ("true", "1"):
+            return True
+        if s.lower() in ("false", "0"):
+            return False
+        raise ValueError(f"{text!r} is not a Boolean (use true, false, 1 or 0)")
+    return text

@@ -1,0 +1,147 @@
+"""One FMU instance (an ``fmpy.fmi2.FMU2Slave``), its life cycle and its log.
+
+FMI 2.0 rules for failures are kept: after ``fmi2Error`` the instance is only
+freed; after ``fmi2Fatal`` no function of that FMU is called again (not even
+``fmi2FreeInstance``; pythonfmu 0.7.0 double-frees Python objects if one
+does), so such instances are deliberately left allocated.
+"""
+
+from __future__ import annotations
+
+import itertools
+import logging
+import weakref
+from collections import deque
+from ctypes import byref
+
+from fmpy import calloc, free
+from fmpy.fmi1 import FMICallException, printLogMessage
+from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+
+from master.errors import MasterError
+from master.model import FmuModel
+
+_LOG = logging.getLogger("master.fmu")
+STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
+_ABANDONED: list[object] = []  # instances after fmi2Fatal, and their logs: kept alive, never freed
+_SINKS: "weakref.WeakValueDictionary[int, FmuLog]" = weakref.WeakValueDictionary()
+_NEXT_KEY = itertools.count(1)
+
+
+def _dispatch(env, instance_name, status, category, message) -> None:
+    sink = _SINKS.get(env)
+    if sink is None:  # not one of ours: behave like fmpy's default logger
+        printLogMessage(env, instance_name, status, category, message)
+    else:
+        sink.add(instance_name, status, message)
+
+
+# One logger function for the whole process: fmpy's native proxy (which formats printf-style
+# messages) keeps a single global target, so it must never point to a freed callback.
+_DISPATCH = fmi2CallbackLoggerTYPE(_dispatch)
+
+
+class FmuLog:
+    """The FMI callbacks of one run: keep each instance's last messages for error reports
+    and forward them to the ``master.fmu`` Python logger (OK at DEBUG, others at INFO)."""
+
+    def __init__(self, keep: int = 20):
+        self._keep = keep
+        self._messages: dict[str, deque[tuple[int, str]]] = {}
+        self._key = next(_NEXT_KEY)
+        _SINKS[self._key] = self
+        self.callbacks = fmi2CallbackFunctions()
+        self.callbacks.logger = _DISPATCH
+        self.callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        self.callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        self.callbacks.componentEnvironment = self._key
+        try:
+            from fmpy.logging import addLoggerProxy
+            addLoggerProxy(byref(self.callbacks))
+        except Exception:  # pragma: no cover - fmpy without its native helper
+            pass
+
+    def add(self, instance_name: bytes | None, status: int, message: bytes | None) -> None:
+        name = instance_name.decode("utf-8", "replace") if instance_name else "?"
+        text = message.decode("utf-8", "replace") if message else ""
+        self._messages.setdefault(name, deque(maxlen=self._keep)).append((status, text))
+        # failures are quoted in the MasterError; nothing reaches stderr unless logging is set up
+        _LOG.log(logging.DEBUG if status == 0 else logging.INFO, "%s: %s", name, text)
+
+    def last(self, instance_name: str) -> str | None:
+        """The instance's last message of the highest status it logged recently."""
+        messages = self._messages.get(instance_name)
+        if not messages:
+            return None
+        worst = max(s for s, _ in messages)
+        return next(t for s, t in reversed(messages) if s == worst)
+
+
+class Slave:
+    """An FMU instance named after its component."""
+
+    def __init__(self, name: str, model: FmuModel, log: FmuLog):
+        self.name = name
+        self.model = model
+        self.log = log
+        self.fmu: FMU2Slave | None = None
+        self.state = "new"  # new, instantiated, initializing, initialized, terminated
+        self.status = "ok"  # ok, or the worst failure seen: discard, error, fatal
+
+    def instantiate(self, start_time: float, stop_time: float) -> None:
+        """Load the binary, instantiate (logging on) and set up the experiment."""
+        md = self.model.description
+        try:
+            self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=str(self.model.unzipdir),
+                                 modelIdentifier=self.model.model_identifier, instanceName=self.name)
+        except Exception as e:
+            raise MasterError(f"component '{self.name}': cannot load {self.model.display}: {e}") from None
+        try:
+            self.fmu.instantiate(callbacks=self.log.callbacks, loggingOn=True)
+        except Exception:
+            self.fmu.freeLibrary()
+            self.fmu = None
+            raise self.failure("fmi2Instantiate", None, "") from None
+        self.state = "instantiated"
+        self.call("fmi2SetupExperiment", self.fmu.setupExperiment, None, start_time, stop_time)
+
+    def call(self, function: str, method, *args, when: str = ""):
+        """Call an fmpy method; an FMI failure becomes a MasterError quoting the FMU's log."""
+        try:
+            return method(*args)
+        except FMICallException as e:
+            raise self.failure(function, e.status, when) from None
+
+    def failure(self, function: str, status: int | None, when: str) -> MasterError:
+        """Note a failed FMI call and describe it for the user."""
+        label = STATUS[status] if status is not None and 0 <= status < len(STATUS) else "failure"
+        if label in ("discard", "error", "fatal") and STATUS.index(label) > STATUS.index(self.status):
+            self.status = label
+        message = self.log.last(self.name)
+        text = f"component '{self.name}': {function} failed ({label})"
+        text += f" {when}" if when else ""
+        return MasterError(text + (f": {message}" if message else ""))
+
+    def close(self, corrupted: bool = False) -> None:
+        """Terminate (if initialized and healthy) and free the instance; never raises.
+
+        ``corrupted`` (another instance of the same FMU reported fmi2Fatal) or a
+        fatal status of its own leaves the instance allocated, as FMI 2.0 asks.
+        """
+        fmu, self.fmu = self.fmu, None
+        if fmu is None:
+            return
+        if corrupted or self.status == "fatal":
+            _ABANDONED.append((fmu, self.log))
+            return
+        if self.state == "initialized" and self.status in ("ok", "discard"):
+            try:
+                fmu.terminate()
+                self.state = "terminated"
+            except Exception:
+                pass
+        try:
+            fmu.freeInstance()
+        except Exception:
+            pass
