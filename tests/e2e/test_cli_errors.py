@@ -1,0 +1,101 @@
+"""Bad input to `auvtrack run`: one clear line naming what is wrong, a non-zero exit, no
+traceback, and no results.csv."""
+from __future__ import annotations
+
+import shutil
+import subprocess
+import sys
+
+import pytest
+
+
+def run(*args):
+    return subprocess.run([sys.executable, "-m", "auvtrack.cli", "run", *map(str, args),
+                           "--no-progress", "--no-plots"], capture_output=True, text=True)
+
+
+@pytest.fixture
+def paper_copy(build_dir, tmp_path):
+    """An editable copy of the built paper SSP folder."""
+    folder = tmp_path / "paper"
+    shutil.copytree(build_dir / "paper", folder)
+    return folder
+
+
+def edit_ssd(folder, old, new):
+    ssd = folder / "SystemStructure.ssd"
+    text = ssd.read_text()
+    assert old in text
+    ssd.write_text(text.replace(old, new, 1))
+    return ssd
+
+
+def assert_clean_failure(proc, out, *words, code=1):
+    assert proc.returncode == code, (proc.returncode, proc.stdout, proc.stderr)
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1, proc.stderr
+    assert lines[0].startswith("auvtrack: error: ")
+    for word in words:
+        assert word in lines[0], lines[0]
+    assert "Traceback" not in proc.stderr + proc.stdout
+    assert not (out / "results.csv").exists()
+
+
+def test_missing_file(tmp_path):
+    out = tmp_path / "out"
+    assert_clean_failure(run(tmp_path / "nope.ssp", "--out", out), out, "nope.ssp")
+
+
+def test_unknown_component_in_a_connection(paper_copy, tmp_path):
+    edit_ssd(paper_copy, 'endElement="Sonar" endConnector="target_x"',
+             'endElement="Sonnar" endConnector="target_x"')
+    out = tmp_path / "out"
+    assert_clean_failure(run(paper_copy, "--out", out), out, "SystemStructure.ssd", "Sonnar")
+
+
+def test_unknown_connector_in_a_connection(paper_copy, tmp_path):
+    edit_ssd(paper_copy, 'startConnector="psi" endElement="Sonar"',
+             'startConnector="heading" endElement="Sonar"')
+    out = tmp_path / "out"
+    assert_clean_failure(run(paper_copy, "--out", out), out, "SystemStructure.ssd", "heading")
+
+
+def test_connector_the_fmu_does_not_have(paper_copy, tmp_path):
+    ssd = edit_ssd(paper_copy, '<ssd:Connector name="speed" kind="output">',
+                   '<ssd:Connector name="speeed" kind="output">')
+    out = tmp_path / "out"
+    assert_clean_failure(run(ssd, "--out", out), out, "Target", "speeed")
+
+
+def test_malformed_param(paper_ssp, tmp_path):
+    out = tmp_path / "out"
+    assert_clean_failure(run(paper_ssp, "--param", "Sonar.seed", "--out", out), out,
+                         "--param", "Sonar.seed", code=2)
+
+
+def test_param_with_an_unknown_variable(paper_ssp, tmp_path):
+    out = tmp_path / "out"
+    assert_clean_failure(run(paper_ssp, "--param", "Sonar.sgma=1", "--out", out), out,
+                         "Sonar", "sgma")
+
+
+def test_param_with_a_bad_value(paper_ssp, tmp_path):
+    out = tmp_path / "out"
+    assert_clean_failure(run(paper_ssp, "--param", "Sonar.seed=abc", "--out", out), out,
+                         "Sonar.seed", "abc")
+
+
+def test_negative_step(paper_ssp, tmp_path):
+    out = tmp_path / "out"
+    assert_clean_failure(run(paper_ssp, "--step", -0.1, "--out", out), out, "step", "-0.1")
+
+
+def test_stop_before_start(paper_ssp, tmp_path):
+    out = tmp_path / "out"
+    assert_clean_failure(run(paper_ssp, "--stop-time", -5, "--out", out), out, "stop")
+
+
+def test_invalid_parameter_value_is_reported_by_the_fmu(paper_ssp, tmp_path):
+    out = tmp_path / "out"
+    proc = run(paper_ssp, "--param", "Vehicle.m11=-1", "--stop-time", 1, "--out", out)
+    assert_clean_failure(proc, out, "Vehicle", "m11")
