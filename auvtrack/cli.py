@@ -1,130 +1,29 @@
-"""``auvtrack``: build the FMUs and the SSP, run co-simulations, summarise tracking runs."""
+"""``auvtrack``: build the FMUs and the SSP, run co-simulations, summarise tracking runs.
+
+Each subcommand lives in ``auvtrack/commands/`` (see its ``__init__``)."""
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
-from pathlib import Path
 
-EXIT_OK, EXIT_ERROR, EXIT_USAGE, EXIT_CLAIMS = 0, 1, 2, 3
+from auvtrack.commands import build, run
+from auvtrack.errors import EXIT_ERROR, EXIT_USAGE, UsageError
+
+COMMANDS = (build, run)
 
 DESCRIPTION = """\
 FMI 2.0 co-simulation of an AUV tracking an underwater target (UKF on sonar range/bearing,
 pure-pursuit guidance, PID heading and surge control). Five pythonfmu FMUs (Target, Vehicle,
 Sonar, Estimator, Controller) are coupled by an SSP 1.0 file and stepped by an fmpy master."""
 
-RUN_EPILOG = """\
-Without SSP, the built-in paper scenario is built (if its sources changed) into
---build-dir and run: 0..1440 s at 0.1 s. Results: OUT/results.csv (column 'time', then
-'Component.connector'; the first row is the state after initialization, the row at t the
-values after the step that ends at t) and, for tracking runs, OUT/summary.json and
-the figures OUT/trajectory.png, distance.png, heading.png, controls.png.
-
-examples:
-  auvtrack run
-  auvtrack run --stop-time 300 --param Sonar.seed=7 --out results/seed7
-  auvtrack run build/paper.ssp --param Sonar.sigma_bearing=0.035
-exit status: 0 done, 1 error (bad input or a failed FMU), 2 usage, 3 a paper claim failed
-with --strict."""
-
-
-class UsageError(Exception):
-    """A malformed command-line value."""
-
-
-def parse_param(text: str) -> tuple[str, str]:
-    """'Comp.var=value' -> ('Comp.var', 'value')."""
-    name, sep, value = text.partition("=")
-    component, dot, variable = name.partition(".")
-    if not sep or not dot or not component or not variable or not value.strip():
-        raise UsageError(f"--param '{text}': expected Component.variable=value")
-    return name.strip(), value.strip()
-
 
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="auvtrack", description=DESCRIPTION)
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-
-    b = sub.add_parser("build", help="build the five FMUs and the paper scenario's .ssp",
-                       description="Build the five FMUs (BUILD_DIR/fmus/) and the paper "
-                       "scenario as an SSP folder (BUILD_DIR/paper/) and archive "
-                       "(BUILD_DIR/paper.ssp). Skipped when the sources are unchanged.")
-    b.add_argument("--build-dir", type=Path, default=Path("build"),
-                   help="where to build (default: ./build)")
-    b.add_argument("--force", action="store_true", help="rebuild even if up to date")
-
-    r = sub.add_parser("run", help="run a co-simulation (default: the paper scenario)",
-                       description="Run an SSP system with the fixed-step master.",
-                       epilog=RUN_EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
-    r.add_argument("ssp", nargs="?", type=Path, metavar="SSP",
-                   help=".ssp archive, SystemStructure.ssd file, or a folder holding one "
-                   "(default: build and run the paper scenario)")
-    r.add_argument("--stop-time", type=float, metavar="S",
-                   help="stop time [s] (default: the SSD's DefaultExperiment)")
-    r.add_argument("--step", type=float, metavar="H",
-                   help="macro step [s] (default: the SSD's OSP FixedStepAlgorithm annotation)")
-    r.add_argument("--algorithm", choices=["jacobi"], default="jacobi",
-                   help="co-simulation algorithm (default: jacobi: every FMU steps on the "
-                   "values exchanged at the end of the previous step)")
-    r.add_argument("--param", action="append", default=[], metavar="COMP.VAR=VALUE",
-                   help="set a parameter, after the SSD's parameter bindings (repeatable)")
-    r.add_argument("--out", type=Path, default=Path("results"),
-                   help="output folder (default: ./results)")
-    r.add_argument("--build-dir", type=Path, default=Path("build"),
-                   help="build folder for the paper scenario (default: ./build)")
-    r.add_argument("--no-progress", action="store_true", help="no progress bar")
-    r.add_argument("--no-plots", action="store_true",
-                   help="do not write the figures of a tracking run (OUT/*.png)")
-    r.add_argument("--strict", action="store_true",
-                   help="exit with status 3 when a paper claim fails")
+    for command in COMMANDS:
+        command.add_parser(sub)
     return parser
-
-
-def _progress_factory(enabled: bool):
-    if not enabled:
-        return None
-    from tqdm import tqdm
-
-    def factory(total: int):
-        return tqdm(total=total, unit="step", desc="simulating", leave=False,
-                    mininterval=0.5, disable=None)
-    return factory
-
-
-def _cmd_build(args) -> int:
-    from auvtrack.build import build
-    path = build(args.build_dir, force=args.force)
-    print(f"built {path} and {args.build_dir / 'fmus'}/*.fmu")
-    return EXIT_OK
-
-
-def _cmd_run(args) -> int:
-    from auvtrack import claims
-    from master import simulate
-
-    parameters = dict(parse_param(p) for p in args.param)
-    ssp = args.ssp
-    if ssp is None:
-        from auvtrack.build import build
-        ssp = build(args.build_dir)
-    result = simulate(ssp, args.out, stop_time=args.stop_time, step_size=args.step,
-                      parameters=parameters, algorithm=args.algorithm,
-                      progress=_progress_factory(not args.no_progress))
-    speed = (result.stop_time - result.start_time) / max(result.wall_time_s, 1e-9)
-    print(f"{result.steps} steps of {result.step_size:g} s in {result.wall_time_s:.2f} s "
-          f"({speed:.0f}x real time) -> {result.results_path}")
-    columns = claims.load_columns(result.results_path)
-    if not claims.is_tracking_run(columns):
-        return EXIT_OK
-    summary = claims.evaluate(columns)
-    (Path(args.out) / "summary.json").write_text(json.dumps(summary.to_dict(), indent=2) + "\n")
-    print(claims.format_summary(summary))
-    if not args.no_plots:
-        from auvtrack.plots import write_figures
-        figures = write_figures(columns, args.out)
-        print(f"figures: {', '.join(str(p) for p in figures)}")
-    return EXIT_CLAIMS if args.strict and not summary.all_passed else EXIT_OK
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -132,9 +31,9 @@ def main(argv: list[str] | None = None) -> int:
     from master import MasterError
 
     args = _parser().parse_args(argv)
-    command = {"build": _cmd_build, "run": _cmd_run}[args.command]
+    command = {c.NAME: c for c in COMMANDS}[args.command]
     try:
-        return command(args)
+        return command.execute(args)
     except UsageError as e:
         print(f"auvtrack: error: {e}", file=sys.stderr)
         return EXIT_USAGE
