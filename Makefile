@@ -5,7 +5,7 @@ PYTHON ?= python3
 PY      = $(VENV)/bin/python
 STAMP   = $(VENV)/.installed-stamp
 
-.PHONY: install build run test clean distclean
+.PHONY: install browser build run test clean distclean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -15,13 +15,19 @@ $(STAMP): pyproject.toml
 
 install: $(STAMP)
 
+# headless Chromium renders the HTML report in the tests (Debian's package, as root)
+browser:
+	@command -v chromium >/dev/null 2>&1 || { \
+	  echo "installing Debian's chromium for the report tests"; \
+	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null; }
+
 build: $(STAMP)
 	$(VENV)/bin/auvtrack build
 
 run: $(STAMP)
 	$(VENV)/bin/auvtrack run
 
-test: $(STAMP)
+test: $(STAMP) browser
 	$(PY) -m pytest
 
 clean:

@@ -26,6 +26,21 @@ REQUIRED = ("Target.x", "Target.y", "Vehicle.x", "Vehicle.y", "Controller.F",
             "Sonar.ping_time", "Sonar.sensor_x", "Sonar.sensor_y", "Sonar.sensor_psi")
 
 
+@dataclass(frozen=True)
+class Limits:
+    """The tracking strategy's distances [m]: l_l, l_d and l_m."""
+    limit_distance: float = scenario.LIMIT_DISTANCE
+    desired_distance: float = scenario.DESIRED_DISTANCE
+    sonar_range: float = scenario.SONAR_RANGE
+
+    @classmethod
+    def from_parameters(cls, parameters: dict[str, float]) -> "Limits":
+        """The Controller's parameters of a run (``"Controller.limit_distance"`` ...),
+        the paper's values where absent."""
+        return cls(**{f: float(parameters.get(f"Controller.{f}", getattr(cls, f)))
+                      for f in ("limit_distance", "desired_distance", "sonar_range")})
+
+
 @dataclass
 class Claim:
     claim: str
@@ -65,29 +80,35 @@ def is_tracking_run(columns: dict[str, np.ndarray]) -> bool:
     return all(name in columns for name in REQUIRED)
 
 
+def raw_fixes(columns: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(ping time [s], x [m], y [m]) of every valid ping's polar fix, once per ping:
+    sensor + range (cos(sensor_psi + bearing), sin(sensor_psi + bearing))."""
+    c = columns
+    valid = c["Sonar.valid"] > 0.5
+    _, first = np.unique(c["Sonar.ping_count"][valid], return_index=True)
+    rows = np.flatnonzero(valid)[first]
+    angle = c["Sonar.sensor_psi"][rows] + c["Sonar.bearing"][rows]
+    return (c["Sonar.ping_time"][rows],
+            c["Sonar.sensor_x"][rows] + c["Sonar.range"][rows] * np.cos(angle),
+            c["Sonar.sensor_y"][rows] + c["Sonar.range"][rows] * np.sin(angle))
+
+
 def _rms(values: np.ndarray) -> float:
     return float(np.sqrt(np.mean(values ** 2))) if values.size else math.nan
 
 
-def evaluate(columns: dict[str, np.ndarray],
-             limit_distance: float = scenario.LIMIT_DISTANCE,
-             desired_distance: float = scenario.DESIRED_DISTANCE,
-             sonar_range: float = scenario.SONAR_RANGE) -> Summary:
+def evaluate(columns: dict[str, np.ndarray], limits: Limits = Limits()) -> Summary:
     """Measure the run against the paper's claims."""
     c = columns
+    limit_distance, desired_distance, sonar_range = (
+        limits.limit_distance, limits.desired_distance, limits.sonar_range)
     t = c["time"]
     d = np.hypot(c["Vehicle.x"] - c["Target.x"], c["Vehicle.y"] - c["Target.y"])
     settled = t >= t[0] + scenario.SETTLING_TIME
     psi_e = np.abs(c["Controller.psi_e"])
     ukf_err = np.hypot(c["Estimator.x"] - c["Target.x"], c["Estimator.y"] - c["Target.y"])
 
-    valid = c["Sonar.valid"] > 0.5
-    _, first = np.unique(c["Sonar.ping_count"][valid], return_index=True)
-    rows = np.flatnonzero(valid)[first]
-    ping_t = c["Sonar.ping_time"][rows]
-    angle = c["Sonar.sensor_psi"][rows] + c["Sonar.bearing"][rows]
-    fix_x = c["Sonar.sensor_x"][rows] + c["Sonar.range"][rows] * np.cos(angle)
-    fix_y = c["Sonar.sensor_y"][rows] + c["Sonar.range"][rows] * np.sin(angle)
+    ping_t, fix_x, fix_y = raw_fixes(c)
     raw_err = np.hypot(fix_x - np.interp(ping_t, t, c["Target.x"]),
                        fix_y - np.interp(ping_t, t, c["Target.y"]))
     raw_settled = raw_err[ping_t >= t[0] + scenario.SETTLING_TIME]
@@ -101,7 +122,7 @@ def evaluate(columns: dict[str, np.ndarray],
         settled_heading_error_max_deg=(math.degrees(float(psi_e[settled].max()))
                                        if has_settled else nan),
         ukf_rmse=_rms(ukf_err[settled]), raw_fix_rmse=_rms(raw_settled),
-        pings=int(rows.size))
+        pings=int(ping_t.size))
     lo, hi = scenario.DISTANCE_BAND
     coast = c["Controller.distance"] <= desired_distance
     after = f"t >= {scenario.SETTLING_TIME:g} s"

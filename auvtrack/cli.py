@@ -7,10 +7,10 @@ import argparse
 import os
 import sys
 
-from auvtrack.commands import build, run
+from auvtrack.commands import build, plot, report, run
 from auvtrack.errors import EXIT_ERROR, EXIT_USAGE, UsageError
 
-COMMANDS = (build, run)
+COMMANDS = (build, run, report, plot)
 
 DESCRIPTION = """\
 FMI 2.0 co-simulation of an AUV tracking an underwater target (UKF on sonar range/bearing,
@@ -28,6 +28,7 @@ def _parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     from auvtrack.build import BuildError
+    from auvtrack.report import ReportError
     from master import MasterError
 
     args = _parser().parse_args(argv)
@@ -37,7 +38,7 @@ def main(argv: list[str] | None = None) -> int:
     except UsageError as e:
         print(f"auvtrack: error: {e}", file=sys.stderr)
         return EXIT_USAGE
-    except (MasterError, BuildError) as e:
+    except (MasterError, BuildError, ReportError) as e:
         print(f"auvtrack: error: {e}", file=sys.stderr)
         return EXIT_ERROR
     except KeyboardInterrupt:

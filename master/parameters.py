@@ -108,3 +108,21 @@ def parse_value(text: str, var_type: str) -> float | int | bool | str:
             return False
         raise ValueError(f"{text!r} is not a Boolean (use true, false, 1 or 0)")
     return text
+
+
+def effective_parameters(names: list[str], models: list[FmuModel],
+                         start_values: list[StartValue]) -> dict[str, object]:
+    """``"Component.variable" -> value`` of every parameter a run uses: the last value set
+    (bindings, then overrides), else the FMU's start value (for provenance records)."""
+    values: dict[str, object] = {}
+    for name, model in zip(names, models):
+        for var in model.variables.values():
+            if var.causality == "parameter" and var.start is not None:
+                try:
+                    values[f"{name}.{var.name}"] = parse_value(str(var.start), var.type)
+                except ValueError:
+                    values[f"{name}.{var.name}"] = str(var.start)
+    for v in start_values:
+        values[f"{names[v.index]}.{v.variable.name}"] = v.value
+    return values
+

@@ -13,7 +13,7 @@ from master.execution import Execution
 from master.experiment import resolve_experiment
 from master.model import ModelCache
 from master.package import open_source
-from master.parameters import binding_values, override_values
+from master.parameters import binding_values, effective_parameters, override_values
 from master.recorder import CsvRecorder
 from master.ssd import load_ssd
 from master.wiring import wire
@@ -31,6 +31,7 @@ class SimulationResult:
     wall_time_s: float
     components: list[str]
     columns: list[str]
+    parameters: dict[str, object]   # "Component.variable" -> value used (see effective_parameters)
 
 
 def simulate(ssp_path: str | Path, out_dir: str | Path, *,
@@ -93,4 +94,5 @@ def simulate(ssp_path: str | Path, out_dir: str | Path, *,
         results_path=results_path, steps=experiment.steps, start_time=experiment.start_time,
         stop_time=experiment.stop_time, step_size=experiment.step_size,
         wall_time_s=_time.perf_counter() - began, components=names,
-        columns=["time", *(c.name for c in wiring.columns)])
+        columns=["time", *(c.name for c in wiring.columns)],
+        parameters=effective_parameters(names, models, start_values))

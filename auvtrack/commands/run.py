@@ -6,6 +6,7 @@ import json
 from pathlib import Path
 
 from auvtrack.errors import EXIT_CLAIMS, EXIT_OK, UsageError
+from auvtrack.provenance import write_run_record
 
 NAME = "run"
 
@@ -13,8 +14,9 @@ EPILOG = """\
 Without SSP, the built-in paper scenario is built (if its sources changed) into
 --build-dir and run: 0..1440 s at 0.1 s. Results: OUT/results.csv (column 'time', then
 'Component.connector'; the first row is the state after initialization, the row at t the
-values after the step that ends at t) and, for tracking runs, OUT/summary.json and
-the figures OUT/trajectory.png, distance.png, heading.png, controls.png.
+values after the step that ends at t), OUT/run.json (what produced them) and, for
+tracking runs, OUT/summary.json, the paper's Figs. 4-9 (OUT/fig4_trajectory.png ...
+fig9_distance.png) and OUT/report.html.
 
 examples:
   auvtrack run
@@ -54,8 +56,8 @@ def add_parser(sub):
     r.add_argument("--build-dir", type=Path, default=Path("build"),
                    help="build folder for the paper scenario (default: ./build)")
     r.add_argument("--no-progress", action="store_true", help="no progress bar")
-    r.add_argument("--no-plots", action="store_true",
-                   help="do not write the figures of a tracking run (OUT/*.png)")
+    r.add_argument("--no-report", action="store_true",
+                   help="for a tracking run, do not write Figs. 4-9 and OUT/report.html")
     r.add_argument("--strict", action="store_true",
                    help="exit with status 3 when a paper claim fails")
     return r
@@ -87,14 +89,15 @@ def execute(args) -> int:
     speed = (result.stop_time - result.start_time) / max(result.wall_time_s, 1e-9)
     print(f"{result.steps} steps of {result.step_size:g} s in {result.wall_time_s:.2f} s "
           f"({speed:.0f}x real time) -> {result.results_path}")
+    write_run_record(args.out, ssp=ssp, result=result, algorithm=args.algorithm,
+                     parameters=result.parameters)
     columns = claims.load_columns(result.results_path)
     if not claims.is_tracking_run(columns):
         return EXIT_OK
-    summary = claims.evaluate(columns)
+    summary = claims.evaluate(columns, claims.Limits.from_parameters(result.parameters))
     (Path(args.out) / "summary.json").write_text(json.dumps(summary.to_dict(), indent=2) + "\n")
     print(claims.format_summary(summary))
-    if not args.no_plots:
-        from auvtrack.plots import write_figures
-        figures = write_figures(columns, args.out)
-        print(f"figures: {', '.join(str(p) for p in figures)}")
+    if not args.no_report:
+        from auvtrack.report import write_report
+        print(f"report: {write_report(args.out, columns, summary)} (and Figs. 4-9 beside it)")
     return EXIT_CLAIMS if args.strict and not summary.all_passed else EXIT_OK

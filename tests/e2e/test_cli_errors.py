@@ -11,7 +11,7 @@ import pytest
 
 def run(*args):
     return subprocess.run([sys.executable, "-m", "auvtrack.cli", "run", *map(str, args),
-                           "--no-progress", "--no-plots"], capture_output=True, text=True)
+                           "--no-progress", "--no-report"], capture_output=True, text=True)
 
 
 @pytest.fixture

@@ -48,8 +48,7 @@ def test_paper_claims_hold(paper_run):
     assert summary["ukf_rmse"] <= 0.5 * summary["raw_fix_rmse"]
     assert 0.5 < summary["raw_fix_rmse"] < 1.5              # sigma 0.5 m, 1 deg at ~40 m
     assert summary["all_passed"] and stdout.count("PASS") == 6 and "FAIL" not in stdout
-    for name in ("trajectory", "distance", "heading", "controls"):
-        assert (out / f"{name}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert (out / "report.html").is_file() and (out / "fig9_distance.png").is_file()
 
 
 @pytest.mark.slow
@@ -72,7 +71,7 @@ def test_same_seed_same_bytes_other_seed_other_noise(paper_ssp, tmp_path):
     runs = {}
     for name, seed in (("a", 1), ("b", 1), ("c", 2)):
         proc = auvtrack("run", paper_ssp, "--stop-time", 30, "--param", f"Sonar.seed={seed}",
-                        "--out", tmp_path / name, "--no-progress", "--no-plots")
+                        "--out", tmp_path / name, "--no-progress", "--no-report")
         assert proc.returncode == 0, proc.stderr
         runs[name] = (tmp_path / name / "results.csv").read_bytes()
     assert runs["a"] == runs["b"]

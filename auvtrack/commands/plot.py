@@ -1,0 +1,41 @@
+"""``auvtrack plot``: plot recorded variables of any run against time or each other."""
+from __future__ import annotations
+
+from pathlib import Path
+
+from auvtrack.errors import EXIT_OK, UsageError
+
+NAME = "plot"
+
+
+def add_parser(sub):
+    p = sub.add_parser(NAME, help="plot recorded variables of any run",
+                       description="Plot columns of RESULTS_DIR/results.csv against time, "
+                       "or with --xy the second and later against the first.",
+                       epilog="example: auvtrack plot results Vehicle.u Vehicle.v; "
+                       "auvtrack plot results --xy Vehicle.x Vehicle.y")
+    p.add_argument("results_dir", type=Path, metavar="RESULTS_DIR")
+    p.add_argument("variables", nargs="+", metavar="VAR", help="column names, e.g. Vehicle.x")
+    p.add_argument("--xy", action="store_true", help="plot VAR2.. against VAR1")
+    p.add_argument("-o", "--output", type=Path,
+                   help="PNG file to write (default: RESULTS_DIR/plot_<VARS>.png)")
+    return p
+
+
+def execute(args) -> int:
+    from auvtrack.claims import load_columns
+    from auvtrack.plots import plot_variables
+
+    path = args.results_dir / "results.csv"
+    if not path.is_file():
+        raise UsageError(f"no results.csv in {args.results_dir}")
+    if args.xy and len(args.variables) < 2:
+        raise UsageError("--xy needs at least two variables")
+    columns = load_columns(path)
+    unknown = [v for v in args.variables if v not in columns]
+    if unknown:
+        raise UsageError(f"{path}: no column {', '.join(repr(u) for u in unknown)} "
+                         f"(columns: {', '.join(list(columns)[1:6])}, ...)")
+    output = args.output or args.results_dir / f"plot_{'_'.join(args.variables)}.png"
+    print(f"plot: {plot_variables(columns, args.variables, output, xy=args.xy)}")
+    return EXIT_OK

@@ -1,0 +1,51 @@
+"""``run.json``: what produced a results folder (command, SSP, experiment, parameters,
+package versions), written beside results.csv and read by the report."""
+from __future__ import annotations
+
+import datetime
+import json
+import platform
+import sys
+from importlib import metadata
+from pathlib import Path
+
+RUN_RECORD = "run.json"
+PACKAGES = ("auvtrack", "fmpy", "pythonfmu", "numpy", "filterpy", "matplotlib", "lxml")
+
+
+def versions() -> dict[str, str]:
+    found = {"python": platform.python_version(), "platform": platform.platform()}
+    for name in PACKAGES:
+        try:
+            found[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            found[name] = "not installed"
+    return found
+
+
+def write_run_record(out_dir: Path, *, ssp: Path, result, algorithm: str,
+                     parameters: dict[str, object], parameter_set: str | None = None) -> Path:
+    """Write out_dir/run.json for a finished ``master.simulate`` result."""
+    record = {
+        "created": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+        "command": sys.argv,
+        "ssp": str(Path(ssp).resolve()),
+        "parameter_set": parameter_set,
+        "algorithm": algorithm,
+        "start_time": result.start_time,
+        "stop_time": result.stop_time,
+        "step_size": result.step_size,
+        "steps": result.steps,
+        "wall_time_s": round(result.wall_time_s, 3),
+        "parameters": parameters,
+        "versions": versions(),
+    }
+    path = Path(out_dir) / RUN_RECORD
+    path.write_text(json.dumps(record, indent=2) + "\n")
+    return path
+
+
+def read_run_record(results_dir: Path) -> dict:
+    """The run record of a results folder, or {} when there is none."""
+    path = Path(results_dir) / RUN_RECORD
+    return json.loads(path.read_text()) if path.is_file() else {}

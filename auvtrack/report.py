@@ -1,0 +1,78 @@
+"""The one-page HTML report of a tracking run: claims table, Figs. 4-9, provenance and
+parameters. It references the PNGs beside it by relative path, so the results folder can
+be copied anywhere as a whole."""
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import jinja2
+
+from auvtrack import claims
+from auvtrack.plots import PAPER_FIGURES, write_paper_figures
+from auvtrack.provenance import read_run_record
+
+REPORT = "report.html"
+_VERDICT = {True: ("PASS", "pass"), False: ("FAIL", "fail"), None: ("n/a", "na")}
+
+
+class ReportError(Exception):
+    """The folder does not hold a tracking run that can be reported."""
+
+
+def load_tracking_run(results_dir: Path) -> dict:
+    """The columns of results_dir/results.csv; ReportError if it is not a tracking run."""
+    path = Path(results_dir) / "results.csv"
+    if not path.is_file():
+        raise ReportError(f"no results.csv in {results_dir}")
+    columns = claims.load_columns(path)
+    missing = [n for n in claims.REQUIRED if n not in columns]
+    if missing:
+        raise ReportError(f"{path}: not a tracking run (no column {', '.join(missing[:3])}"
+                          f"{' ...' if len(missing) > 3 else ''})")
+    return columns
+
+
+def write_report(results_dir: Path, columns: dict | None = None,
+                 summary: claims.Summary | None = None) -> Path:
+    """Write the figures and report.html into results_dir; return the report's path."""
+    results_dir = Path(results_dir)
+    columns = columns if columns is not None else load_tracking_run(results_dir)
+    record = read_run_record(results_dir)
+    limits = claims.Limits.from_parameters(record.get("parameters", {}))
+    summary = summary or claims.evaluate(columns, limits)
+    write_paper_figures(columns, results_dir, limits)
+    html = _render(summary, record)
+    path = results_dir / REPORT
+    partial = path.with_name(path.name + ".part")
+    partial.write_text(html, encoding="utf-8")
+    os.replace(partial, path)
+    return path
+
+
+def _render(summary: claims.Summary, record: dict) -> str:
+    env = jinja2.Environment(loader=jinja2.PackageLoader("auvtrack", "templates"),
+                             autoescape=True, undefined=jinja2.StrictUndefined)
+    failed = sum(c.passed is False for c in summary.claims)
+    verdict = "all claims PASS" if summary.all_passed else f"{failed} claim(s) FAIL"
+    rows = [{"claim": c.claim, "measured": c.measured, "verdict": _VERDICT[c.passed][0],
+             "css": _VERDICT[c.passed][1]} for c in summary.claims]
+    keys = ("ssp", "parameter_set", "algorithm", "start_time", "stop_time", "step_size",
+            "steps", "wall_time_s", "created", "command")
+    provenance = [(k, " ".join(record[k]) if k == "command" else record[k])
+                  for k in keys if record.get(k) is not None]
+    seed = record.get("parameters", {}).get("Sonar.seed")
+    if seed is not None:
+        provenance.insert(1, ("sonar seed", seed))
+    provenance += [(f"version: {k}", v) for k, v in record.get("versions", {}).items()]
+    headline = (f"Distance {summary.settled_distance_min:.2f} .. "
+                f"{summary.settled_distance_max:.2f} m after 60 s, |psi_e| <= "
+                f"{summary.settled_heading_error_max_deg:.3f} deg, UKF RMSE "
+                f"{summary.ukf_rmse:.3f} m against {summary.raw_fix_rmse:.3f} m for the raw "
+                f"sonar fix.")
+    return env.get_template("report.html.j2").render(
+        verdict=verdict, all_passed=summary.all_passed, headline=headline, claims=rows,
+        figures=[{"src": name, "caption": caption}
+                 for name, (caption, _) in PAPER_FIGURES.items()],
+        provenance=provenance,
+        parameters=sorted(record.get("parameters", {}).items()))
