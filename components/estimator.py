@@ -1,4 +1,8 @@
-"""UKF estimate of the target's inertial position and velocity (paper III).
+"""Target estimators: the inertial position and velocity from sonar pings (paper III).
+
+``PingFilter`` holds what any such filter shares (ping bookkeeping, the initial polar
+fix, the process noise, the estimate and its state); ``TargetEstimator`` is the paper's
+UKF and ``components.ekf.EkfTargetEstimator`` an EKF for comparison.
 
 State X = [x, y, vx, vy] [m, m, m/s, m/s], constant velocity:
 
@@ -11,8 +15,8 @@ Measurement z = [range, bearing] from a sensor at (sx, sy) [m], heading spsi
     h(X) = [hypot(x - sx, y - sy), wrap(atan2(y - sy, x - sx) - spsi)]
     R = diag(sigma_range^2, sigma_bearing^2)
 
-filterpy's ``UnscentedKalmanFilter`` with ``MerweScaledSigmaPoints`` does the
-work; bearing residuals are wrapped to (-pi, pi] and the bearing mean of the
+For the UKF, filterpy's ``UnscentedKalmanFilter`` with ``MerweScaledSigmaPoints`` does
+the work; bearing residuals are wrapped to (-pi, pi] and the bearing mean of the
 sigma points is a circular mean (the central point plus the weighted mean of
 the wrapped deviations from it).  The filter is initialised from the first
 valid ping's polar fix, never from zeros.
@@ -72,38 +76,37 @@ def measurement_mean(sigmas, weights):
     return mean
 
 
-class TargetEstimator:
-    """Range/bearing UKF with a constant-velocity target model."""
+def white_acceleration_q(dt, accel_psd):
+    """Q over dt [s] of a white acceleration with spectral density accel_psd [m^2/s^3]."""
+    return Q_continuous_white_noise(dim=2, dt=dt, spectral_density=accel_psd,
+                                    block_size=2, order_by_dim=False)
 
-    def __init__(self, sigma_range=0.5, sigma_bearing=math.radians(1.0),
-                 accel_psd=1e-4, alpha=1e-3, beta=2.0, kappa=0.0,
-                 init_velocity_std=1.0):
+
+class PingFilter:
+    """A constant-velocity target filter fed with range/bearing pings.
+
+    Subclasses create ``self._filter`` (a filterpy filter with ``x``, ``P``, ``Q``, ``R``)
+    in ``__init__`` before calling ``reset`` and implement ``_update(z, sx, sy, spsi)``
+    and ``_predict(dt)``.
+    """
+
+    def __init__(self, sigma_range, sigma_bearing, accel_psd, init_velocity_std):
         self.sigma_range = validation.positive("sigma_range", sigma_range)
         self.sigma_bearing = validation.positive("sigma_bearing", sigma_bearing)
         self.accel_psd = validation.non_negative("accel_psd", accel_psd)
-        self.alpha = validation.positive("alpha", alpha)
-        self.beta = validation.real("beta", beta)
-        self.kappa = validation.greater_than("kappa", kappa, -_DIM_X, "-dim_x")
         self.init_velocity_std = validation.positive("init_velocity_std",
                                                      init_velocity_std)
-        self._points = MerweScaledSigmaPoints(_DIM_X, self.alpha, self.beta,
-                                              self.kappa)
-        self._ukf = UnscentedKalmanFilter(
-            dim_x=_DIM_X, dim_z=2, dt=1.0, hx=range_bearing,
-            fx=constant_velocity, points=self._points,
-            z_mean_fn=measurement_mean, residual_z=measurement_residual)
-        self._ukf.R = np.diag([self.sigma_range ** 2, self.sigma_bearing ** 2])
+        self.R = np.diag([self.sigma_range ** 2, self.sigma_bearing ** 2])
         self._q_dt = None
-        self.reset()
 
     def reset(self):
         """Forget everything: uninitialised, no ping processed."""
-        self._ukf.x = np.zeros(_DIM_X)
-        self._ukf.P = np.eye(_DIM_X)
+        self._filter.x = np.zeros(_DIM_X)
+        self._filter.P = np.eye(_DIM_X)
         self._initialized = False
         self._last_count = 0
         self._seen_count = False
-        self._sigmas_fresh = False
+        self._restored()
 
     @property
     def initialized(self):
@@ -131,17 +134,10 @@ class TargetEstimator:
             if not math.isfinite(value):
                 raise ValueError(f"{name} must be finite (got {value!r})")
         if self._initialized:
-            ukf = self._ukf
-            if not self._sigmas_fresh:
-                # filterpy's update uses the sigma points predict() left for
-                # (x, P); rebuild them after an init, update or set_state.
-                ukf.sigmas_f = self._points.sigma_points(ukf.x, ukf.P)
-            ukf.update(np.array((range, bearing)), sx=sensor_x, sy=sensor_y,
-                       spsi=sensor_psi)
-            ukf.P = 0.5 * (ukf.P + ukf.P.T)
+            self._update(np.array((range, bearing)), sensor_x, sensor_y, sensor_psi)
+            self._filter.P = 0.5 * (self._filter.P + self._filter.P.T)
         else:
             self._initialize(range, bearing, sensor_x, sensor_y, sensor_psi)
-        self._sigmas_fresh = False
         return True
 
     def _initialize(self, rng, brg, sx, sy, spsi):
@@ -153,11 +149,12 @@ class TargetEstimator:
         rho = max(rng, self.sigma_range)
         jac = np.array(((c, -rho * s), (s, rho * c)))
         p = np.zeros((_DIM_X, _DIM_X))
-        p[:2, :2] = jac @ self._ukf.R @ jac.T
+        p[:2, :2] = jac @ self.R @ jac.T
         p[2, 2] = p[3, 3] = self.init_velocity_std ** 2
-        self._ukf.x = np.array((sx + rng * c, sy + rng * s, 0.0, 0.0))
-        self._ukf.P = p
+        self._filter.x = np.array((sx + rng * c, sy + rng * s, 0.0, 0.0))
+        self._filter.P = p
         self._initialized = True
+        self._restored()
 
     def predict(self, dt):
         """Propagate the estimate by dt [s] > 0 (no-op before initialisation)."""
@@ -165,25 +162,22 @@ class TargetEstimator:
         if not self._initialized:
             return
         if dt != self._q_dt:
-            self._ukf.Q = Q_continuous_white_noise(
-                dim=2, dt=dt, spectral_density=self.accel_psd, block_size=2,
-                order_by_dim=False)
+            self._filter.Q = white_acceleration_q(dt, self.accel_psd)
             self._q_dt = dt
-        self._ukf.predict(dt=dt)
-        self._sigmas_fresh = True
+        self._predict(dt)
 
     def estimate(self):
         """Current ``Estimate`` (zeros, initialized=False before any fix)."""
         if not self._initialized:
             return Estimate(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, False)
-        x = self._ukf.x.tolist()
-        p = self._ukf.P
+        x = self._filter.x.tolist()
+        p = self._filter.P
         return Estimate(x[0], x[1], x[2], x[3], math.sqrt(max(p[0, 0], 0.0)),
                         math.sqrt(max(p[1, 1], 0.0)), True)
 
     def get_state(self):
         """JSON-serialisable state: x, P, last processed count, initialised."""
-        return {"x": self._ukf.x.tolist(), "P": self._ukf.P.tolist(),
+        return {"x": self._filter.x.tolist(), "P": self._filter.P.tolist(),
                 "last_count": self._last_count, "seen_count": self._seen_count,
                 "initialized": self._initialized}
 
@@ -194,9 +188,54 @@ class TargetEstimator:
         if x.shape != (_DIM_X,) or p.shape != (_DIM_X, _DIM_X):
             raise ValueError(f"x must have shape (4,) and P (4, 4) "
                              f"(got {x.shape} and {p.shape})")
-        self._ukf.x = x
-        self._ukf.P = p
+        self._filter.x = x
+        self._filter.P = p
         self._last_count = int(state["last_count"])
         self._seen_count = bool(state["seen_count"])
         self._initialized = bool(state["initialized"])
+        self._restored()
+
+    def _restored(self):
+        """Called whenever x and P were set from outside the filter's own steps."""
+
+    def _update(self, z, sx, sy, spsi):
+        raise NotImplementedError
+
+    def _predict(self, dt):
+        raise NotImplementedError
+
+
+class TargetEstimator(PingFilter):
+    """Range/bearing UKF with a constant-velocity target model."""
+
+    def __init__(self, sigma_range=0.5, sigma_bearing=math.radians(1.0),
+                 accel_psd=1e-4, alpha=1e-3, beta=2.0, kappa=0.0,
+                 init_velocity_std=1.0):
+        super().__init__(sigma_range, sigma_bearing, accel_psd, init_velocity_std)
+        self.alpha = validation.positive("alpha", alpha)
+        self.beta = validation.real("beta", beta)
+        self.kappa = validation.greater_than("kappa", kappa, -_DIM_X, "-dim_x")
+        self._points = MerweScaledSigmaPoints(_DIM_X, self.alpha, self.beta,
+                                              self.kappa)
+        self._filter = UnscentedKalmanFilter(
+            dim_x=_DIM_X, dim_z=2, dt=1.0, hx=range_bearing,
+            fx=constant_velocity, points=self._points,
+            z_mean_fn=measurement_mean, residual_z=measurement_residual)
+        self._filter.R = self.R
+        self.reset()
+
+    def _restored(self):
         self._sigmas_fresh = False
+
+    def _update(self, z, sx, sy, spsi):
+        ukf = self._filter
+        if not self._sigmas_fresh:
+            # filterpy's update uses the sigma points predict() left for
+            # (x, P); rebuild them after an init, update or set_state.
+            ukf.sigmas_f = self._points.sigma_points(ukf.x, ukf.P)
+        ukf.update(z, sx=sx, sy=sy, spsi=spsi)
+        self._sigmas_fresh = False
+
+    def _predict(self, dt):
+        self._filter.predict(dt=dt)
+        self._sigmas_fresh = True
