@@ -66,14 +66,54 @@ def measurement_residual(a, b):
     return np.array((a[0] - b[0], wrap_angle(a[1] - b[1])))
 
 
+def _wrapped(values):
+    return [wrap_angle(v) for v in values]
+
+
 def measurement_mean(sigmas, weights):
     """Weighted mean of measurement sigma points, circular in the bearing."""
     ref = sigmas[0]
     dev = sigmas - ref
-    dev[:, 1] = [wrap_angle(d) for d in dev[:, 1]]
+    dev[:, 1] = _wrapped(dev[:, 1])
     mean = ref + np.dot(weights, dev)
     mean[1] = wrap_angle(mean[1])
     return mean
+
+
+def measurement_transform(sigmas, wm, wc, noise_cov, mean_fn=None, residual_fn=None):
+    """filterpy's unscented transform for the (range, bearing) sigma points, for all points
+    at once: z = measurement_mean, P_z = sum_i wc_i r_i r_i^T + R with r_i the wrapped
+    residuals (``mean_fn``/``residual_fn`` are accepted for filterpy's signature)."""
+    mean = measurement_mean(sigmas, wm)
+    res = sigmas - mean
+    res[:, 1] = _wrapped(res[:, 1])
+    return mean, (res.T * wc) @ res + noise_cov
+
+
+class _MerwePoints(MerweScaledSigmaPoints):
+    """filterpy's scaled sigma points, all 2n + 1 built at once: x, x + U_k, x - U_k with
+    U^T U = (n + lambda) P (numpy's Cholesky factor, transposed)."""
+
+    def sigma_points(self, x, P):
+        lambda_ = self.alpha ** 2 * (self.n + self.kappa) - self.n
+        upper = np.linalg.cholesky((self.n + lambda_) * P).T
+        return np.vstack((x, x + upper, x - upper))
+
+
+class _ConstantVelocityUKF(UnscentedKalmanFilter):
+    """filterpy's UKF with its per-sigma-point loops done for all points at once: the
+    constant-velocity transition and the state/measurement cross-covariance."""
+
+    def compute_process_sigmas(self, dt, fx=None, **fx_args):
+        sigmas = self.points_fn.sigma_points(self.x, self.P)
+        sigmas[:, 0] += dt * sigmas[:, 2]
+        sigmas[:, 1] += dt * sigmas[:, 3]
+        self.sigmas_f = sigmas
+
+    def cross_variance(self, x, z, sigmas_f, sigmas_h):
+        dz = sigmas_h - z
+        dz[:, 1] = _wrapped(dz[:, 1])
+        return ((sigmas_f - x).T * self.Wc) @ dz
 
 
 def white_acceleration_q(dt, accel_psd):
@@ -215,9 +255,8 @@ class TargetEstimator(PingFilter):
         self.alpha = validation.positive("alpha", alpha)
         self.beta = validation.real("beta", beta)
         self.kappa = validation.greater_than("kappa", kappa, -_DIM_X, "-dim_x")
-        self._points = MerweScaledSigmaPoints(_DIM_X, self.alpha, self.beta,
-                                              self.kappa)
-        self._filter = UnscentedKalmanFilter(
+        self._points = _MerwePoints(_DIM_X, self.alpha, self.beta, self.kappa)
+        self._filter = _ConstantVelocityUKF(
             dim_x=_DIM_X, dim_z=2, dt=1.0, hx=range_bearing,
             fx=constant_velocity, points=self._points,
             z_mean_fn=measurement_mean, residual_z=measurement_residual)
@@ -233,7 +272,7 @@ class TargetEstimator(PingFilter):
             # filterpy's update uses the sigma points predict() left for
             # (x, P); rebuild them after an init, update or set_state.
             ukf.sigmas_f = self._points.sigma_points(ukf.x, ukf.P)
-        ukf.update(z, sx=sx, sy=sy, spsi=spsi)
+        ukf.update(z, UT=measurement_transform, sx=sx, sy=sy, spsi=spsi)
         self._sigmas_fresh = False
 
     def _predict(self, dt):
