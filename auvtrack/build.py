@@ -11,7 +11,6 @@ A build is skipped when the stamp matches the current sources (``force`` rebuild
 """
 from __future__ import annotations
 
-import hashlib
 import shutil
 import subprocess
 import sys
@@ -20,7 +19,7 @@ from pathlib import Path
 
 import pythonfmu
 
-from fmus.build import SLAVES
+from fmus.build import SLAVES, files_digest
 
 ROOT = Path(__file__).resolve().parent.parent
 SOURCES = (ROOT / "components", ROOT / "fmus", ROOT / "ssp" / "paper")
@@ -32,14 +31,12 @@ class BuildError(Exception):
 
 
 def source_digest() -> str:
-    """SHA-256 over the build's inputs (sources, SSP files, pythonfmu version)."""
-    digest = hashlib.sha256(f"pythonfmu {pythonfmu.__version__}\n".encode())
-    for folder in SOURCES:
-        for path in sorted(folder.rglob("*")):
-            if path.is_file() and "__pycache__" not in path.parts:
-                digest.update(str(path.relative_to(ROOT)).encode() + b"\0")
-                digest.update(path.read_bytes())
-    return digest.hexdigest()
+    """SHA-256 over the build's inputs (sources, SSP files, pythonfmu version, and the
+    Python the FMUs are linked to)."""
+    files = [(str(path.relative_to(ROOT)), path)
+             for folder in SOURCES for path in sorted(folder.rglob("*"))
+             if path.is_file() and "__pycache__" not in path.parts]
+    return files_digest(files, f"pythonfmu {pythonfmu.__version__}\n{sys.executable}\n")
 
 
 def ssp_path(build_dir: Path) -> Path:

@@ -1,15 +1,38 @@
 """Build our five FMUs with pythonfmu: ``python -m fmus.build DEST_DIR``.
 
-Each FMU bundles, under ``resources/``, its slave script, the shared FMI glue (``fmus/``
-minus this file) and the ``components/`` package. Run it in a fresh process (as
-``auvtrack build`` does): pythonfmu imports each slave module by its file name, and a
-process that later loads the built FMUs must not already hold those modules.
+Each FMU carries its code under a package named after a digest of that code, so that FMUs
+of different builds, and other pythonfmu FMUs, can share one process (Python caches
+modules by name for the whole process)::
+
+    resources/auvtrack_<model>_<digest>.py     the slave script (slavemodule.txt names it)
+    resources/auvtrack_<digest>/__init__.py    fmus/bundle_init.py: sys.path and libpython
+    resources/auvtrack_<digest>/environment.json   the build's Python and site-packages
+    resources/auvtrack_<digest>/components/    the components package
+    resources/auvtrack_<digest>/fmus/          the shared FMI glue (GLUE)
+    resources/auvtrack_<digest>/pythonfmu/     pythonfmu's Python side
+
+The ``from components...``, ``from fmus...`` and ``from pythonfmu...`` lines of the bundled
+files are rewritten to the digest package. The FMUs declare canGetAndSetFMUstate and
+canSerializeFMUstate. Their linux64 binary is ours (``fmi2_shim.c``, compiled here with the
+system C compiler): it loads the build's libpython globally, so that a host that is not
+Python can load the FMU with an empty environment, and returns fmi2Error where pythonfmu
+cannot; pythonfmu's binary sits beside it (``binaries/linux64/pythonfmu-export.so``).
+
+Run it in a fresh process (as ``auvtrack build`` does): pythonfmu imports each slave module
+while building.
 """
 from __future__ import annotations
 
+import hashlib
+import json
+import os
+import re
 import shutil
+import subprocess
 import sys
+import sysconfig
 import tempfile
+import zipfile
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
@@ -24,6 +47,142 @@ SLAVES = {
     "Controller": "auvtrack_controller.py",
 }
 GLUE = ("__init__.py", "contract.py", "slave.py", "units.py")
+FMU_OPTIONS = {"canGetAndSetFMUstate": True, "canSerializeFMUstate": True}
+SHIM = "fmi2_shim.c"                     # our linux64 binary, over pythonfmu's
+PYTHONFMU_BINARY = "pythonfmu-export.so"   # pythonfmu's, beside ours (see fmi2_shim.c)
+# the packages whose imports are redirected into the digest package
+BUNDLED = ("components", "fmus", "pythonfmu")
+_IMPORT = re.compile(r"^(\s*)(from|import)\s+(%s)\b" % "|".join(BUNDLED), re.MULTILINE)
+
+
+class FmuBuildError(Exception):
+    """The FMU build cannot go on; the message says why."""
+
+
+def files_digest(files: list[tuple[str, Path]], salt: str = "") -> str:
+    """SHA-256 (hex) over ``salt`` and each (name, file)'s name and bytes, in the given order."""
+    digest = hashlib.sha256(salt.encode())
+    for name, path in files:
+        digest.update(name.encode() + b"\0" + path.read_bytes())
+    return digest.hexdigest()
+
+
+def _python_files(folder: Path) -> list[Path]:
+    return sorted(p for p in folder.rglob("*.py") if "__pycache__" not in p.parts)
+
+
+def bundle_sources() -> list[tuple[str, Path]]:
+    """(name in the bundle, source) of every file the FMUs bundle besides pythonfmu."""
+    files = [(f"components/{p.relative_to(COMPONENTS).as_posix()}", p)
+             for p in _python_files(COMPONENTS)]
+    files += [(f"fmus/{name}", HERE / name) for name in (*GLUE, "bundle_init.py")]
+    files += [(f"slaves/{script}", HERE / script) for script in SLAVES.values()]
+    return files
+
+
+def code_digest() -> str:
+    """The first 12 hex digits of the digest of the bundled code and pythonfmu's version."""
+    import pythonfmu
+    files = [*bundle_sources(), (f"binary/{SHIM}", HERE / SHIM)]
+    return files_digest(files, f"pythonfmu {pythonfmu.__version__}\n")[:12]
+
+
+def rewrite_imports(source: str, package: str) -> str:
+    """Point ``from components/fmus/pythonfmu ...`` lines at ``package``."""
+    def sub(m: re.Match) -> str:
+        if m.group(2) == "import":  # "import components.x" would bind the wrong name
+            raise FmuBuildError(f"bundled code must use 'from {m.group(3)} import ...' "
+                                f"(found {m.group(0).strip()!r})")
+        return f"{m.group(1)}from {package}.{m.group(3)}"
+    return _IMPORT.sub(sub, source)
+
+
+def build_environment() -> dict:
+    """What a process needs to run the FMUs: this Python and its site-packages."""
+    shared = bool(sysconfig.get_config_var("Py_ENABLE_SHARED"))
+    libdir = sysconfig.get_config_var("LIBDIR") or ""
+    soname = sysconfig.get_config_var("INSTSONAME") or ""
+    site = []
+    for key in ("purelib", "platlib"):
+        path = sysconfig.get_paths()[key]
+        if path not in site:
+            site.append(path)
+    return {
+        "python": sys.version.split()[0],
+        "executable": sys.executable,
+        "prefix": sys.base_prefix,
+        "libpython": str(Path(libdir) / soname) if shared and soname else None,
+        "site_packages": site,
+    }
+
+
+def _copy_rewritten(src: Path, dest: Path, package: str) -> None:
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    dest.write_text(rewrite_imports(src.read_text(encoding="utf-8"), package), encoding="utf-8")
+
+
+def stage_bundle(stage: Path, digest: str, environment: dict) -> Path:
+    """Write the digest package into ``stage``; returns its folder."""
+    import pythonfmu
+    package = f"auvtrack_{digest}"
+    root = stage / package
+    for name, src in bundle_sources():
+        if name.startswith("slaves/"):
+            continue
+        target = root / ("__init__.py" if name == "fmus/bundle_init.py" else name)
+        _copy_rewritten(src, target, package)
+    vendored = root / "pythonfmu"  # its modules import each other relatively
+    vendored.mkdir()
+    for src in sorted(Path(pythonfmu.__file__).parent.glob("*.py")):
+        shutil.copy2(src, vendored / src.name)
+    (root / "environment.json").write_text(json.dumps(environment, indent=2) + "\n")
+    return root
+
+
+def _alias_pythonfmu(package: str) -> None:
+    """In this (build) process, let ``package.pythonfmu`` be the installed pythonfmu: its
+    builder checks the slave class against its own ``Fmi2Slave``."""
+    import importlib
+    import pythonfmu
+    sys.modules[f"{package}.pythonfmu"] = pythonfmu
+    for src in Path(pythonfmu.__file__).parent.glob("*.py"):
+        if src.stem != "__init__":
+            sys.modules[f"{package}.pythonfmu.{src.stem}"] = importlib.import_module(
+                f"pythonfmu.{src.stem}")
+
+
+def compile_binary(environment: dict, dest: Path) -> Path:
+    """Compile fmi2_shim.c (our FMI layer over pythonfmu's binary) for this Python."""
+    cc = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
+    if not cc:
+        raise FmuBuildError("no C compiler found (cc or $CC): the FMU binary is compiled "
+                            "at build time; install one, e.g. 'apt-get install gcc'")
+    libpython = environment["libpython"] or ""
+    define = "-DAUVTRACK_LIBPYTHON=" + json.dumps(libpython)
+    proc = subprocess.run([cc, "-shared", "-fPIC", "-O2", "-fvisibility=hidden", define,
+                           "-o", str(dest), str(HERE / SHIM), "-ldl", "-lpthread"],
+                          capture_output=True, text=True)
+    if proc.returncode != 0:
+        tail = (proc.stderr.strip().splitlines() or ["(no output)"])[-1]
+        raise FmuBuildError(f"compiling {SHIM} failed: {tail}")
+    return dest
+
+
+def install_binary(fmu: Path, binary: Path) -> None:
+    """Put our binary in the FMU as binaries/linux64/<id>.so and pythonfmu's beside it as
+    fmi2_shim.c's PYTHONFMU_BINARY (rewrites the archive)."""
+    with zipfile.ZipFile(fmu) as zf:
+        entries = [(info, zf.read(info)) for info in zf.infolist()]
+    partial = fmu.with_suffix(".fmu.part")
+    with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as zf:
+        for info, data in entries:
+            name = info.filename
+            if name.startswith("binaries/linux64/") and name.endswith(".so"):
+                zf.writestr(f"binaries/linux64/{PYTHONFMU_BINARY}", data)
+                zf.write(binary, name)
+            else:
+                zf.writestr(info, data)
+    partial.replace(fmu)
 
 
 def build_fmus(dest: Path) -> dict[str, Path]:
@@ -31,23 +190,30 @@ def build_fmus(dest: Path) -> dict[str, Path]:
     from pythonfmu.builder import FmuBuilder
 
     dest.mkdir(parents=True, exist_ok=True)
+    digest = code_digest()
+    package = f"auvtrack_{digest}"
+    environment = build_environment()
     built = {}
     with tempfile.TemporaryDirectory(prefix="auvtrack_stage_") as tmp:
         stage = Path(tmp)
-        (stage / "fmus").mkdir()
-        for name in GLUE:
-            shutil.copy2(HERE / name, stage / "fmus" / name)
-        shutil.copytree(COMPONENTS, stage / "components",
-                        ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
+        bundle = stage_bundle(stage, digest, environment)
+        binary = compile_binary(environment, stage / "fmi2_shim.so")
+        _alias_pythonfmu(package)
         for model, script in SLAVES.items():
-            built[model] = FmuBuilder.build_FMU(
-                HERE / script, dest=dest / f"{model}.fmu",
-                project_files=[stage / "fmus", stage / "components"])
+            slave = stage / f"{Path(script).stem}_{digest}.py"
+            _copy_rewritten(HERE / script, slave, package)
+            fmu = FmuBuilder.build_FMU(slave, dest=dest / f"{model}.fmu",
+                                       project_files=[bundle], **FMU_OPTIONS)
+            install_binary(Path(fmu), binary)
+            built[model] = Path(fmu)
     return built
 
 
 if __name__ == "__main__":
     if len(sys.argv) != 2:
         sys.exit("usage: python -m fmus.build DEST_DIR")
-    for path in build_fmus(Path(sys.argv[1])).values():
-        print(path)
+    try:
+        for path in build_fmus(Path(sys.argv[1])).values():
+            print(path)
+    except FmuBuildError as e:
+        sys.exit(f"fmus.build: error: {e}")

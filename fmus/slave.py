@@ -11,11 +11,22 @@ What this class adds to pythonfmu's ``Fmi2Slave``:
   marks the outputs stale, and the next get recomputes them from the current inputs;
 * a complete modelDescription.xml: units with UnitDefinitions (and degree display units),
   and a ModelStructure whose Outputs state no direct feedthrough and whose InitialUnknowns
-  state what each output depends on during initialization (pythonfmu writes neither).
+  state what each output depends on during initialization (pythonfmu writes neither);
+* a complete FMU state (``_get_fmu_state``/``_set_fmu_state``): every variable, the
+  component's own state (``get_state``: RNG, UKF mean and covariance, integrator, PID
+  integrals, ping counters) and the adapter's mode flags, as JSON-safe data;
+* bad input never reaches the host as a crash or a NaN: pythonfmu 0.7.0 turns any Python
+  exception into fmi2Fatal and then frees the instance twice, so no exception leaves this
+  class. A non-finite Real, a set the FMI forbids, an invalid parameter (the components'
+  ``ValueError`` names it) or a non-finite result is logged with status fmi2Error naming
+  the variable, the value is not taken, and the instance refuses to step (``do_step``
+  returns False: fmi2Discard) until it is reset or an earlier FMU state is set.
 """
 from __future__ import annotations
 
 import inspect
+import json
+import math
 from typing import ClassVar, Iterable
 from xml.etree.ElementTree import Element, SubElement
 
@@ -29,6 +40,11 @@ from fmus.units import DISPLAY, unit_definitions
 
 _PYTHONFMU_TYPES = {REAL: Real, INTEGER: Integer, BOOLEAN: Boolean}
 
+# FMU life-cycle modes, as far as the adapter needs them
+INSTANTIATED, INITIALIZATION, STEPPING, TERMINATED = ("instantiated", "initialization",
+                                                      "stepping", "terminated")
+STATE_FORMAT = "auvtrack-fmu-state/1"
+
 
 def defaults_of(factory) -> dict[str, object]:
     """Keyword defaults of a component's constructor: the single source of default values."""
@@ -40,6 +56,17 @@ def _variability(var: Variable) -> Fmi2Variability:
     if var.causality == "parameter":
         return Fmi2Variability.tunable if var.tunable else Fmi2Variability.fixed
     return Fmi2Variability.continuous if var.type == REAL else Fmi2Variability.discrete
+
+
+class FmuInputError(Exception):
+    """A value or call the FMU refuses; the message names the variable."""
+
+
+def _finite(name: str, value) -> float:
+    """``value`` as a float, or ``FmuInputError`` when it is NaN or infinite."""
+    if not math.isfinite(value):
+        raise FmuInputError(f"{name} must be finite (got {value!r})")
+    return float(value)
 
 
 class ComponentSlave(Fmi2Slave):
@@ -57,6 +84,7 @@ class ComponentSlave(Fmi2Slave):
         contract: Role = ROLES[self.role]
         self.description = contract.summary
         self._declared: list[Variable] = [*self.parameters, *contract.inputs, *contract.outputs]
+        self._by_name = {var.name: var for var in self._declared}
         for var in self._declared:
             setattr(self, var.name, var.default)
             kind = _PYTHONFMU_TYPES[var.type]
@@ -65,13 +93,16 @@ class ComponentSlave(Fmi2Slave):
             self.register_variable(kind(var.name, start=start, causality=causality,
                                         variability=_variability(var),
                                         description=var.description))
+        self._real_outputs = [v.name for v in contract.outputs if v.type == REAL]
+        self.model = None
         self.start_time = 0.0
-        self._initializing = False
+        self._mode = INSTANTIATED
         self._stale = True
+        self._error: str | None = None
 
     # -- hooks for the concrete adapters --------------------------------------------------
     def build(self) -> None:
-        """Create the component from the current parameter values."""
+        """Create the component (``self.model``) from the current parameter values."""
         raise NotImplementedError
 
     def refresh(self) -> None:
@@ -94,63 +125,196 @@ class ComponentSlave(Fmi2Slave):
         for name, value in outputs.items():
             setattr(self, name, value)
 
+    # -- errors ---------------------------------------------------------------------------
+    def log_error(self, message: str) -> None:
+        """Queue an fmi2Error log message for the host."""
+        self.log(message, Fmi2Status.error)
+
+    def _fail(self, message: str) -> None:
+        """Enter the error state: log the reason; no step until reset or set FMU state."""
+        if self._error is None:
+            self._error = message
+        self.log_error(message)
+
     # -- FMI life cycle -------------------------------------------------------------------
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
-        self.start_time = float(start_time)
+        try:
+            self.start_time = _finite("startTime", start_time)
+        except FmuInputError as e:
+            self._fail(f"setupExperiment: {e}")
 
     def enter_initialization_mode(self):
-        self._initializing = True
+        self._mode = INITIALIZATION
         self._stale = True
 
     def exit_initialization_mode(self):
         self._refresh_if_stale()
-        self.finish_initialization()
-        self._initializing = False
+        if self._error is None:
+            self._guard("exitInitializationMode", self.finish_initialization)
+        self._mode = STEPPING
+
+    def terminate(self):
+        self._mode = TERMINATED
 
     def do_step(self, current_time: float, step_size: float) -> bool:
-        self.step(current_time, step_size)
+        if self._error is not None:
+            self.log_error(f"doStep refused: the FMU is in an error state ({self._error}); "
+                           "reset it or set an earlier FMU state")
+            return False
+        if not (math.isfinite(current_time) and 0.0 < step_size < math.inf):
+            self._fail(f"doStep: communication step size must be > 0 and finite "
+                       f"(got t = {current_time!r}, h = {step_size!r})")
+            return False
+        held = {name: getattr(self, name) for name in self._real_outputs}
+        if not self._guard("doStep", self.step, current_time, step_size):
+            self.publish(**held)
+            return False
+        bad = [n for n in self._real_outputs if not math.isfinite(getattr(self, n))]
+        if bad:
+            values = ", ".join(f"{n} = {getattr(self, n)!r}" for n in bad)
+            self.publish(**held)
+            self._fail(f"doStep({current_time!r}, {step_size!r}): output {values} is not "
+                       "finite; the outputs keep their previous values")
+            return False
         return True
 
-    def _refresh_if_stale(self) -> None:
-        if self._stale:
-            self.build()
-            self.refresh()
-            self._stale = False
+    def _guard(self, what: str, fn, *args) -> bool:
+        """Run ``fn``; a component's ``ValueError`` (or any exception) becomes an error."""
+        try:
+            fn(*args)
+            return True
+        except Exception as e:  # noqa: BLE001 - no exception may reach pythonfmu
+            self._fail(f"{what}: {e}" if isinstance(e, (ValueError, FmuInputError))
+                       else f"{what}: {type(e).__name__}: {e}")
+            return False
 
-    def _touched(self) -> None:
-        if self._initializing:
+    def _refresh_if_stale(self) -> None:
+        if self._stale and self._error is None:
+            self._stale = False
+            if not self._guard("invalid parameter", self.build):
+                self.model = None
+                return
+            self._guard("initialization", self.refresh)
+
+    # -- variable access ------------------------------------------------------------------
+    def _check_set(self, vrs, values) -> list[tuple[str, object]]:
+        """The (name, value) pairs of a set, or ``FmuInputError`` naming what is refused."""
+        pairs = []
+        for vr, value in zip(vrs, values):
+            var = self.vars.get(vr)
+            if var is None:
+                raise FmuInputError(f"unknown value reference {vr}")
+            spec = self._by_name[var.name]
+            if spec.causality == "output":
+                raise FmuInputError(f"{var.name} is an output and cannot be set")
+            if (spec.causality == "parameter" and not spec.tunable
+                    and self._mode not in (INSTANTIATED, INITIALIZATION)):
+                raise FmuInputError(f"parameter {var.name} is fixed and cannot be set after "
+                                    "initialization")
+            if spec.type == REAL:
+                _finite(f"{spec.causality} {var.name}", value)
+            pairs.append((var.name, value))
+        return pairs
+
+    def _set(self, kind, setter, vrs, values) -> None:
+        try:
+            self._check_set(vrs, values)
+            setter(vrs, values)
+        except (FmuInputError, TypeError) as e:
+            self._fail(f"set{kind}: {e}; no value was set")
+            return
+        except Exception as e:  # noqa: BLE001
+            self._fail(f"set{kind}: {type(e).__name__}: {e}")
+            return
+        if self._mode == INITIALIZATION:
             self._stale = True
 
+    def _get(self, kind, getter, vrs, fallback):
+        if self._mode == INITIALIZATION:
+            self._refresh_if_stale()
+        try:
+            return getter(vrs)
+        except Exception as e:  # noqa: BLE001
+            self._fail(f"get{kind}: {type(e).__name__}: {e}")
+            return [fallback] * len(vrs)
+
     def set_real(self, vrs, values):
-        super().set_real(vrs, values)
-        self._touched()
+        self._set("Real", super().set_real, vrs, values)
 
     def set_integer(self, vrs, values):
-        super().set_integer(vrs, values)
-        self._touched()
+        self._set("Integer", super().set_integer, vrs, values)
 
     def set_boolean(self, vrs, values):
-        super().set_boolean(vrs, values)
-        self._touched()
+        self._set("Boolean", super().set_boolean, vrs, values)
 
     def get_real(self, vrs):
-        if self._initializing:
-            self._refresh_if_stale()
-        return super().get_real(vrs)
+        return self._get("Real", super().get_real, vrs, 0.0)
 
     def get_integer(self, vrs):
-        if self._initializing:
-            self._refresh_if_stale()
-        return super().get_integer(vrs)
+        return self._get("Integer", super().get_integer, vrs, 0)
 
     def get_boolean(self, vrs):
-        if self._initializing:
-            self._refresh_if_stale()
-        return super().get_boolean(vrs)
+        return self._get("Boolean", super().get_boolean, vrs, False)
 
-    def log_error(self, message: str) -> None:
-        """Queue an fmi2Error log message for the host."""
-        self.log(message, Fmi2Status.error)
+    # -- FMU state ------------------------------------------------------------------------
+    def _get_fmu_state(self) -> dict:
+        """Everything a later ``_set_fmu_state`` needs, as a fresh JSON-safe dict."""
+        try:
+            component = None
+            if self.model is not None:
+                get_state = getattr(self.model, "get_state", None)
+                component = get_state() if get_state is not None else {}
+            state = {
+                "format": STATE_FORMAT, "model": self.modelName,
+                "variables": {v.name: getattr(self, v.name) for v in self._declared},
+                "adapter": {"mode": self._mode, "stale": self._stale,
+                            "start_time": self.start_time, "error": self._error},
+                "component": component,
+            }
+            return json.loads(json.dumps(state))
+        except Exception as e:  # noqa: BLE001
+            self._fail(f"getFMUstate: {type(e).__name__}: {e}")
+            return {"format": "invalid", "reason": str(e)}
+
+    def _set_fmu_state(self, state) -> None:
+        try:
+            if not isinstance(state, dict) or state.get("format") != STATE_FORMAT:
+                reason = state.get("reason") if isinstance(state, dict) else None
+                raise FmuInputError(f"not an FMU state of this FMU ({reason or 'unknown format'})")
+            if state["model"] != self.modelName:
+                raise FmuInputError(f"the state is of model {state['model']!r}, "
+                                    f"not {self.modelName!r}")
+            values = state["variables"]
+            if set(values) != set(self._by_name):
+                raise FmuInputError("the state's variables do not match this FMU's")
+            for name, value in values.items():
+                setattr(self, name, value)
+            adapter = state["adapter"]
+            self._mode = adapter["mode"]
+            self._stale = adapter["stale"]
+            self.start_time = adapter["start_time"]
+            self._error = adapter["error"]
+            self.model = None
+            if state["component"] is not None:
+                self.build()
+                set_state = getattr(self.model, "set_state", None)
+                if set_state is not None:
+                    set_state(state["component"])
+        except Exception as e:  # noqa: BLE001
+            self._error = None
+            self._fail(f"setFMUstate: {e}" if isinstance(e, FmuInputError)
+                       else f"setFMUstate: {type(e).__name__}: {e}")
+
+    @staticmethod
+    def _fmu_state_to_bytes(state) -> bytes:
+        return json.dumps(state, separators=(",", ":")).encode("utf-8")
+
+    @staticmethod
+    def _fmu_state_from_bytes(data: bytes):
+        try:
+            return json.loads(bytes(data).decode("utf-8"))
+        except Exception as e:  # noqa: BLE001 - set_fmu_state reports it
+            return {"format": "invalid", "reason": f"malformed serialized state: {e}"}
 
     # -- modelDescription.xml -------------------------------------------------------------
     def to_xml(self, model_options=dict()) -> Element:

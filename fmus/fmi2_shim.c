@@ -1,0 +1,330 @@
+/* The FMI 2.0 co-simulation binary of our FMUs: a thin layer over pythonfmu 0.7.0's binary.
+ *
+ * fmus/build.py compiles this file once per build into binaries/linux64/<model>.so and puts
+ * pythonfmu's own binary beside it as PYTHONFMU_BINARY. Every fmi2 function is forwarded to
+ * pythonfmu's; this layer adds what pythonfmu lacks:
+ *
+ * 1. Loads libpython (AUVTRACK_LIBPYTHON, the build's) with RTLD_GLOBAL before pythonfmu's
+ *    binary, which leaves Python's symbols unresolved: a host that is not Python can load
+ *    the FMU with no LD_PRELOAD, and the extension modules the FMU imports (numpy) find
+ *    Python's symbols. In a Python host the library is already loaded and this is a no-op.
+ * 2. Error statuses: pythonfmu returns fmi2Fatal for any Python exception and fmi2OK
+ *    otherwise (fmi2Discard for a False from do_step), so Python cannot report fmi2Error.
+ *    Our slaves log an fmi2Error message instead of raising; this layer returns the worst
+ *    status logged during a call when it is worse than pythonfmu's own.
+ * 3. After fmi2Fatal, pythonfmu has already released its Python objects and would release
+ *    them again in fmi2FreeInstance (a crash); this layer then refuses further calls with
+ *    fmi2Fatal and leaks the instance instead of freeing it twice.
+ * 4. Logging: pythonfmu runs with logging on; messages with status fmi2Error or fmi2Fatal
+ *    always reach the host's logger, others only as the host asked (fmi2Instantiate's
+ *    loggingOn, fmi2SetDebugLogging's categories). Messages are passed on verbatim ("%s").
+ *
+ * The FMI 2.0 types are declared here; they have the ABI of the standard's headers.
+ */
+#define _GNU_SOURCE
+#include <dlfcn.h>
+#include <libgen.h>
+#include <limits.h>
+#include <pthread.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#ifndef AUVTRACK_LIBPYTHON
+#define AUVTRACK_LIBPYTHON ""
+#endif
+#define PYTHONFMU_BINARY "pythonfmu-export.so"
+
+#define EXPORT __attribute__((visibility("default")))
+
+typedef void *fmi2Component;
+typedef void *fmi2ComponentEnvironment;
+typedef void *fmi2FMUstate;
+typedef unsigned int fmi2ValueReference;
+typedef double fmi2Real;
+typedef int fmi2Integer;
+typedef int fmi2Boolean;
+typedef char fmi2Char;
+typedef const fmi2Char *fmi2String;
+typedef char fmi2Byte;
+typedef int fmi2Status; /* OK, Warning, Discard, Error, Fatal, Pending */
+typedef int fmi2StatusKind;
+typedef int fmi2Type;
+enum { fmi2OK, fmi2Warning, fmi2Discard, fmi2Error, fmi2Fatal, fmi2Pending };
+
+typedef void (*fmi2Logger)(fmi2ComponentEnvironment, fmi2String, fmi2Status, fmi2String,
+                           fmi2String, ...);
+typedef struct {
+    fmi2Logger logger;
+    void *(*allocateMemory)(size_t, size_t);
+    void (*freeMemory)(void *);
+    void (*stepFinished)(fmi2ComponentEnvironment, fmi2Status);
+    fmi2ComponentEnvironment componentEnvironment;
+} fmi2CallbackFunctions;
+
+typedef struct {
+    fmi2Component inner;            /* pythonfmu's instance */
+    fmi2CallbackFunctions host;     /* the host's callbacks */
+    fmi2CallbackFunctions mine;     /* given to pythonfmu (it keeps the pointer) */
+    int logging_on;                 /* as the host asked */
+    char **categories;              /* NULL: all categories */
+    size_t n_categories;
+    fmi2Status worst;               /* worst status logged during the current call */
+    int dead;                       /* pythonfmu returned fmi2Fatal */
+    char *name;
+} Instance;
+
+/* ---- loading pythonfmu's binary --------------------------------------------------------- */
+
+static void *pythonfmu;
+static char load_error[PATH_MAX + 256];
+static pthread_once_t load_once = PTHREAD_ONCE_INIT;
+
+static void load(void)
+{
+    Dl_info info;
+    char self[PATH_MAX], path[PATH_MAX + 64];
+    if (AUVTRACK_LIBPYTHON[0] != '\0' && !dlopen(AUVTRACK_LIBPYTHON, RTLD_NOW | RTLD_GLOBAL)) {
+        snprintf(load_error, sizeof load_error, "cannot load %s: %s", AUVTRACK_LIBPYTHON,
+                 dlerror());
+        return;
+    }
+    if (!dladdr((void *)&load, &info) || !info.dli_fname) {
+        snprintf(load_error, sizeof load_error, "cannot locate the FMU binary");
+        return;
+    }
+    snprintf(self, sizeof self, "%s", info.dli_fname);
+    snprintf(path, sizeof path, "%s/%s", dirname(self), PYTHONFMU_BINARY);
+    pythonfmu = dlopen(path, RTLD_NOW | RTLD_LOCAL);
+    if (!pythonfmu)
+        snprintf(load_error, sizeof load_error, "cannot load %s: %s", path, dlerror());
+}
+
+static void *inner_function(const char *name)
+{
+    void *f = pythonfmu ? dlsym(pythonfmu, name) : NULL;
+    if (!f && pythonfmu)
+        snprintf(load_error, sizeof load_error, "%s has no %s", PYTHONFMU_BINARY, name);
+    return f;
+}
+
+/* ---- logging ---------------------------------------------------------------------------- */
+
+static int category_enabled(const Instance *in, fmi2String category)
+{
+    if (!in->categories)
+        return 1;
+    for (size_t i = 0; i < in->n_categories; ++i)
+        if (category && strcmp(in->categories[i], category) == 0)
+            return 1;
+    return 0;
+}
+
+static void forward_log(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status,
+                        fmi2String category, fmi2String message, ...)
+{
+    Instance *in = (Instance *)env; /* pythonfmu passes the message without arguments */
+    if (status > in->worst)
+        in->worst = status;
+    if (in->host.logger && (status >= fmi2Error
+                            || (in->logging_on && category_enabled(in, category))))
+        in->host.logger(in->host.componentEnvironment, name, status, category, "%s",
+                        message ? message : "");
+}
+
+static void host_log(const fmi2CallbackFunctions *cb, fmi2String name, fmi2Status status,
+                     const char *message)
+{
+    if (cb && cb->logger)
+        cb->logger(cb->componentEnvironment, name ? name : "", status, "logStatusFatal", "%s",
+                   message);
+}
+
+static void free_categories(Instance *in)
+{
+    for (size_t i = 0; i < in->n_categories; ++i)
+        free(in->categories[i]);
+    free(in->categories);
+    in->categories = NULL;
+    in->n_categories = 0;
+}
+
+/* ---- forwarding ------------------------------------------------------------------------- */
+
+static fmi2Status finish(Instance *in, fmi2Status status)
+{
+    if (status == fmi2Fatal)
+        in->dead = 1;
+    return in->worst > status && in->worst != fmi2Pending ? in->worst : status;
+}
+
+/* Forward NAME(inner, ARGS...) with the signature TYPES; the status rules above. */
+#define FORWARD(NAME, PARAMS, TYPES, ARGS)                                                  \
+    EXPORT fmi2Status NAME PARAMS                                                         \
+    {                                                                                     \
+        typedef fmi2Status(*fn_t) TYPES;                                                  \
+        static fn_t fn;                                                                   \
+        Instance *in = (Instance *)c;                                                     \
+        if (!in)                                                                          \
+            return fmi2Error;                                                             \
+        if (in->dead) {                                                                   \
+            host_log(&in->host, in->name, fmi2Fatal,                                      \
+                     #NAME ": the instance failed fatally before; only "                  \
+                     "fmi2FreeInstance may be called");                                   \
+            return fmi2Fatal;                                                             \
+        }                                                                                 \
+        if (!fn && !(fn = (fn_t)inner_function(#NAME)))                                   \
+            return fmi2Error;                                                             \
+        in->worst = fmi2OK;                                                               \
+        return finish(in, fn ARGS);                                                       \
+    }
+
+EXPORT const char *fmi2GetTypesPlatform(void) { return "default"; }
+
+EXPORT const char *fmi2GetVersion(void) { return "2.0"; }
+
+EXPORT fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid,
+                                     fmi2String resources,
+                                     const fmi2CallbackFunctions *callbacks,
+                                     fmi2Boolean visible, fmi2Boolean logging_on)
+{
+    typedef fmi2Component (*fn_t)(fmi2String, fmi2Type, fmi2String, fmi2String,
+                                  const fmi2CallbackFunctions *, fmi2Boolean, fmi2Boolean);
+    fn_t fn;
+    Instance *in;
+    pthread_once(&load_once, load);
+    if (!pythonfmu || !(fn = (fn_t)inner_function("fmi2Instantiate"))) {
+        host_log(callbacks, name, fmi2Fatal, load_error);
+        return NULL;
+    }
+    in = calloc(1, sizeof *in);
+    if (!in)
+        return NULL;
+    if (callbacks)
+        in->host = *callbacks;
+    in->mine = in->host;
+    in->mine.logger = forward_log;
+    in->mine.componentEnvironment = in;
+    in->logging_on = logging_on;
+    in->name = strdup(name ? name : "");
+    in->inner = fn(name, type, guid, resources, &in->mine, visible, 1);
+    if (!in->inner) { /* pythonfmu has logged why */
+        free(in->name);
+        free(in);
+        return NULL;
+    }
+    return in;
+}
+
+EXPORT void fmi2FreeInstance(fmi2Component c)
+{
+    typedef void (*fn_t)(fmi2Component);
+    Instance *in = (Instance *)c;
+    fn_t fn;
+    if (!in)
+        return;
+    if (in->dead)
+        return; /* pythonfmu would release its Python objects a second time */
+    if ((fn = (fn_t)inner_function("fmi2FreeInstance")))
+        fn(in->inner);
+    free_categories(in);
+    free(in->name);
+    free(in);
+}
+
+EXPORT fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean logging_on,
+                                      size_t n_categories, const fmi2String categories[])
+{
+    Instance *in = (Instance *)c;
+    if (!in)
+        return fmi2Error;
+    free_categories(in);
+    in->logging_on = logging_on;
+    if (logging_on && n_categories > 0) {
+        in->categories = calloc(n_categories, sizeof *in->categories);
+        if (!in->categories)
+            return fmi2Error;
+        for (size_t i = 0; i < n_categories; ++i)
+            in->categories[i] = strdup(categories[i] ? categories[i] : "");
+        in->n_categories = n_categories;
+    }
+    return fmi2OK; /* pythonfmu keeps logging everything to this layer */
+}
+
+FORWARD(fmi2SetupExperiment,
+        (fmi2Component c, fmi2Boolean tol_defined, fmi2Real tol, fmi2Real start,
+         fmi2Boolean stop_defined, fmi2Real stop),
+        (fmi2Component, fmi2Boolean, fmi2Real, fmi2Real, fmi2Boolean, fmi2Real),
+        (in->inner, tol_defined, tol, start, stop_defined, stop))
+FORWARD(fmi2EnterInitializationMode, (fmi2Component c), (fmi2Component), (in->inner))
+FORWARD(fmi2ExitInitializationMode, (fmi2Component c), (fmi2Component), (in->inner))
+FORWARD(fmi2Terminate, (fmi2Component c), (fmi2Component), (in->inner))
+FORWARD(fmi2Reset, (fmi2Component c), (fmi2Component), (in->inner))
+
+#define GET_SET(TYPE, NAME)                                                                 \
+    FORWARD(fmi2Get##NAME,                                                                \
+            (fmi2Component c, const fmi2ValueReference vr[], size_t n, TYPE value[]),     \
+            (fmi2Component, const fmi2ValueReference *, size_t, TYPE *),                  \
+            (in->inner, vr, n, value))                                                    \
+    FORWARD(fmi2Set##NAME,                                                                \
+            (fmi2Component c, const fmi2ValueReference vr[], size_t n, const TYPE value[]), \
+            (fmi2Component, const fmi2ValueReference *, size_t, const TYPE *),            \
+            (in->inner, vr, n, value))
+GET_SET(fmi2Real, Real)
+GET_SET(fmi2Integer, Integer)
+GET_SET(fmi2Boolean, Boolean)
+FORWARD(fmi2GetString,
+        (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2String value[]),
+        (fmi2Component, const fmi2ValueReference *, size_t, fmi2String *),
+        (in->inner, vr, n, value))
+FORWARD(fmi2SetString,
+        (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2String value[]),
+        (fmi2Component, const fmi2ValueReference *, size_t, const fmi2String *),
+        (in->inner, vr, n, value))
+
+FORWARD(fmi2GetFMUstate, (fmi2Component c, fmi2FMUstate *s), (fmi2Component, fmi2FMUstate *),
+        (in->inner, s))
+FORWARD(fmi2SetFMUstate, (fmi2Component c, fmi2FMUstate s), (fmi2Component, fmi2FMUstate),
+        (in->inner, s))
+FORWARD(fmi2FreeFMUstate, (fmi2Component c, fmi2FMUstate *s), (fmi2Component, fmi2FMUstate *),
+        (in->inner, s))
+FORWARD(fmi2SerializedFMUstateSize, (fmi2Component c, fmi2FMUstate s, size_t *size),
+        (fmi2Component, fmi2FMUstate, size_t *), (in->inner, s, size))
+FORWARD(fmi2SerializeFMUstate, (fmi2Component c, fmi2FMUstate s, fmi2Byte bytes[], size_t size),
+        (fmi2Component, fmi2FMUstate, fmi2Byte *, size_t), (in->inner, s, bytes, size))
+FORWARD(fmi2DeSerializeFMUstate,
+        (fmi2Component c, const fmi2Byte bytes[], size_t size, fmi2FMUstate *s),
+        (fmi2Component, const fmi2Byte *, size_t, fmi2FMUstate *), (in->inner, bytes, size, s))
+
+FORWARD(fmi2GetDirectionalDerivative,
+        (fmi2Component c, const fmi2ValueReference u[], size_t nu, const fmi2ValueReference z[],
+         size_t nz, const fmi2Real dv[], fmi2Real dz[]),
+        (fmi2Component, const fmi2ValueReference *, size_t, const fmi2ValueReference *, size_t,
+         const fmi2Real *, fmi2Real *),
+        (in->inner, u, nu, z, nz, dv, dz))
+FORWARD(fmi2SetRealInputDerivatives,
+        (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer order[],
+         const fmi2Real value[]),
+        (fmi2Component, const fmi2ValueReference *, size_t, const fmi2Integer *,
+         const fmi2Real *),
+        (in->inner, vr, n, order, value))
+FORWARD(fmi2GetRealOutputDerivatives,
+        (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer order[],
+         fmi2Real value[]),
+        (fmi2Component, const fmi2ValueReference *, size_t, const fmi2Integer *, fmi2Real *),
+        (in->inner, vr, n, order, value))
+FORWARD(fmi2DoStep, (fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_set_prior),
+        (fmi2Component, fmi2Real, fmi2Real, fmi2Boolean), (in->inner, t, h, no_set_prior))
+FORWARD(fmi2CancelStep, (fmi2Component c), (fmi2Component), (in->inner))
+FORWARD(fmi2GetStatus, (fmi2Component c, const fmi2StatusKind k, fmi2Status *v),
+        (fmi2Component, fmi2StatusKind, fmi2Status *), (in->inner, k, v))
+FORWARD(fmi2GetRealStatus, (fmi2Component c, const fmi2StatusKind k, fmi2Real *v),
+        (fmi2Component, fmi2StatusKind, fmi2Real *), (in->inner, k, v))
+FORWARD(fmi2GetIntegerStatus, (fmi2Component c, const fmi2StatusKind k, fmi2Integer *v),
+        (fmi2Component, fmi2StatusKind, fmi2Integer *), (in->inner, k, v))
+FORWARD(fmi2GetBooleanStatus, (fmi2Component c, const fmi2StatusKind k, fmi2Boolean *v),
+        (fmi2Component, fmi2StatusKind, fmi2Boolean *), (in->inner, k, v))
+FORWARD(fmi2GetStringStatus, (fmi2Component c, const fmi2StatusKind k, fmi2String *v),
+        (fmi2Component, fmi2StatusKind, fmi2String *), (in->inner, k, v))
