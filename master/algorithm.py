@@ -1,61 +1,195 @@
-"""Co-simulation algorithms: how the FMUs of an Execution advance together.
+"""Fixed-step co-simulation algorithms: how the FMUs of an Execution advance together.
 
 An algorithm has two operations: ``initialize`` (bring every FMU through
-initialization mode with consistent connected values) and ``step`` (advance
-all FMUs from communication point k to k + 1, leaving the exchanged values of
-k + 1 in ``execution.values``). Observers such as recorders are not its
-business: the simulation loop calls them after each operation.
+initialization mode with consistent connected values, ``master.initialization``)
+and ``step(k)`` (advance all FMUs from communication point k to k + 1, leaving
+the exchanged values of k + 1 in ``execution.values``: every output as the FMU
+gave it, every connected input as its source's value converted). Observers
+such as recorders are not its business.
+
+* ``Jacobi``: every FMU steps on the values exchanged at t_k, then all exchange.
+* ``GaussSeidel``: the FMUs step one after the other in ``order``; each first
+  receives the outputs that FMUs earlier in the order produced in this macro
+  step. The order is the topological order of the data flow between
+  components; the components of a cycle keep their SSD order.
+
+Step multiples: a component with multiple N steps every N macro steps, at
+k = 0, N, 2N, ..., over N h (shorter at the end), from the inputs of that
+moment; its outputs are published when the master's time has reached its own.
+
+Rollback: when an FMU discards a step and every FMU can get and set its FMU
+state, the macro step is restored and retried in 2, 4, ... sub-steps (each
+FMU's interval divided equally, exchanging after each sub-step), at most
+``max_halvings`` times; otherwise the run stops.
 """
 
 from __future__ import annotations
 
-from typing import Protocol
+from dataclasses import dataclass
+
+import networkx as nx
 
 from master.errors import MasterError
-from master.execution import Execution
+from master.execution import Execution, StepDiscarded
 from master.experiment import Experiment
+from master.initialization import initialize
+from master.model import FmuModel
+from master.wiring import write_groups
 
 
-class Algorithm(Protocol):
-    def initialize(self, execution: Execution, experiment: Experiment) -> None: ...
+@dataclass(frozen=True)
+class Schedule:
+    """Which component steps when: ``multiples[i]`` for component i."""
 
-    def step(self, k: int) -> None: ...
+    multiples: tuple[int, ...]
+    steps: int
+
+    def due(self, k: int) -> list[tuple[int, int]]:
+        """(component, macro steps it covers) of those starting a step at k."""
+        return [(i, min(n, self.steps - k)) for i, n in enumerate(self.multiples) if k % n == 0]
+
+    def published(self, k: int) -> list[int]:
+        """Components whose outputs are current again at k + 1."""
+        return [i for i, n in enumerate(self.multiples) if (k + 1) % n == 0 or k + 1 == self.steps]
 
 
-def initialize_system(execution: Execution, max_rounds: int = 50) -> None:
-    """Initialization mode with connected values propagated until they settle,
-    then one more exchange of the post-initialization values."""
-    execution.enter_initialization()
-    execution.propagate(max_rounds)
-    execution.exit_initialization()
-    execution.read()
-    execution.write()
+class _FixedStep:
+    """What both algorithms share: the schedule, initialization and rollback."""
 
+    name = ""
 
-class Jacobi:
-    """Fixed-step Jacobi: every FMU steps on the inputs of t_k, then all exchange."""
+    def __init__(self, multiples: dict[int, int] | None = None, rollback: bool = True,
+                 max_halvings: int = 3, max_init_iterations: int = 100):
+        self._multiples = multiples or {}
+        self.rollback_requested = rollback
+        self.max_halvings = max_halvings
+        self.max_init_iterations = max_init_iterations
+        self.retries = 0  # macro steps that needed sub-steps
 
-    def __init__(self, max_init_rounds: int = 50):
-        self.max_init_rounds = max_init_rounds
-
-    def initialize(self, execution: Execution, experiment: Experiment) -> None:
-        self._execution, self._experiment = execution, experiment
-        initialize_system(execution, self.max_init_rounds)
+    def initialize(self, execution: Execution, experiment: Experiment, models: list[FmuModel]) -> None:
+        self.ex, self.exp = execution, experiment
+        n = len(execution.slaves)
+        self.schedule = Schedule(tuple(self._multiples.get(i, 1) for i in range(n)), experiment.steps)
+        self.uniform = all(m == 1 for m in self.schedule.multiples)
+        self.stateless = [s.name for s, m in zip(execution.slaves, models)
+                          if not m.description.coSimulation.canGetAndSetFMUstate]
+        self.rollback = self.rollback_requested and not self.stateless
+        self.prepare(models)
+        initialize(execution, models, self.max_init_iterations)
         execution.time = experiment.start_time
 
+    def prepare(self, models: list[FmuModel]) -> None:
+        """Algorithm-specific set-up before initialization."""
+
     def step(self, k: int) -> None:
-        ex, exp = self._execution, self._experiment
-        ex.do_step(exp.time(k), exp.step_size)
-        ex.time = exp.time(k + 1)
-        ex.read()
-        ex.write()
+        ex = self.ex
+        if self.rollback:
+            ex.save_states()
+        try:
+            self.advance(k, 1)
+        except StepDiscarded as e:
+            if not self.rollback:
+                why = (f"(no rollback: {', '.join(self.stateless)} cannot get and set "
+                       "FMU state)") if self.stateless and self.rollback_requested else ""
+                raise MasterError(f"{e.error} {why}") from None
+            self._retry(k, e)
+        ex.time = self.exp.time(k + 1)
+
+    def _retry(self, k: int, first: StepDiscarded) -> None:
+        last = first
+        for halvings in range(1, self.max_halvings + 1):
+            self.ex.restore_states()
+            try:
+                self.advance(k, 2 ** halvings)
+                self.retries += 1
+                return
+            except StepDiscarded as e:
+                last = e
+        raise MasterError(f"{last.error} (still discarded after rollback with "
+                          f"{2 ** self.max_halvings} sub-steps)")
+
+    def advance(self, k: int, m: int) -> None:
+        """Macro step k in ``m`` equal sub-steps."""
+        raise NotImplementedError
+
+    def _sub(self, k: int, n: int, m: int, j: int) -> tuple[float, float]:
+        h = n * self.exp.step_size / m
+        return self.exp.time(k) + j * h, h
 
 
-ALGORITHMS = {"jacobi": Jacobi}
+class Jacobi(_FixedStep):
+    """Fixed-step Jacobi: every FMU steps on the inputs of t_k, then all exchange."""
+
+    name = "jacobi"
+
+    def advance(self, k: int, m: int) -> None:
+        ex = self.ex
+        if self.uniform and m == 1:  # the common case, without bookkeeping
+            t, h = self.exp.time(k), self.exp.step_size
+            for i in range(len(ex.slaves)):
+                ex.step(i, t, h)
+            ex.read()
+            ex.write()
+            return
+        due = self.schedule.due(k)
+        for j in range(m):
+            for i, n in due:
+                ex.step(i, *self._sub(k, n, m, j))
+            last = j == m - 1
+            for i in (self.schedule.published(k) if last else [i for i, n in due if n == 1]):
+                ex.read(ex.read_ops(i))
+            ex.write()
 
 
-def make_algorithm(name: str) -> Algorithm:
+class GaussSeidel(_FixedStep):
+    """Fixed-step Gauss-Seidel in data-flow order (see the module docstring)."""
+
+    name = "gauss-seidel"
+
+    def prepare(self, models: list[FmuModel]) -> None:
+        ex = self.ex
+        self.order = step_order(len(ex.slaves), [(i.source_index, i.index) for i in ex.wiring.inputs])
+        position = {c: p for p, c in enumerate(self.order)}
+        forward = [i for i in ex.wiring.inputs if position[i.source_index] < position[i.index]]
+        backward = [i for i in ex.wiring.inputs if position[i.source_index] >= position[i.index]]
+        self._forward = [ex.compile_writes(write_groups([i for i in forward if i.index == c]))
+                         for c in range(len(ex.slaves))]
+        self._backward = ex.compile_writes(write_groups(backward))
+
+    def advance(self, k: int, m: int) -> None:
+        ex = self.ex
+        due = dict(self.schedule.due(k))
+        published = set(self.schedule.published(k))
+        for j in range(m):
+            last = j == m - 1
+            for c in self.order:
+                if c not in due:
+                    continue
+                ex.write(self._forward[c])
+                ex.step(c, *self._sub(k, due[c], m, j))
+                if (c in published) if last else due[c] == 1:
+                    ex.read(ex.read_ops(c))
+            ex.write(self._backward)
+
+
+def step_order(count: int, edges: list[tuple[int, int]]) -> list[int]:
+    """Components 0..count-1 in topological order of the data flow ``edges``
+    (source, target); the members of a cycle in ascending (SSD) order, ties by
+    SSD order."""
+    g = nx.DiGraph()
+    g.add_nodes_from(range(count))
+    g.add_edges_from((a, b) for a, b in edges if a != b)
+    dag = nx.condensation(g)
+    parts = nx.lexicographical_topological_sort(dag, key=lambda c: min(dag.nodes[c]["members"]))
+    return [i for part in parts for i in sorted(dag.nodes[part]["members"])]
+
+
+ALGORITHMS = {"jacobi": Jacobi, "gauss-seidel": GaussSeidel}
+
+
+def make_algorithm(name: str, **options) -> _FixedStep:
     try:
-        return ALGORITHMS[name]()
+        cls = ALGORITHMS[name]
     except KeyError:
         raise MasterError(f"unknown algorithm {name!r}; supported: {', '.join(ALGORITHMS)}") from None
+    return cls(**options)

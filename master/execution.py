@@ -1,28 +1,44 @@
 """The running system: FMU instances plus the exchange of connected values.
 
 ``Execution`` owns the slaves and a flat list ``values`` holding every
-exchanged value (see ``master.wiring``). Its primitives are what an algorithm
-composes: ``read`` (get every FMU's connectors), ``write`` (set every
-connected input), ``do_step`` (advance every FMU) and ``propagate`` (repeat
-read/write until the connected values settle, for initialization). The hot
+exchanged value (see ``master.wiring``). Its primitives are what algorithms
+compose: ``read`` (get FMUs' connectors), ``write`` (set connected inputs),
+``step`` (advance one FMU), ``get``/``set`` of single variables (for
+initialization and events) and FMU state save/restore (for rollback). The hot
 path uses preallocated ctypes buffers and fmpy's ``fmi2*`` calls directly.
 """
 
 from __future__ import annotations
 
+from ctypes import byref
+
 from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import fmi2Boolean, fmi2Integer, fmi2Real, fmi2String, fmi2True, fmi2ValueReference
+from fmpy.fmi2 import (fmi2Boolean, fmi2FMUstate, fmi2Integer, fmi2Real, fmi2String, fmi2True,
+                       fmi2ValueReference)
 
 from master.errors import MasterError
 from master.parameters import StartValue
 from master.slave import FmuLog, Slave
-from master.wiring import Wiring, access_type
+from master.wiring import Wiring, WriteGroup, access_type
 
 _CTYPE = {"Real": fmi2Real, "Integer": fmi2Integer, "Boolean": fmi2Boolean, "String": fmi2String}
+DISCARD = 2
 
 
-def _same(a, b) -> bool:
-    return a == b or (a != a and b != b)  # NaN counts as unchanged
+class StepDiscarded(Exception):
+    """A component returned fmi2Discard from fmi2DoStep; ``error`` describes it."""
+
+    def __init__(self, error: MasterError, index: int):
+        super().__init__(str(error))
+        self.error, self.index = error, index
+
+
+def _convert(c, v):
+    if c is None:
+        return v
+    if type(c) is tuple:
+        return c[0] * v + c[1]
+    return c.get(v, v)
 
 
 class Execution:
@@ -33,9 +49,10 @@ class Execution:
         self.wiring = wiring
         self.values: list = [None] * wiring.slot_count
         self.time: float | None = None  # communication point, None during initialization
-        self._reads: list[tuple] = []
+        self._reads: list[list[tuple]] = [[] for _ in slaves]
+        self._all_reads: list[tuple] = []
         self._writes: list[tuple] = []
-        self._steps: list[tuple] = []
+        self._states: list = [None] * len(slaves)
 
     @classmethod
     def create(cls, names: list[str], models: list, wiring: Wiring) -> "Execution":
@@ -48,26 +65,37 @@ class Execution:
         """Instantiate and set up every slave, then bind the exchange buffers."""
         for s in self.slaves:
             s.instantiate(start_time, stop_time)
-        for g in self.wiring.reads:
+        for g, op in zip(self.wiring.reads, self.compile_reads(self.wiring.reads)):
+            self._reads[g.index].append(op)
+            self._all_reads.append(op)
+        self._writes = self.compile_writes(self.wiring.writes)
+
+    def compile_reads(self, groups) -> list[tuple]:
+        """Bound get operations for ``groups`` (after ``instantiate``); slots past
+        the exchange slots are added to ``values``."""
+        ops = []
+        for g in groups:
             s = self.slaves[g.index]
-            get = getattr(s.fmu, f"fmi2Get{g.type}")
-            self._reads.append((get, s.fmu.component, _vrs(g.vrs), len(g.vrs),
-                                (_CTYPE[g.type] * len(g.vrs))(), g.first, g.first + len(g.vrs), s, g.type))
-        for g in self.wiring.writes:
+            end = g.first + len(g.vrs)
+            if end > len(self.values):
+                self.values.extend([None] * (end - len(self.values)))
+            ops.append((getattr(s.fmu, f"fmi2Get{g.type}"), s.fmu.component, _vrs(g.vrs), len(g.vrs),
+                        (_CTYPE[g.type] * len(g.vrs))(), g.first, end, s, g.type))
+        return ops
+
+    def compile_writes(self, groups: tuple[WriteGroup, ...]) -> list[tuple]:
+        """Bound set operations for ``groups`` (after ``instantiate``)."""
+        ops = []
+        for g in groups:
             s = self.slaves[g.index]
-            put = getattr(s.fmu, f"fmi2Set{g.type}")
-            self._writes.append((put, s.fmu.component, _vrs(g.vrs), len(g.vrs),
-                                 (_CTYPE[g.type] * len(g.vrs))(), g.sources, g.transforms,
-                                 g.first, g.first + len(g.vrs), s, g.type))
-        self._steps = [(s.fmu.fmi2DoStep, s.fmu.component, s) for s in self.slaves]
+            ops.append((getattr(s.fmu, f"fmi2Set{g.type}"), s.fmu.component, _vrs(g.vrs), len(g.vrs),
+                        (_CTYPE[g.type] * len(g.vrs))(), g.sources, g.converts, g.slots, s, g.type))
+        return ops
 
     def set_start_values(self, values: list[StartValue]) -> None:
         """Set parameter/start values (before initialization), in order."""
         for v in values:
-            s = self.slaves[v.index]
-            t = access_type(v.variable.type)
-            s.call(f"fmi2Set{t}", getattr(s.fmu, f"set{t}"), [v.variable.valueReference], [v.value],
-                   when=f"setting '{v.variable.name}'")
+            self.set(v.index, v.variable, v.value, when=f"setting '{v.variable.name}'")
 
     def enter_initialization(self) -> None:
         for s in self.slaves:
@@ -80,59 +108,92 @@ class Execution:
             s.state = "initialized"
 
     def close(self) -> None:
-        """Terminate and free every instance (never raises)."""
+        """Free saved states, terminate and free every instance (never raises)."""
+        self.free_states()
         fatal = {id(s.model) for s in self.slaves if s.status == "fatal"}
         for s in reversed(self.slaves):
             s.close(corrupted=id(s.model) in fatal)
 
     # --- exchange (hot path) ------------------------------------------------------
 
-    def read(self) -> None:
-        """Get every FMU's connector values into their slots (one call per FMU and type)."""
+    def read(self, ops=None) -> None:
+        """Get connector values into their slots (one call per FMU and type)."""
         values = self.values
         try:
-            for get, c, vrs, n, buf, first, end, slave, kind in self._reads:
+            for get, c, vrs, n, buf, first, end, slave, kind in (self._all_reads if ops is None else ops):
                 get(c, vrs, n, buf)
                 values[first:end] = buf
         except FMICallException as e:
             raise slave.failure(f"fmi2Get{kind}", e.status, self._when()) from None
 
-    def write(self) -> None:
-        """Copy each connection's source slot to its input slot and set every input."""
+    def read_ops(self, index: int) -> list[tuple]:
+        """The read operations of component ``index`` (for ``read``)."""
+        return self._reads[index]
+
+    def write(self, ops=None) -> None:
+        """Convert each link's source slot into its input slot and set the inputs."""
         values = self.values
         try:
-            for put, c, vrs, n, buf, sources, transforms, first, end, slave, kind in self._writes:
-                if transforms is None:
+            for put, c, vrs, n, buf, sources, converts, slots, slave, kind in (
+                    self._writes if ops is None else ops):
+                if converts is None:
                     new = [values[i] for i in sources]
                 else:
-                    new = [f * values[i] + o for i, (f, o) in zip(sources, transforms)]
-                values[first:end] = new
+                    new = [_convert(f, values[i]) for i, f in zip(sources, converts)]
+                for j, v in zip(slots, new):
+                    values[j] = v
                 buf[:] = new
                 put(c, vrs, n, buf)
         except FMICallException as e:
             raise slave.failure(f"fmi2Set{kind}", e.status, self._when()) from None
 
-    def do_step(self, t: float, h: float) -> None:
-        """``fmi2DoStep(t, h)`` on every FMU, in component order."""
+    def step(self, index: int, t: float, h: float) -> None:
+        """``fmi2DoStep(t, h)`` on one FMU; a discard raises ``StepDiscarded``."""
+        s = self.slaves[index]
         try:
-            for step, c, slave in self._steps:
-                step(c, t, h, fmi2True)
+            s.fmu.fmi2DoStep(s.fmu.component, t, h, fmi2True)
         except FMICallException as e:
-            raise slave.failure("fmi2DoStep", e.status, f"at t={t!r} (step size {h!r})") from None
+            error = s.failure("fmi2DoStep", e.status, f"at t={t!r} (step size {h!r})")
+            if e.status == DISCARD:
+                raise StepDiscarded(error, index) from None
+            raise error from None
 
-    def propagate(self, max_rounds: int = 50) -> int:
-        """Read and write until no connected input changes; return the rounds used."""
-        slots = [slot for _, slot in self.wiring.links]
-        values = self.values
-        for rounds in range(1, max_rounds + 1):
-            self.read()
-            before = [values[i] for i in slots]
-            self.write()
-            if all(_same(a, values[i]) for a, i in zip(before, slots)):
-                return rounds
-        changing = [label for (label, i), a in zip(self.wiring.links, before) if not _same(a, values[i])]
-        raise MasterError(f"initialization: connected values did not settle after {max_rounds} "
-                          f"rounds; still changing: {', '.join(changing)}")
+    # --- single variables (initialization, events) -------------------------------
+
+    def get(self, index: int, kind: str, vrs: list[int]) -> list:
+        s = self.slaves[index]
+        return s.call(f"fmi2Get{kind}", getattr(s.fmu, f"get{kind}"), vrs, when=self._when())
+
+    def set(self, index: int, variable, value, when: str = "") -> None:
+        s = self.slaves[index]
+        t = access_type(variable.type)
+        s.call(f"fmi2Set{t}", getattr(s.fmu, f"set{t}"), [variable.valueReference], [value],
+               when=when or self._when())
+
+    # --- FMU state (rollback) -------------------------------------------------------
+
+    def save_states(self) -> None:
+        """fmi2GetFMUstate of every FMU (the previous states are freed)."""
+        self.free_states()
+        for i, s in enumerate(self.slaves):
+            state = fmi2FMUstate()
+            s.call("fmi2GetFMUstate", s.fmu.fmi2GetFMUstate, s.fmu.component, byref(state),
+                   when=self._when())
+            self._states[i] = state
+
+    def restore_states(self) -> None:
+        for s, state in zip(self.slaves, self._states):
+            s.status = "ok" if s.status == "discard" else s.status
+            s.call("fmi2SetFMUstate", s.fmu.fmi2SetFMUstate, s.fmu.component, state, when=self._when())
+
+    def free_states(self) -> None:
+        for i, (s, state) in enumerate(zip(self.slaves, self._states)):
+            if state is not None and s.fmu is not None and s.status != "fatal":
+                try:
+                    s.fmu.fmi2FreeFMUstate(s.fmu.component, byref(state))
+                except Exception:
+                    pass
+            self._states[i] = None
 
     def _when(self) -> str:
         return "during initialization" if self.time is None else f"at t={self.time!r}"

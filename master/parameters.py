@@ -8,12 +8,15 @@ are to be set: later ones win.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 
 from fmpy.model_description import ModelVariable
 
 from master.errors import MasterError
 from master.model import FmuModel
-from master.ssd import SystemStructure
+from master.flatten import SystemStructure
+from master.package import SspSource
+from master.ssv import load_ssv, parameter_set_name
 
 # SSV value type -> FMU variable types it may set
 _ACCEPTS = {"Real": ("Real",), "Integer": ("Integer", "Enumeration", "Real"),
@@ -59,24 +62,69 @@ def binding_values(system: SystemStructure, models: list[FmuModel]) -> list[Star
     return values
 
 
+def resolve_name(key: str, system: SystemStructure, models: list[FmuModel],
+                 where: str) -> tuple[int, ModelVariable]:
+    """``Component.variable`` (hierarchical component names allowed) to (index, variable)."""
+    names = [c.name for c in system.components]
+    matches = [n for n in names if key.startswith(n + ".")]
+    if not matches:
+        if "." not in key:
+            raise MasterError(f"{where}: expected Component.variable")
+        raise MasterError(f"{where}: no component '{key.split('.', 1)[0]}'")
+    comp_name = max(matches, key=len)
+    i = names.index(comp_name)
+    var_name = key[len(comp_name) + 1:]
+    var = models[i].variables.get(var_name)
+    if var is None:
+        raise MasterError(f"{where}: component '{comp_name}' has no variable '{var_name}'")
+    return i, var
+
+
+def find_parameter_sets(source: SspSource) -> dict[str, list[Path]]:
+    """The .ssv files of the SSP (its root folder and below) by parameter set name."""
+    found: dict[str, list[Path]] = {}
+    for path in sorted(source.root.rglob("*.ssv")):
+        name = parameter_set_name(path, source.display(path))
+        found.setdefault(name, []).append(path)
+    return found
+
+
+def named_set_values(names: list[str], source: SspSource, system: SystemStructure,
+                     models: list[FmuModel]) -> list[StartValue]:
+    """The parameter sets called ``names`` (``ssv:ParameterSet name``, searched among
+    the SSP's .ssv files), with ``Component.variable`` names, in the order given."""
+    if not names:
+        return []
+    available = find_parameter_sets(source)
+    values = []
+    for name in names:
+        paths = available.get(name, [])
+        if not paths:
+            known = ", ".join(sorted(available)) or "none"
+            raise MasterError(f"--parameter-set '{name}': the SSP has no parameter set of that "
+                              f"name (it has: {known})")
+        if len(paths) > 1:
+            raise MasterError(f"--parameter-set '{name}': ambiguous, defined by "
+                              f"{', '.join(source.display(p) for p in paths)}")
+        for p in load_ssv(paths[0], source.display(paths[0])):
+            where = f"{p.origin}: parameter '{p.name}'"
+            i, var = resolve_name(p.name, system, models, where)
+            if var.type not in _ACCEPTS[p.type]:
+                raise MasterError(f"{where}: an ssv:{p.type} value cannot set a {var.type} variable")
+            reason = not_settable_reason(var)
+            if reason:
+                raise MasterError(f"{where}: cannot be set ({reason})")
+            values.append(StartValue(i, var, float(p.value) if var.type == "Real" else p.value))
+    return values
+
+
 def override_values(parameters: dict[str, str], system: SystemStructure,
                     models: list[FmuModel]) -> list[StartValue]:
     """``{"Component.variable": "text"}`` overrides, the text converted per variable type."""
     values = []
-    names = [c.name for c in system.components]
     for key, text in parameters.items():
         where = f"--param '{key}={text}'"
-        matches = [n for n in names if key.startswith(n + ".")]
-        if not matches:
-            if "." not in key:
-                raise MasterError(f"{where}: expected Component.variable")
-            raise MasterError(f"{where}: no component '{key.split('.', 1)[0]}'")
-        comp_name = max(matches, key=len)
-        i = names.index(comp_name)
-        var_name = key[len(comp_name) + 1:]
-        var = models[i].variables.get(var_name)
-        if var is None:
-            raise MasterError(f"{where}: component '{comp_name}' has no variable '{var_name}'")
+        i, var = resolve_name(key, system, models, where)
         reason = not_settable_reason(var)
         if reason:
             raise MasterError(f"{where}: '{key}' cannot be set ({reason})")

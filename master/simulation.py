@@ -2,26 +2,35 @@
 
 from __future__ import annotations
 
+import logging
+import math
 import tempfile
 import time as _time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
+from master import events as _events
 from master.algorithm import make_algorithm
+from master.coupling import couple
+from master.errors import MasterError
 from master.execution import Execution
 from master.experiment import resolve_experiment
+from master.flatten import flatten
 from master.model import ModelCache
 from master.package import open_source
-from master.parameters import binding_values, effective_parameters, override_values
-from master.recorder import CsvRecorder
+from master.parameters import binding_values, effective_parameters, named_set_values, override_values
+from master.recorder import Recorder
+from master.selection import select_columns
 from master.ssd import load_ssd
 from master.wiring import wire
+
+_LOG = logging.getLogger("master")
 
 
 @dataclass(frozen=True)
 class SimulationResult:
-    """What a finished run produced. ``columns`` are the CSV header, ``time`` first."""
+    """What a finished run produced. ``columns`` are the result's columns, ``time`` first."""
 
     results_path: Path
     steps: int
@@ -31,68 +40,159 @@ class SimulationResult:
     wall_time_s: float
     components: list[str]
     columns: list[str]
-    parameters: dict[str, object]   # "Component.variable" -> value used (see effective_parameters)
+    parameters: dict[str, object] = field(default_factory=dict)  # see effective_parameters
+    algorithm: str = "jacobi"
+    order: list[str] = field(default_factory=list)  # the order FMUs step in (Gauss-Seidel)
+    warnings: list[str] = field(default_factory=list)
+    retried_steps: int = 0  # macro steps redone in sub-steps after a discard
+    rows: int = 0
 
 
 def simulate(ssp_path: str | Path, out_dir: str | Path, *,
              start_time: float | None = None, stop_time: float | None = None,
              step_size: float | None = None, parameters: dict[str, str] | None = None,
-             algorithm: str = "jacobi", progress: Callable[[int], object] | None = None,
-             ) -> SimulationResult:
+             parameter_sets: list[str] = (), algorithm: str = "jacobi",
+             step_multiples: dict[str, int] | None = None, events: str | Path | None = None,
+             record: list[str] = (), record_every: int = 1, results_format: str = "csv",
+             real_time: float | None = None, rollback: bool = True,
+             progress: Callable[[int], object] | None = None,
+             warn: Callable[[str], object] | None = None) -> SimulationResult:
     """Simulate the system of ``ssp_path`` (a .ssp, a .ssd or a folder holding
-    SystemStructure.ssd) and write ``out_dir/results.csv``.
+    SystemStructure.ssd) and write ``out_dir/results.csv`` (or ``.parquet``).
 
     Times default to the SSD's DefaultExperiment, the step size to its OSP
-    ``FixedStepAlgorithm baseStepSize``. ``parameters`` maps
-    ``"Component.variable"`` to text, applied after the SSD's bindings.
-    ``progress(total_steps)`` may return a bar with ``update(n)`` and ``close()``.
-    User errors raise ``MasterError``; FMUs are freed and temporary files
-    removed in every case. A run that gets as far as recording replaces an
-    older ``results.csv``; if it then fails, no ``results.csv`` is left.
+    ``FixedStepAlgorithm baseStepSize``. Start values, later ones winning: the
+    SSD's parameter bindings, the ``parameter_sets`` named (.ssv files of the
+    SSP), then ``parameters`` (``"Component.variable"`` -> text).
+    ``step_multiples`` maps component names to N (step every N macro steps).
+    ``events`` is a TOML or CSV file of timed changes (``master.events``).
+    ``record`` holds globs of ``Component.variable`` names (default: the SSD's
+    connectors), recorded every ``record_every`` steps and at the end.
+    ``real_time`` paces the run at that many times the wall clock.
+    ``progress(total_steps)`` may return a bar with ``update(n)`` and ``close()``;
+    ``warn(message)`` receives warnings (default: the ``master`` logger).
+
+    User errors raise ``MasterError`` (one line); FMUs are freed and temporary
+    files removed in every case. When a run fails (or is interrupted) after
+    recording began, the rows so far are kept as ``results.incomplete.<ext>``
+    and the message says so; ``results.<ext>`` is only ever a complete run.
     """
     began = _time.perf_counter()
-    algo = make_algorithm(algorithm)
+    warn = warn or _LOG.warning
+    options = _check_options(record_every, real_time)
     with tempfile.TemporaryDirectory(prefix="master-", ignore_cleanup_errors=True) as tmp:
         work = Path(tmp)
         source = open_source(ssp_path, work)
-        system = load_ssd(source)
+        system = flatten(load_ssd(source))
         experiment = resolve_experiment(system.experiment, start_time, stop_time, step_size)
         cache = ModelCache(work / "fmus")
         models = [cache.load(c.path, source.display(c.path)) for c in system.components]
-        wiring = wire(system, models)
+        links, warnings = couple(system, models)
+        wiring = wire(system, models, links)
         start_values = (binding_values(system, models)
+                        + named_set_values(list(parameter_sets), source, system, models)
                         + override_values(parameters or {}, system, models))
         names = [c.name for c in system.components]
+        algo = make_algorithm(algorithm, multiples=_multiples(step_multiples or {}, names),
+                              rollback=rollback)
+        connected = {(link.target, link.target_var.name) for link in links}
+        timed = (_events.load_events(events, system, models, experiment, connected)
+                 if events is not None else {})
+        columns, extra = select_columns(list(record), system, models, wiring)
+        for w in warnings:
+            warn(w)
         execution = Execution.create(names, models, wiring)
         recorder = bar = None
+        done = False
         try:
-            execution.instantiate(experiment.start_time,
-                                  max(experiment.stop_time, experiment.end_time))
+            execution.instantiate(experiment.start_time, max(experiment.stop_time, experiment.end_time))
             execution.set_start_values(start_values)
-            recorder = CsvRecorder(Path(out_dir), wiring.columns)
-            observers = [recorder]
-            algo.initialize(execution, experiment)
-            for o in observers:
-                o.observe(experiment.time(0), execution.values)
+            recorder = Recorder(Path(out_dir), columns, results_format)
+            extra_ops = execution.compile_reads(extra)
+            algo.initialize(execution, experiment, models)
+            values = execution.values
+            _at(execution, timed, 0)
+            execution.read(extra_ops)
+            recorder.observe(experiment.time(0), values)
             bar = progress(experiment.steps) if progress is not None else None
-            for k in range(experiment.steps):
+            pace = _Pacer(options["real_time"], experiment.start_time)
+            every, steps = options["record_every"], experiment.steps
+            for k in range(steps):
                 algo.step(k)
-                t = experiment.time(k + 1)
-                for o in observers:
-                    o.observe(t, execution.values)
+                _at(execution, timed, k + 1)
+                if (k + 1) % every == 0 or k + 1 == steps:
+                    execution.read(extra_ops)
+                    recorder.observe(experiment.time(k + 1), values)
                 if bar is not None:
                     bar.update(1)
+                pace(experiment.time(k + 1))
             results_path = recorder.commit()
+            rows, done = recorder.rows, True
+        except MasterError as e:
+            last = recorder.last_time if recorder is not None else None
+            kept = recorder.keep_incomplete() if recorder is not None else None
             recorder = None
+            if kept is None:
+                raise
+            raise MasterError(f"{e} (results up to t={last!r} kept in {kept})") from None
+        except KeyboardInterrupt:
+            if recorder is not None:
+                recorder.keep_incomplete()
+                recorder = None
+            raise
         finally:
             if bar is not None:
                 bar.close()
-            if recorder is not None:
+            if recorder is not None and not done:
                 recorder.discard()
             execution.close()
+    order = [names[i] for i in getattr(algo, "order", range(len(names)))]
     return SimulationResult(
         results_path=results_path, steps=experiment.steps, start_time=experiment.start_time,
         stop_time=experiment.stop_time, step_size=experiment.step_size,
         wall_time_s=_time.perf_counter() - began, components=names,
-        columns=["time", *(c.name for c in wiring.columns)],
-        parameters=effective_parameters(names, models, start_values))
+        columns=["time", *(c.name for c in columns)],
+        parameters=effective_parameters(names, models, start_values), algorithm=algo.name, order=order,
+        warnings=warnings, retried_steps=algo.retries, rows=rows)
+
+
+def _at(execution: Execution, timed: dict, k: int) -> None:
+    """Apply the events of communication point k, then exchange once more."""
+    if k in timed:
+        _events.apply(execution, timed[k])
+        execution.read()
+        execution.write()
+
+
+def _multiples(given: dict[str, int], names: list[str]) -> dict[int, int]:
+    result = {}
+    for name, n in given.items():
+        if name not in names:
+            raise MasterError(f"--step-multiple '{name}={n}': no component '{name}'")
+        if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+            raise MasterError(f"--step-multiple '{name}={n}': the multiple must be an integer >= 1")
+        result[names.index(name)] = n
+    return result
+
+
+def _check_options(record_every, real_time) -> dict:
+    if isinstance(record_every, bool) or not isinstance(record_every, int) or record_every < 1:
+        raise MasterError(f"--record-every must be an integer >= 1 (got {record_every!r})")
+    if real_time is not None and not (isinstance(real_time, (int, float)) and math.isfinite(real_time)
+                                      and real_time > 0):
+        raise MasterError(f"--real-time factor must be a finite number > 0 (got {real_time!r})")
+    return {"record_every": record_every, "real_time": real_time}
+
+
+class _Pacer:
+    """Sleeps so that simulated time advances ``factor`` times as fast as the wall clock."""
+
+    def __init__(self, factor: float | None, start: float):
+        self.factor, self.start, self.wall0 = factor, start, _time.perf_counter()
+
+    def __call__(self, t: float) -> None:
+        if self.factor is None:
+            return
+        delay = self.wall0 + (t - self.start) / self.factor - _time.perf_counter()
+        if delay > 0:
+            _time.sleep(delay)

@@ -34,6 +34,11 @@ def load_ssv(path: Path, display: str) -> list[ParameterValue]:
     return read_parameter_set(read_xml(path, display, qname(SSV_NS, "ParameterSet")), display)
 
 
+def parameter_set_name(path: Path, display: str) -> str:
+    """The ``name`` of the ``ssv:ParameterSet`` in ``path`` (validated)."""
+    return read_xml(path, display, qname(SSV_NS, "ParameterSet")).get("name")
+
+
 def read_parameter_set(element: etree._Element, display: str) -> list[ParameterValue]:
     """The parameters of a (schema-valid) ``ssv:ParameterSet`` element, in order."""
     values = []

@@ -37,6 +37,8 @@ def expect_error(path, out, match, **kw) -> str:
     assert re.search(match, msg), msg
     assert not (out / "results.csv").exists()
     assert not list(out.glob(".results-*")) if out.exists() else True
+    if "kept in" not in msg:
+        assert not (out / "results.incomplete.csv").exists()
     assert kit.master_temp_dirs() <= before
     return msg
 
@@ -115,18 +117,12 @@ def test_doctype_and_entities_are_refused(fmus, tmp_path):
     expect_error(ssd, tmp_path / "out", r"ent\.ssd: DOCTYPE declarations are not allowed")
 
 
-def test_nested_system(fmus, tmp_path):
-    inner = '<ssd:System name="Inner"/>'
-    ssd = folder(fmus, tmp_path, [kit.component("Src", "source"), inner])
-    expect_error(ssd, tmp_path / "out", r"SystemStructure\.ssd:\d+: ssd:System 'Inner': nested systems are not supported yet")
-
-
 @pytest.mark.parametrize("start, end, match", [
-    ("Src.y", "Foo.x", r"Connection Src\.y -> Foo\.x: no component 'Foo'$"),
+    ("Src.y", "Foo.x", r"Connection Src\.y -> Foo\.x: no component 'Foo' in system 'sys'$"),
     ("Src.y", "I.v", r"Connection Src\.y -> I\.v: component 'I' declares no connector 'v'$"),
     ("Src.n", "I.u", r"Connection Src\.n -> I\.u: type mismatch: Integer -> Real$"),
-    ("I.u", "Src.y", r"Connection I\.u -> Src\.y: start 'I\.u' must be an output \(its causality is 'input'\)$"),
-    ("Src.y", "I.x", r"Connection Src\.y -> I\.x: end 'I\.x' must be an input \(its causality is 'output'\)$"),
+    ("Src.y", "I.x", r"Connection Src\.y -> I\.x: connects two outputs"),
+    ("I.u", "I.u", r"Connection I\.u -> I\.u: connects two inputs"),
 ])
 def test_bad_connection(fmus, tmp_path, start, end, match):
     ssd = folder(fmus, tmp_path, SRC_I, [kit.connection(start, end)])
@@ -138,7 +134,7 @@ def test_connector_that_is_not_an_fmu_variable(fmus, tmp_path):
              kit.component("I", "integrator", connectors=[("u", "input", "Real"), ("z", "input", "Real")])]
     ssd = folder(fmus, tmp_path, comps, [kit.connection("Src.y", "I.z")])
     msg = expect_error(ssd, tmp_path / "out",
-                       r"Connection Src\.y -> I\.z: the FMU of component 'I' \(.*integrator\.fmu\) has no variable 'z'$")
+                       r"component 'I': connector 'z': the FMU \(.*integrator\.fmu\) has no variable 'z'$")
     assert "SystemStructure.ssd" in msg
 
 
@@ -168,7 +164,7 @@ def test_input_connected_twice(fmus, tmp_path):
     ({"step_size": float("nan")}, r"^step size must be finite \(got nan\)$"),
     ({"start_time": 1.0, "stop_time": 0.5}, r"^stop time must be greater than start time \(start 1\.0, stop 0\.5\)$"),
     ({"stop_time": 1.0, "step_size": 0.3}, r"^the interval from 0\.0 to 1\.0 is not a whole number of steps of 0\.3"),
-    ({"algorithm": "gauss-seidel"}, r"^unknown algorithm 'gauss-seidel'; supported: jacobi$"),
+    ({"algorithm": "seidel"}, r"^unknown algorithm 'seidel'; supported: jacobi, gauss-seidel$"),
 ])
 def test_bad_experiment(fmus, tmp_path, kw, match):
     expect_error(folder(fmus, tmp_path, SRC_I), tmp_path / "out", match, **kw)
@@ -190,13 +186,17 @@ def chain(fmus, tmp_path, **params):
     return folder(fmus, tmp_path, comps, [kit.connection("Src.y", "G.u"), kit.connection("G.y", "I.u")])
 
 
-def test_discarded_step(fmus, tmp_path, fmi_calls):
-    msg = expect_error(chain(fmus, tmp_path, discard_at="0.25"), tmp_path / "out",
-                       r"^component 'I': fmi2DoStep failed \(discard\) at t=0\.30000000000000004 \(step size 0\.1\): "
-                       r"integrator refuses the step at t=0\.30000000000000004$")
+def test_discarded_step_without_fmu_state_stops_and_keeps_incomplete_results(fmus, tmp_path, fmi_calls):
+    out = tmp_path / "out"
+    expect_error(chain(fmus, tmp_path, discard_at="0.25"), out,
+                 r"^component 'I': fmi2DoStep failed \(discard\) at t=0\.30000000000000004 \(step size 0\.1\): "
+                 r"integrator refuses the step at t=0\.30000000000000004 "
+                 r"\(no rollback: Src, G, I cannot get and set FMU state\) "
+                 r"\(results up to t=0\.30000000000000004 kept in .*out/results\.incomplete\.csv\)$")
     assert sorted(fmi_calls["free"]) == ["G", "I", "Src"]
     assert sorted(fmi_calls["terminate"]) == ["G", "I", "Src"]
-    assert msg
+    times = kit.column(out / "results.incomplete.csv", "time")
+    assert times == [0.0, 0.1, 0.2, 0.30000000000000004]  # up to the last good step
 
 
 def test_crashing_step(fmus, tmp_path, fmi_calls):
@@ -219,11 +219,14 @@ def test_keyboard_interrupt_cleans_up(fmus, tmp_path, fmi_calls):
     with pytest.raises(KeyboardInterrupt):
         simulate(chain(fmus, tmp_path), tmp_path / "out", progress=lambda total: Bar())
     assert sorted(fmi_calls["free"]) == ["G", "I", "Src"]
-    assert list((tmp_path / "out").iterdir()) == []
+    # the rows so far (initialization and the first step), never under the complete name
+    assert [p.name for p in (tmp_path / "out").iterdir()] == ["results.incomplete.csv"]
+    assert kit.column(tmp_path / "out" / "results.incomplete.csv", "time") == [0.0, 0.1]
     assert kit.master_temp_dirs() <= before
 
 
 def test_error_before_stepping_frees_fmus(fmus, tmp_path, fmi_calls):
     comps = [kit.component("G", "gain", inline=[("k", "Real", "1"), ("b", "Real", "1")])]
-    expect_error(folder(fmus, tmp_path, comps, [kit.connection("G.y", "G.u")]), tmp_path / "out", "did not settle")
+    expect_error(folder(fmus, tmp_path, comps, [kit.connection("G.y", "G.u")]), tmp_path / "out",
+                 "did not converge")
     assert fmi_calls["free"] == ["G"] and fmi_calls["terminate"] == []  # never initialized

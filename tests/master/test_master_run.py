@@ -78,7 +78,8 @@ def test_initialization_propagates_through_feedthrough(fmus, tmp_path):
 def test_initialization_that_never_settles_is_an_error(fmus, tmp_path):
     text = kit.ssd([kit.component("G", "gain", inline=[("k", "Real", "1"), ("b", "Real", "1")])],
                    [kit.connection("G.y", "G.u")])
-    with pytest.raises(MasterError, match=r"did not settle after 50 rounds; still changing: G\.y -> G\.u"):
+    with pytest.raises(MasterError, match=r"^initialization: the algebraic loop G\.y -> G\.u -> G\.y "
+                                          r"did not converge in 100 iterations$"):
         simulate(kit.system_folder(tmp_path / "sys", fmus, text), tmp_path / "out")
     assert not (tmp_path / "out" / "results.csv").exists()
 
