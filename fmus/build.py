@@ -8,7 +8,7 @@ modules by name for the whole process)::
     resources/auvtrack_<digest>/__init__.py    fmus/bundle_init.py: sys.path and libpython
     resources/auvtrack_<digest>/environment.json   the build's Python and site-packages
     resources/auvtrack_<digest>/components/    the components package
-    resources/auvtrack_<digest>/fmus/          the shared FMI glue (GLUE)
+    resources/auvtrack_<digest>/fmus/          the shared FMI glue (GLUE) and the adapters
     resources/auvtrack_<digest>/pythonfmu/     pythonfmu's Python side
 
 The ``from components...``, ``from fmus...`` and ``from pythonfmu...`` lines of the bundled
@@ -75,8 +75,9 @@ def bundle_sources() -> list[tuple[str, Path]]:
     """(name in the bundle, source) of every file the FMUs bundle besides pythonfmu."""
     files = [(f"components/{p.relative_to(COMPONENTS).as_posix()}", p)
              for p in _python_files(COMPONENTS)]
-    files += [(f"fmus/{name}", HERE / name) for name in (*GLUE, "bundle_init.py")]
-    files += [(f"slaves/{script}", HERE / script) for script in SLAVES.values()]
+    # the slave scripts too, so that one adapter can build on another's module
+    files += [(f"fmus/{name}", HERE / name)
+              for name in (*GLUE, "bundle_init.py", *SLAVES.values())]
     return files
 
 
@@ -127,8 +128,6 @@ def stage_bundle(stage: Path, digest: str, environment: dict) -> Path:
     package = f"auvtrack_{digest}"
     root = stage / package
     for name, src in bundle_sources():
-        if name.startswith("slaves/"):
-            continue
         target = root / ("__init__.py" if name == "fmus/bundle_init.py" else name)
         _copy_rewritten(src, target, package)
     vendored = root / "pythonfmu"  # its modules import each other relatively

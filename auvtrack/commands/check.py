@@ -1,0 +1,50 @@
+"""``auvtrack check``: is an FMU a clean FMI 2.0 co-simulation FMU, and can it play a role?"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from auvtrack.errors import EXIT_ERROR, EXIT_OK
+from fmus.contract import ROLES
+
+NAME = "check"
+
+EPILOG = """\
+checks: model description, fmpy validation, FMI 2.0 XSD, units, simulation, FMU state (when
+declared), reset, and with --role the role's interface contract (docs/interface.md).
+The FMU runs in a child process. See docs/compliance.md.
+
+examples:
+  auvtrack check build/fmus/Vehicle.fmu --role vehicle
+  auvtrack check their_sonar.fmu --role sonar --json
+exit status: 0 every check passed (or was skipped), 1 a check failed or the FMU cannot be
+read, 2 usage."""
+
+
+def add_parser(sub):
+    c = sub.add_parser(NAME, help="check an FMU (ours or anyone's) for FMI 2.0 compliance and "
+                       "a role's interface", description="Check one FMI 2.0 co-simulation FMU.",
+                       epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    c.add_argument("fmu", type=Path, metavar="FMU", help="the .fmu file")
+    c.add_argument("--role", choices=list(ROLES),
+                   help="also check the role's interface contract (names, causalities, types, "
+                   "units)")
+    c.add_argument("--json", action="store_true", help="print the report as JSON")
+    c.add_argument("--steps", type=int, default=10,
+                   help="steps of the simulation, state and reset checks (default: 10)")
+    c.add_argument("--timeout", type=float, default=120.0, metavar="S",
+                   help="time limit of the checks that run the FMU (default: 120 s)")
+    return c
+
+
+def execute(args) -> int:
+    from auvtrack.compliance import CheckError, check_fmu
+    try:
+        report = check_fmu(args.fmu, role=args.role, steps=args.steps, timeout=args.timeout)
+    except CheckError as e:
+        print(f"auvtrack: error: {e}", file=sys.stderr)
+        return EXIT_ERROR
+    print(json.dumps(report.to_dict(), indent=2) if args.json else report.format())
+    return EXIT_OK if report.passed else EXIT_ERROR

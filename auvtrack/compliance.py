@@ -1,0 +1,229 @@
+"""Compliance check of one FMU (ours or anyone's): ``auvtrack check FMU [--role ROLE]``.
+
+Checks, in order (docs/compliance.md explains each):
+
+* ``model description``: the archive holds an FMI 2.0 co-simulation modelDescription.xml and
+  the binary for this platform (the other checks need both);
+* ``fmpy validation``: ``fmpy.validation.validate_fmu``;
+* ``FMI 2.0 XSD``: modelDescription.xml against FMPy's copy of the FMI 2.0 schema;
+* ``units``: every Real variable has a unit, defined in UnitDefinitions;
+* ``simulation``, ``FMU state``, ``reset``: the FMU run in a child process
+  (``auvtrack.fmu_probe``), since a stranger's FMU can crash the process that loads it;
+* ``contract ROLE`` (with a role): the role's inputs and outputs of ``fmus/contract.py`` --
+  names, causalities, types and units -- so the FMU can replace ours in that role.
+"""
+from __future__ import annotations
+
+import difflib
+import json
+import signal
+import subprocess
+import sys
+import zipfile
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import fmpy
+from lxml import etree
+
+from fmus.contract import ROLES
+
+PASS, FAIL, SKIP = "pass", "fail", "skip"
+XSD = Path(fmpy.__file__).parent / "schema" / "fmi2" / "fmi2ModelDescription.xsd"
+DYNAMIC = ("simulation", "FMU state", "reset")
+PLATFORM = "linux64"
+
+
+class CheckError(Exception):
+    """The FMU cannot be checked at all (a user error: missing file, not an FMU archive)."""
+
+
+@dataclass
+class Result:
+    """One check: its name, pass/fail/skip and why."""
+    name: str
+    status: str
+    detail: str
+
+
+@dataclass
+class Report:
+    fmu: str
+    role: str | None
+    results: list[Result] = field(default_factory=list)
+
+    @property
+    def passed(self) -> bool:
+        return all(r.status != FAIL for r in self.results)
+
+    def to_dict(self) -> dict:
+        return {"fmu": self.fmu, "role": self.role, "passed": self.passed,
+                "checks": [asdict(r) for r in self.results]}
+
+    def format(self) -> str:
+        width = max(len(r.name) for r in self.results)
+        lines = [f"{r.status.upper():4}  {r.name:<{width}}  {r.detail}" for r in self.results]
+        counts = {s: sum(r.status == s for r in self.results) for s in (PASS, FAIL, SKIP)}
+        lines.append(f"{self.fmu}: {'PASS' if self.passed else 'FAIL'} ({counts[PASS]} passed, "
+                     f"{counts[FAIL]} failed, {counts[SKIP]} skipped)")
+        return "\n".join(lines)
+
+
+def _listing(items, limit: int = 8) -> str:
+    items = list(items)
+    more = f" and {len(items) - limit} more" if len(items) > limit else ""
+    return "; ".join(items[:limit]) + more
+
+
+def read_model_description_xml(path: Path) -> bytes:
+    if not path.is_file():
+        raise CheckError(f"{path}: no such file")
+    try:
+        with zipfile.ZipFile(path) as zf:
+            return zf.read("modelDescription.xml")
+    except zipfile.BadZipFile:
+        raise CheckError(f"{path}: not an FMU (not a zip archive)") from None
+    except KeyError:
+        raise CheckError(f"{path}: not an FMU (no modelDescription.xml in the archive)") from None
+
+
+def check_model_description(path: Path):
+    """(Result, model description or None)."""
+    name = "model description"
+    try:
+        md = fmpy.read_model_description(str(path), validate=False)
+    except Exception as e:  # noqa: BLE001 - anything fmpy cannot read is reported
+        return Result(name, FAIL, f"cannot be read: {e}"), None
+    if md.fmiVersion != "2.0":
+        return Result(name, FAIL, f"fmiVersion is {md.fmiVersion!r}, not '2.0'"), None
+    if md.coSimulation is None:
+        return Result(name, FAIL, "no <CoSimulation> element: not a co-simulation FMU"), None
+    identifier = md.coSimulation.modelIdentifier
+    binary = f"binaries/{PLATFORM}/{identifier}.so"
+    with zipfile.ZipFile(path) as zf:
+        if binary not in zf.namelist():
+            return Result(name, FAIL, f"no {binary} in the archive"), None
+    return Result(name, PASS, f"FMI 2.0 co-simulation, model {md.modelName}, "
+                  f"{len(md.modelVariables)} variables, {binary}"), md
+
+
+def check_fmpy_validation(path: Path) -> Result:
+    from fmpy.validation import validate_fmu
+    problems = validate_fmu(str(path))
+    if problems:
+        return Result("fmpy validation", FAIL, f"{len(problems)} problem(s): "
+                      f"{_listing(problems, 5)}")
+    return Result("fmpy validation", PASS, "no problems")
+
+
+def check_xsd(xml: bytes) -> Result:
+    schema = etree.XMLSchema(etree.parse(str(XSD)))
+    parser = etree.XMLParser(resolve_entities=False, no_network=True)
+    try:
+        doc = etree.fromstring(xml, parser)
+    except etree.XMLSyntaxError as e:
+        return Result("FMI 2.0 XSD", FAIL, f"not well-formed XML: {e}")
+    if schema.validate(doc):
+        return Result("FMI 2.0 XSD", PASS, "modelDescription.xml is valid")
+    errors = [f"line {e.line}: {e.message}" for e in schema.error_log]
+    return Result("FMI 2.0 XSD", FAIL, f"{len(errors)} error(s): {_listing(errors, 3)}")
+
+
+def check_units(md) -> Result:
+    defined = {u.name for u in md.unitDefinitions}
+    reals = [v for v in md.modelVariables if v.type == "Real"]
+    missing = [v.name for v in reals if not v.unit]
+    undefined = sorted({f"{v.name} ({v.unit})" for v in reals if v.unit and v.unit not in defined})
+    problems = []
+    if missing:
+        problems.append(f"{len(missing)} Real variable(s) without a unit: {_listing(missing)}")
+    if undefined:
+        problems.append(f"unit(s) not in UnitDefinitions: {_listing(undefined)}")
+    if problems:
+        return Result("units", FAIL, "; ".join(problems))
+    return Result("units", PASS, f"all {len(reals)} Real variables have units defined in "
+                  "UnitDefinitions")
+
+
+def check_contract(md, role_name: str) -> Result:
+    """The role's inputs and outputs, as ``fmus/contract.py`` declares them."""
+    role = ROLES[role_name]
+    name = f"contract {role_name}"
+    variables = {v.name: v for v in md.modelVariables}
+    problems = []
+    for want in role.inputs + role.outputs:
+        got = variables.get(want.name)
+        if got is None:
+            spare = [v.name for v in md.modelVariables  # not a contract name itself
+                     if v.causality == want.causality and v.name not in role.variables]
+            near = ([n for n in spare if n.lower().startswith(want.name.lower())]
+                    or difflib.get_close_matches(want.name, spare, n=1, cutoff=0.5))
+            hint = f" (is '{near[0]}' meant?)" if near else ""
+            problems.append(f"missing {want.causality} '{want.name}' [{want.type}"
+                            f"{', ' + want.unit if want.unit else ''}]{hint}")
+            continue
+        if got.causality != want.causality:
+            problems.append(f"'{want.name}' is {got.causality}, must be {want.causality}")
+        if got.type != want.type:
+            problems.append(f"'{want.name}' is {got.type}, must be {want.type}")
+        elif want.unit and (got.unit or "") != want.unit:
+            problems.append(f"'{want.name}' has unit '{got.unit or ''}', must be '{want.unit}'")
+    counts = f"{len(role.inputs)} inputs, {len(role.outputs)} outputs"
+    if problems:
+        return Result(name, FAIL, f"{len(problems)} problem(s) against fmus/contract.py "
+                      f"({counts}): {_listing(problems, 12)}")
+    return Result(name, PASS, f"{counts} match fmus/contract.py (names, causalities, types, "
+                  "units)")
+
+
+def run_probe(path: Path, steps: int, timeout: float) -> list[Result]:
+    """The dynamic checks, in a child process; a crash or a hang fails the check it hit."""
+    cmd = [sys.executable, "-m", "auvtrack.fmu_probe", str(path), "--steps", str(steps)]
+    try:
+        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
+        stdout, stderr, code = proc.stdout, proc.stderr, proc.returncode
+    except subprocess.TimeoutExpired as e:
+        stdout = e.stdout.decode() if isinstance(e.stdout, bytes) else (e.stdout or "")
+        stderr, code = "", None
+    results = []
+    for line in stdout.splitlines():
+        try:
+            item = json.loads(line)
+            results.append(Result(item["check"], item["status"], item["detail"]))
+        except (ValueError, KeyError):
+            continue  # the FMU printed something itself
+    reported = len(results)
+    for i, name in enumerate(DYNAMIC[reported:], start=reported):
+        if i > reported:
+            why = f"not run: the check process ended during '{DYNAMIC[reported]}'"
+        elif code is None:
+            why = f"no answer within {timeout:g} s (the FMU hangs?)"
+        elif code < 0:
+            why = f"the FMU crashed the process ({signal.Signals(-code).name})"
+        else:
+            tail = (stderr.strip().splitlines() or ["no output"])[-1]
+            why = f"the check process ended with status {code}: {tail}"
+        results.append(Result(name, FAIL, why))
+    return results
+
+
+def check_fmu(path, role: str | None = None, steps: int = 10, timeout: float = 120.0) -> Report:
+    """Run every check on the FMU at ``path``; ``CheckError`` if it is not an FMU at all."""
+    path = Path(path)
+    if role is not None and role not in ROLES:
+        raise CheckError(f"unknown role '{role}' (one of {', '.join(ROLES)})")
+    xml = read_model_description_xml(path)
+    report = Report(str(path), role)
+    result, md = check_model_description(path)
+    report.results.append(result)
+    if md is None:
+        later = ["fmpy validation", "FMI 2.0 XSD", "units", *DYNAMIC]
+        later += [f"contract {role}"] if role else []
+        report.results += [Result(n, SKIP, "needs a readable co-simulation model description "
+                                  "and binary") for n in later]
+        return report
+    report.results += [check_fmpy_validation(path), check_xsd(xml), check_units(md),
+                       *run_probe(path, steps, timeout)]
+    if role:
+        report.results.append(check_contract(md, role))
+    return report

@@ -1,0 +1,265 @@
+"""Run an FMU (anyone's) through the FMI 2.0 co-simulation calls and report what happens.
+
+Used by ``auvtrack check`` in a child process, because loading a stranger's FMU can crash
+the process (and pythonfmu 0.7.0 FMUs can abort it at exit, docs/known-issues.md)::
+
+    python -m auvtrack.fmu_probe FMU [--steps N] [--step-size H]
+
+prints one JSON object per line, one per dynamic check (``simulation``, ``FMU state``,
+``reset``), each as soon as it is done: ``{"check", "status" (pass/fail/skip), "detail"}``.
+A check that crashes the process leaves no line: the parent reports it.
+
+``Instance`` (one ``fmpy.fmi2.FMU2Slave`` with the statuses and log messages of its calls)
+is also what the tests use to drive FMUs.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+from ctypes import byref
+from dataclasses import dataclass, field
+
+from fmpy import calloc, extract, free, read_model_description
+from fmpy.fmi1 import FMICallException, printLogMessage
+from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+
+STATUS = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
+OK, WARNING, DISCARD, ERROR, FATAL = range(5)
+_SINKS: dict[int, "Instance"] = {}
+
+
+def _dispatch(env, instance_name, status, category, message) -> None:
+    sink = _SINKS.get(env or 0)
+    if sink is None:
+        printLogMessage(env, instance_name, status, category, message)
+    else:
+        sink.messages.append((status, message.decode("utf-8", "replace") if message else ""))
+
+
+# one callback for the process: fmpy's native logger proxy keeps a single global target
+_LOGGER = fmi2CallbackLoggerTYPE(_dispatch)
+
+
+@dataclass
+class Call:
+    """One FMI call: its status and the messages it logged."""
+    function: str
+    status: int
+    messages: list[tuple[int, str]] = field(default_factory=list)
+
+    def __str__(self) -> str:
+        text = "; ".join(m for _, m in self.messages)
+        return f"{self.function} returned fmi2{STATUS[self.status]}" + (f": {text}" if text
+                                                                          else "")
+
+
+class Instance:
+    """An FMU instance whose calls return their status instead of raising."""
+
+    def __init__(self, unzipped: str, model_description, name: str = "probe",
+                 logging_on: bool = True):
+        self.md = model_description
+        self.vr = {v.name: v.valueReference for v in model_description.modelVariables}
+        self.variables = {v.name: v for v in model_description.modelVariables}
+        self.messages: list[tuple[int, str]] = []
+        self._key = id(self)
+        _SINKS[self._key] = self
+        self.callbacks = fmi2CallbackFunctions()
+        self.callbacks.logger = _LOGGER
+        self.callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        self.callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        self.callbacks.componentEnvironment = self._key
+        try:
+            from fmpy.logging import addLoggerProxy
+            addLoggerProxy(byref(self.callbacks))
+        except Exception:  # pragma: no cover - fmpy without its native helper
+            pass
+        self.fmu = FMU2Slave(guid=model_description.guid, unzipDirectory=unzipped,
+                             modelIdentifier=model_description.coSimulation.modelIdentifier,
+                             instanceName=name)
+        self.fmu.instantiate(callbacks=self.callbacks, loggingOn=logging_on)
+
+    def call(self, function: str, *args) -> Call:
+        """``FMU2Slave.<function>(*args)``; the status and new log messages."""
+        start = len(self.messages)
+        status, self.result = OK, None
+        try:
+            self.result = getattr(self.fmu, function)(*args)
+        except FMICallException as e:
+            status = e.status
+        return Call(function, status, self.messages[start:])
+
+    def initialize(self, start_time: float = 0.0, values: dict | None = None) -> Call:
+        """setupExperiment, start values, enter and exit initialization mode."""
+        for call in (self.call("setupExperiment", None, start_time),
+                     *(self.set(name, value) for name, value in (values or {}).items()),
+                     self.call("enterInitializationMode"),
+                     self.call("exitInitializationMode")):
+            if call.status > WARNING:
+                return call
+        return call
+
+    def set(self, name: str, value) -> Call:
+        kind = self.variables[name].type
+        return self.call(f"set{kind}", [self.vr[name]], [value])
+
+    def get(self, names) -> dict:
+        """Current values by name (raises FMICallException on a failed get)."""
+        values = {}
+        for name in names:
+            kind = self.variables[name].type
+            values[name] = getattr(self.fmu, f"get{kind}")([self.vr[name]])[0]
+        return values
+
+    def free(self) -> None:
+        self.fmu.freeInstance()
+        _SINKS.pop(self._key, None)
+
+
+def open_fmu(path: str):
+    """(model description, unzip folder) of an FMU file."""
+    return read_model_description(path), extract(path)
+
+
+def outputs_of(md) -> list[str]:
+    return [v.name for v in md.modelVariables if v.causality == "output"]
+
+
+def run_steps(inst: Instance, outputs: list[str], start: float, h: float, n: int):
+    """n steps from ``start``; (rows of output values after each step, failed Call or None)."""
+    rows = []
+    for k in range(n):
+        call = inst.call("doStep", start + k * h, h)
+        if call.status > WARNING:
+            return rows, call
+        rows.append(inst.get(outputs))
+    return rows, None
+
+
+def _non_finite(rows: list[dict]) -> list[str]:
+    return sorted({n for row in rows for n, v in row.items()
+                   if isinstance(v, float) and not math.isfinite(v)})
+
+
+def smoke(unzipped, md, n, h) -> tuple[str, str]:
+    """Instantiate, initialize, n steps, terminate, free; all outputs finite."""
+    inst = Instance(unzipped, md)
+    outputs = outputs_of(md)
+    call = inst.initialize()
+    if call.status > WARNING:
+        return "fail", str(call)
+    rows, failed = run_steps(inst, outputs, 0.0, h, n)
+    if failed:
+        return "fail", f"step {len(rows) + 1}: {failed}"
+    bad = _non_finite(rows)
+    for function in ("terminate",):
+        call = inst.call(function)
+        if call.status > WARNING:
+            return "fail", str(call)
+    inst.free()
+    if bad:
+        return "fail", f"non-finite outputs: {', '.join(bad)}"
+    return "pass", f"{n} steps of {h:g} s, {len(outputs)} outputs, all finite"
+
+
+def state_round_trip(unzipped, md, n, h) -> tuple[str, str]:
+    """get state at t1, n steps, set it back, n steps again -> identical outputs; the same
+    through serialize/deserialize (when declared)."""
+    cs = md.coSimulation
+    if not cs.canGetAndSetFMUstate:
+        return "skip", "canGetAndSetFMUstate is not declared"
+    inst = Instance(unzipped, md)
+    outputs = outputs_of(md)
+    call = inst.initialize()
+    if call.status > WARNING:
+        return "fail", str(call)
+    _, failed = run_steps(inst, outputs, 0.0, h, n)
+    t1 = n * h
+    state = inst.call("getFMUstate")
+    if failed or state.status > WARNING:
+        return "fail", str(failed or state)
+    saved = inst.result
+    first, failed = run_steps(inst, outputs, t1, h, n)
+    if failed:
+        return "fail", str(failed)
+    checks = [("get/set", saved)]
+    if cs.canSerializeFMUstate:
+        ser = inst.call("serializeFMUstate", saved)
+        if ser.status > WARNING:
+            return "fail", str(ser)
+        de = inst.call("deSerializeFMUstate", inst.result)
+        if de.status > WARNING:
+            return "fail", str(de)
+        checks.append(("serialize/deserialize", inst.result))
+    for label, s in checks:
+        call = inst.call("setFMUstate", s)
+        if call.status > WARNING:
+            return "fail", f"{label}: {call}"
+        again, failed = run_steps(inst, outputs, t1, h, n)
+        if failed:
+            return "fail", f"{label}: {failed}"
+        diff = [name for name in outputs
+                if any(a[name] != b[name] for a, b in zip(first, again))]
+        if diff:
+            return "fail", (f"{label}: after restoring the state of t = {t1:g} s, "
+                            f"{', '.join(diff)} differ from the first run")
+    inst.call("terminate")
+    inst.free()
+    return "pass", f"{' and '.join(l for l, _ in checks)} reproduce {n} steps exactly"
+
+
+def reset(unzipped, md, n, h) -> tuple[str, str]:
+    """n steps, fmi2Reset, initialize again, n steps -> identical outputs."""
+    inst = Instance(unzipped, md)
+    outputs = outputs_of(md)
+    runs = []
+    for attempt in range(2):
+        call = inst.initialize()
+        if call.status > WARNING:
+            return "fail", f"{'after reset: ' if attempt else ''}{call}"
+        rows, failed = run_steps(inst, outputs, 0.0, h, n)
+        if failed:
+            return "fail", f"{'after reset: ' if attempt else ''}{failed}"
+        runs.append(rows)
+        if attempt == 0:
+            call = inst.call("reset")
+            if call.status > WARNING:
+                return "fail", str(call)
+    inst.call("terminate")
+    inst.free()
+    diff = [name for name in outputs if any(a[name] != b[name] for a, b in zip(*runs))]
+    if diff:
+        return "fail", f"the run after fmi2Reset differs in {', '.join(diff)}"
+    return "pass", f"the run after fmi2Reset repeats {n} steps exactly"
+
+
+CHECKS = {"simulation": smoke, "FMU state": state_round_trip, "reset": reset}
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(prog="python -m auvtrack.fmu_probe")
+    parser.add_argument("fmu")
+    parser.add_argument("--steps", type=int, default=10)
+    parser.add_argument("--step-size", type=float, default=None)
+    args = parser.parse_args(argv)
+    md, unzipped = open_fmu(args.fmu)
+    h = args.step_size
+    if h is None:
+        h = (md.defaultExperiment.stepSize if md.defaultExperiment
+             and md.defaultExperiment.stepSize else None) or 0.1
+    for name, check in CHECKS.items():
+        try:
+            status, detail = check(unzipped, md, args.steps, float(h))
+        except Exception as e:  # noqa: BLE001 - reported, then the next check
+            status, detail = "fail", f"{type(e).__name__}: {e}"
+        print(json.dumps({"check": name, "status": status, "detail": detail}), flush=True)
+
+
+if __name__ == "__main__":
+    main()
+    sys.stdout.flush()
+    os._exit(0)  # skip the C exit handlers (pythonfmu 0.7.0's unload finalizer)

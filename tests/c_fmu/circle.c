@@ -1,0 +1,122 @@
+/* A stranger's FMU for the compliance check tests: FMI 2.0 co-simulation, written by hand.
+ *
+ * The target circle of eq. (21): x = cx + R sin(w t), y = cy + R cos(w t) [m], and the
+ * direction of motion `heading` -- in degrees. No FMU state, no inputs. Value references:
+ * 0 x, 1 y, 2 heading (outputs), 3 cx, 4 cy, 5 R, 6 w (parameters).
+ * Compiled with -DCRASH_IN_DO_STEP, fmi2DoStep dereferences a null pointer instead.
+ * The FMI 2.0 types are declared here (same ABI as the standard's headers).
+ */
+#include <math.h>
+#include <stddef.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define EXPORT __attribute__((visibility("default")))
+typedef void *C;
+typedef int S;
+typedef unsigned int VR;
+enum { OK, WARNING, DISCARD, ERROR, FATAL };
+#define NV 7
+
+typedef struct {
+    double v[NV], t;
+} Model;
+
+static void defaults(Model *m)
+{
+    static const double d[NV] = {0, 0, 0, 300.0, 200.0, 100.0, 3.14159265358979323846 / 720.0};
+    memcpy(m->v, d, sizeof d);
+    m->t = 0.0;
+}
+
+static void outputs(Model *m)
+{
+    double th = m->v[6] * m->t, vx = m->v[5] * m->v[6] * cos(th), vy = -m->v[5] * m->v[6] * sin(th);
+    m->v[0] = m->v[3] + m->v[5] * sin(th);
+    m->v[1] = m->v[4] + m->v[5] * cos(th);
+    m->v[2] = atan2(vy, vx) * 180.0 / 3.14159265358979323846;
+}
+
+EXPORT const char *fmi2GetTypesPlatform(void) { return "default"; }
+EXPORT const char *fmi2GetVersion(void) { return "2.0"; }
+EXPORT S fmi2SetDebugLogging(C c, int on, size_t n, const char *const cat[])
+{
+    (void)c; (void)on; (void)n; (void)cat;
+    return OK;
+}
+EXPORT C fmi2Instantiate(const char *name, int type, const char *guid, const char *res,
+                         const void *cb, int visible, int logging)
+{
+    Model *m;
+    (void)name; (void)res; (void)cb; (void)visible; (void)logging;
+    if (type != 1 || strcmp(guid, "{7c3e1b2a-0c1d-4e5f-9a8b-1234567890ab}") != 0)
+        return NULL;
+    m = calloc(1, sizeof *m);
+    if (m)
+        defaults(m);
+    return m;
+}
+EXPORT void fmi2FreeInstance(C c) { free(c); }
+EXPORT S fmi2SetupExperiment(C c, int td, double tol, double start, int sd, double stop)
+{
+    (void)td; (void)tol; (void)sd; (void)stop;
+    ((Model *)c)->t = start;
+    return OK;
+}
+EXPORT S fmi2EnterInitializationMode(C c) { (void)c; return OK; }
+EXPORT S fmi2ExitInitializationMode(C c) { outputs((Model *)c); return OK; }
+EXPORT S fmi2Terminate(C c) { (void)c; return OK; }
+EXPORT S fmi2Reset(C c) { defaults((Model *)c); return OK; }
+EXPORT S fmi2GetReal(C c, const VR vr[], size_t n, double value[])
+{
+    for (size_t i = 0; i < n; ++i) {
+        if (vr[i] >= NV)
+            return ERROR;
+        value[i] = ((Model *)c)->v[vr[i]];
+    }
+    return OK;
+}
+EXPORT S fmi2SetReal(C c, const VR vr[], size_t n, const double value[])
+{
+    for (size_t i = 0; i < n; ++i) {
+        if (vr[i] < 3 || vr[i] >= NV)
+            return ERROR;
+        ((Model *)c)->v[vr[i]] = value[i];
+    }
+    return OK;
+}
+#define UNSUPPORTED(NAME, ...) \
+    EXPORT S NAME(C c, __VA_ARGS__) { (void)c; return ERROR; }
+UNSUPPORTED(fmi2GetInteger, const VR *vr, size_t n, int *v)
+UNSUPPORTED(fmi2GetBoolean, const VR *vr, size_t n, int *v)
+UNSUPPORTED(fmi2GetString, const VR *vr, size_t n, const char **v)
+UNSUPPORTED(fmi2SetInteger, const VR *vr, size_t n, const int *v)
+UNSUPPORTED(fmi2SetBoolean, const VR *vr, size_t n, const int *v)
+UNSUPPORTED(fmi2SetString, const VR *vr, size_t n, const char *const *v)
+UNSUPPORTED(fmi2GetFMUstate, void **s)
+UNSUPPORTED(fmi2SetFMUstate, void *s)
+UNSUPPORTED(fmi2FreeFMUstate, void **s)
+UNSUPPORTED(fmi2SerializedFMUstateSize, void *s, size_t *n)
+UNSUPPORTED(fmi2SerializeFMUstate, void *s, char *b, size_t n)
+UNSUPPORTED(fmi2DeSerializeFMUstate, const char *b, size_t n, void **s)
+UNSUPPORTED(fmi2GetDirectionalDerivative, const VR *u, size_t nu, const VR *z, size_t nz,
+            const double *dv, double *dz)
+UNSUPPORTED(fmi2SetRealInputDerivatives, const VR *vr, size_t n, const int *o, const double *v)
+UNSUPPORTED(fmi2GetRealOutputDerivatives, const VR *vr, size_t n, const int *o, double *v)
+UNSUPPORTED(fmi2GetStatus, int k, int *v)
+UNSUPPORTED(fmi2GetRealStatus, int k, double *v)
+UNSUPPORTED(fmi2GetIntegerStatus, int k, int *v)
+UNSUPPORTED(fmi2GetBooleanStatus, int k, int *v)
+UNSUPPORTED(fmi2GetStringStatus, int k, const char **v)
+EXPORT S fmi2CancelStep(C c) { (void)c; return ERROR; }
+EXPORT S fmi2DoStep(C c, double t, double h, int no_prior)
+{
+    Model *m = (Model *)c;
+    (void)no_prior;
+#ifdef CRASH_IN_DO_STEP
+    m = *(Model *volatile *)0;
+#endif
+    m->t = t + h;
+    outputs(m);
+    return OK;
+}

@@ -1,0 +1,142 @@
+"""`auvtrack check`: all checks pass on our five FMUs; on FMUs that are not ours (one written
+in C, one pythonfmu FMU with missing units and a wrong variable name, one that crashes) the
+report says exactly what fails, with exit status 1; user mistakes give one line, no traceback."""
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+import fmu_kit
+from fmus.contract import ROLES
+
+# A stranger's Vehicle: no units (pythonfmu's default), its force input named 'Force'.
+WRONG_VEHICLE = '''
+from pythonfmu import Fmi2Causality, Fmi2Slave, Real
+
+
+class TheirVehicle(Fmi2Slave):
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        for name in ("Force", "T"):
+            setattr(self, name, 0.0)
+            self.register_variable(Real(name, causality=Fmi2Causality.input, start=0.0))
+        for name in ("x", "y", "psi", "u", "v", "r", "u_r", "v_r"):
+            setattr(self, name, 0.0)
+            self.register_variable(Real(name, causality=Fmi2Causality.output))
+
+    def do_step(self, current_time, step_size):
+        self.u_r += step_size * (self.Force - 70.0 * self.u_r) / 215.0
+        self.u = self.u_r
+        self.x += step_size * self.u
+        return True
+'''
+
+
+def check(*args):
+    proc = subprocess.run([sys.executable, "-m", "auvtrack.cli", "check", *map(str, args)],
+                          capture_output=True, text=True, timeout=300)
+    assert "Traceback" not in proc.stdout + proc.stderr, proc.stderr
+    return proc
+
+
+def lines_by_check(stdout: str) -> dict[str, tuple[str, str]]:
+    """'STATUS  name  detail' lines -> {name: (STATUS, detail)}."""
+    out = {}
+    for line in stdout.splitlines()[:-1]:
+        status, rest = line.split(None, 1)
+        name, _, detail = rest.partition("  ")
+        out[name.strip()] = (status, detail.strip())
+    return out
+
+
+@pytest.fixture(scope="module")
+def strangers(tmp_path_factory):
+    work = tmp_path_factory.mktemp("strangers")
+    return {"c": fmu_kit.build_c_fmu(work), "crash": fmu_kit.build_c_fmu(work, crash=True),
+            "vehicle": fmu_kit.build_pythonfmu(WRONG_VEHICLE, "their_vehicle.py", work)}
+
+
+@pytest.mark.parametrize("role", list(ROLES))
+def test_our_fmus_pass_every_check_of_their_role(build_dir, role):
+    fmu = build_dir / "fmus" / f"{ROLES[role].instance}.fmu"
+    proc = check(fmu, "--role", role)
+    assert proc.returncode == 0, proc.stdout
+    checks = lines_by_check(proc.stdout)
+    assert list(checks) == ["model description", "fmpy validation", "FMI 2.0 XSD", "units",
+                            "simulation", "FMU state", "reset", f"contract {role}"]
+    assert {status for status, _ in checks.values()} == {"PASS"}
+    assert proc.stdout.splitlines()[-1] == f"{fmu}: PASS (8 passed, 0 failed, 0 skipped)"
+
+
+def test_json_report(build_dir):
+    proc = check(build_dir / "fmus" / "Sonar.fmu", "--role", "vehicle", "--json")
+    assert proc.returncode == 1
+    report = json.loads(proc.stdout)
+    assert report["passed"] is False and report["role"] == "vehicle"
+    failed = [c for c in report["checks"] if c["status"] == "fail"]
+    assert [c["name"] for c in failed] == ["contract vehicle"]
+    assert "missing input 'F' [Real, N]" in failed[0]["detail"]
+
+
+def test_c_fmu_as_a_target_fails_exactly_the_contract(strangers):
+    proc = check(strangers["c"], "--role", "target")
+    assert proc.returncode == 1
+    checks = lines_by_check(proc.stdout)
+    assert checks["FMU state"] == ("SKIP", "canGetAndSetFMUstate is not declared")
+    failed = {name: detail for name, (status, detail) in checks.items() if status == "FAIL"}
+    assert list(failed) == ["contract target"]
+    detail = failed["contract target"]
+    for problem in ("missing output 'vx' [Real, m/s]", "missing output 'vy' [Real, m/s]",
+                    "missing output 'speed' [Real, m/s]",
+                    "'heading' has unit 'deg', must be 'rad'"):
+        assert problem in detail, detail
+    assert "'x'" not in detail and "'y'" not in detail
+    assert proc.stdout.splitlines()[-1].endswith("FAIL (6 passed, 1 failed, 1 skipped)")
+
+
+def test_pythonfmu_fmu_without_units_and_a_wrong_name(strangers):
+    proc = check(strangers["vehicle"], "--role", "vehicle")
+    assert proc.returncode == 1
+    checks = lines_by_check(proc.stdout)
+    status = {name: s for name, (s, _) in checks.items()}
+    assert status == {"model description": "PASS", "fmpy validation": "FAIL",
+                      "FMI 2.0 XSD": "PASS", "units": "FAIL", "simulation": "PASS",
+                      "FMU state": "SKIP", "reset": "PASS", "contract vehicle": "FAIL"}
+    assert "10 Real variable(s) without a unit: Force; T; x; y; psi; u; v; r and 2 more" \
+        in checks["units"][1]
+    contract = checks["contract vehicle"][1]
+    assert "missing input 'F' [Real, N] (is 'Force' meant?)" in contract
+    assert "'T' has unit '', must be 'N.m'" in contract
+    assert "'x' has unit '', must be 'm'" in contract
+    assert "InitialUnknowns" in checks["fmpy validation"][1] or \
+        "dependencies" in checks["fmpy validation"][1], checks["fmpy validation"]
+
+
+def test_a_crashing_fmu_fails_the_check_it_crashed_in(strangers):
+    proc = check(strangers["crash"])
+    assert proc.returncode == 1
+    checks = lines_by_check(proc.stdout)
+    assert checks["simulation"] == ("FAIL", "the FMU crashed the process (SIGSEGV)")
+    assert checks["FMU state"][0] == "FAIL" and "not run" in checks["FMU state"][1]
+    assert checks["units"][0] == "PASS"
+
+
+@pytest.mark.parametrize("make, words", [
+    (lambda tmp: tmp / "missing.fmu", ["missing.fmu: no such file"]),
+    (lambda tmp: (tmp / "text.fmu").write_text("hello") and tmp / "text.fmu",
+     ["text.fmu: not an FMU (not a zip archive)"]),
+])
+def test_user_mistakes_give_one_line(tmp_path, make, words):
+    proc = check(make(tmp_path))
+    assert proc.returncode == 1 and proc.stdout == ""
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("auvtrack: error: ")
+    assert all(w in lines[0] for w in words)
+
+
+def test_unknown_role_is_a_usage_error(build_dir):
+    proc = check(build_dir / "fmus" / "Target.fmu", "--role", "boat")
+    assert proc.returncode == 2 and "invalid choice: 'boat'" in proc.stderr

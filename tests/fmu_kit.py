@@ -1,0 +1,74 @@
+"""FMUs that are not ours, and a C host, built by the tests (``import fmu_kit``).
+
+* ``build_pythonfmu``: a pythonfmu 0.7.0 FMU from slave source text, as pythonfmu builds it
+  (in a fresh process, like any user's build).
+* ``build_c_fmu``: a hand-written FMI 2.0 co-simulation FMU in C (``c_fmu/``): the target
+  circle of eq. (21) with outputs x, y [m] and heading in degrees, no FMU state.
+* ``compile_c_host``: ``fmus/c_host/fmi2_host.c``, a host that is not Python.
+"""
+from __future__ import annotations
+
+import shutil
+import subprocess
+import sys
+import textwrap
+import zipfile
+from pathlib import Path
+
+TESTS = Path(__file__).resolve().parent
+C_FMU = TESTS / "c_fmu"
+C_HOST = TESTS / "fmus" / "c_host" / "fmi2_host.c"
+
+
+def cc() -> str:
+    found = shutil.which("cc") or shutil.which("gcc")
+    assert found, "the tests need a C compiler (cc)"
+    return found
+
+
+def build_pythonfmu(source: str, script_name: str, dest: Path, project_files=()) -> Path:
+    """Build ``source`` (a pythonfmu slave module) saved as ``script_name`` into ``dest``."""
+    work = dest / f"src_{Path(script_name).stem}"
+    work.mkdir(parents=True)
+    script = work / script_name
+    script.write_text(textwrap.dedent(source))
+    copies = []  # beside the script, where pythonfmu's builder imports it from
+    for folder in map(Path, project_files):
+        shutil.copytree(folder, work / folder.name)
+        copies.append(work / folder.name)
+    code = ("import sys; from pythonfmu.builder import FmuBuilder; "
+            "print(FmuBuilder.build_FMU(sys.argv[1], dest=sys.argv[2], "
+            "project_files=sys.argv[3:]))")
+    proc = subprocess.run([sys.executable, "-c", code, str(script), str(dest),
+                           *map(str, copies)], capture_output=True, text=True, cwd=work)
+    assert proc.returncode == 0, proc.stderr
+    return Path(proc.stdout.strip().splitlines()[-1])
+
+
+def build_c_fmu(dest: Path, crash: bool = False) -> Path:
+    """Compile c_fmu/circle.c into an FMU with c_fmu/modelDescription.xml (``crash``: one
+    whose fmi2DoStep crashes)."""
+    model_identifier = "CircleC"
+    stage = dest / f"stage_{model_identifier}{'_crash' if crash else ''}"
+    binaries = stage / "binaries" / "linux64"
+    binaries.mkdir(parents=True)
+    flags = ["-DCRASH_IN_DO_STEP"] if crash else []
+    proc = subprocess.run([cc(), "-std=c99", "-shared", "-fPIC", "-O2", "-Wall", *flags, "-o",
+                           str(binaries / f"{model_identifier}.so"), str(C_FMU / "circle.c"),
+                           "-lm"], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    shutil.copy2(C_FMU / "modelDescription.xml", stage / "modelDescription.xml")
+    fmu = dest / f"{model_identifier}{'_crash' if crash else ''}.fmu"
+    with zipfile.ZipFile(fmu, "w", zipfile.ZIP_DEFLATED) as zf:
+        for path in sorted(stage.rglob("*")):
+            if path.is_file():
+                zf.write(path, path.relative_to(stage).as_posix())
+    return fmu
+
+
+def compile_c_host(dest: Path) -> Path:
+    exe = dest / "fmi2_host"
+    proc = subprocess.run([cc(), "-std=c99", "-Wall", "-Wextra", "-O1", "-o", str(exe),
+                           str(C_HOST), "-ldl"], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    return exe
