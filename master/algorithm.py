@@ -163,11 +163,10 @@ class GaussSeidel(_FixedStep):
         for j in range(m):
             last = j == m - 1
             for c in self.order:
-                if c not in due:
-                    continue
-                ex.write(self._forward[c])
-                ex.step(c, *self._sub(k, due[c], m, j))
-                if (c in published) if last else due[c] == 1:
+                if c in due:
+                    ex.write(self._forward[c])
+                    ex.step(c, *self._sub(k, due[c], m, j))
+                if (c in published) if last else due.get(c) == 1:
                     ex.read(ex.read_ops(c))
             ex.write(self._backward)
 

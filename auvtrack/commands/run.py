@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from pathlib import Path
 
 from auvtrack.errors import EXIT_CLAIMS, EXIT_OK, UsageError
@@ -18,12 +19,21 @@ values after the step that ends at t), OUT/run.json (what produced them) and, fo
 tracking runs, OUT/summary.json, the paper's Figs. 4-9 (OUT/fig4_trajectory.png ...
 fig9_distance.png) and OUT/report.html.
 
+A run that fails after it started recording (an FMU error, Ctrl-C) keeps the rows so far as
+OUT/results.incomplete.csv (.parquet); OUT/results.csv is only ever a complete run.
+Events file (--events): TOML, e.g.
+  [[event]]
+  time = 600.0
+  set = { "Target.angular_rate" = 0.0087 }
+or CSV with the header time,variable,value. Only tunable parameters and unconnected inputs.
+
 examples:
   auvtrack run
   auvtrack run --stop-time 300 --param Sonar.seed=7 --out results/seed7
   auvtrack run build/paper.ssp --param Sonar.sigma_bearing=0.035
+  auvtrack run --algorithm gauss-seidel --record 'Vehicle.*' --record-every 10 --format parquet
 exit status: 0 done, 1 error (bad input or a failed FMU), 2 usage, 3 a paper claim failed
-with --strict."""
+with --strict, 130 interrupted."""
 
 
 def parse_param(text: str) -> tuple[str, str]:
@@ -33,6 +43,38 @@ def parse_param(text: str) -> tuple[str, str]:
     if not sep or not dot or not component or not variable or not value.strip():
         raise UsageError(f"--param '{text}': expected Component.variable=value")
     return name.strip(), value.strip()
+
+
+def parse_multiple(text: str) -> tuple[str, int]:
+    """'Comp=N' -> ('Comp', N)."""
+    name, sep, value = text.partition("=")
+    try:
+        n = int(value)
+    except ValueError:
+        n = 0
+    if not sep or not name.strip() or n < 1:
+        raise UsageError(f"--step-multiple '{text}': expected Component=N with an integer N >= 1")
+    return name.strip(), n
+
+
+def _positive_int(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        n = 0
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}")
+    return n
+
+
+def _factor(text: str) -> float:
+    try:
+        x = float(text)
+    except ValueError:
+        x = 0.0
+    if not (x > 0 and x < float("inf")):
+        raise argparse.ArgumentTypeError(f"expected a factor > 0, got {text!r}")
+    return x
 
 
 def add_parser(sub):
@@ -46,11 +88,31 @@ def add_parser(sub):
                    help="stop time [s] (default: the SSD's DefaultExperiment)")
     r.add_argument("--step", type=float, metavar="H",
                    help="macro step [s] (default: the SSD's OSP FixedStepAlgorithm annotation)")
-    r.add_argument("--algorithm", choices=["jacobi"], default="jacobi",
+    r.add_argument("--algorithm", choices=["jacobi", "gauss-seidel"], default="jacobi",
                    help="co-simulation algorithm (default: jacobi: every FMU steps on the "
-                   "values exchanged at the end of the previous step)")
+                   "values exchanged at the end of the previous step; gauss-seidel: the FMUs "
+                   "step in data-flow order, each seeing the outputs already produced in "
+                   "this step)")
+    r.add_argument("--step-multiple", action="append", default=[], metavar="COMP=N",
+                   help="step component COMP every N macro steps (repeatable)")
+    r.add_argument("--parameter-set", action="append", default=[], metavar="NAME",
+                   help="apply the SSP's parameter set NAME (an .ssv file in the SSP whose "
+                   "ssv:ParameterSet name is NAME; names Component.variable), after the SSD's "
+                   "bindings and before --param (repeatable)")
     r.add_argument("--param", action="append", default=[], metavar="COMP.VAR=VALUE",
                    help="set a parameter, after the SSD's parameter bindings (repeatable)")
+    r.add_argument("--events", type=Path, metavar="FILE",
+                   help="timed changes of tunable parameters or unconnected inputs "
+                   "(TOML or CSV, see below)")
+    r.add_argument("--record", action="append", default=[], metavar="GLOB",
+                   help="record the variables matching GLOB, e.g. 'Vehicle.*' (repeatable; "
+                   "default: every SSD connector)")
+    r.add_argument("--record-every", type=_positive_int, default=1, metavar="N",
+                   help="record every N-th step (and the last); default 1")
+    r.add_argument("--format", choices=["csv", "parquet"], default="csv",
+                   help="results format (default csv; parquet: typed, compressed, for long runs)")
+    r.add_argument("--real-time", nargs="?", type=_factor, const=1.0, metavar="FACTOR",
+                   help="pace the run to the wall clock, FACTOR times as fast (default 1)")
     r.add_argument("--out", type=Path, default=Path("results"),
                    help="output folder (default: ./results)")
     r.add_argument("--build-dir", type=Path, default=Path("build"),
@@ -74,24 +136,44 @@ def _progress_factory(enabled: bool):
     return factory
 
 
+def load_results(path: Path) -> dict:
+    """results.csv or results.parquet as column name -> float array."""
+    from auvtrack import claims
+
+    if Path(path).suffix != ".parquet":
+        return claims.load_columns(path)
+    import numpy as np
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    table = pq.read_table(path)
+    return {f.name: np.asarray(table.column(f.name).to_numpy(zero_copy_only=False), dtype=float)
+            for f in table.schema if not pa.types.is_string(f.type)}
+
+
 def execute(args) -> int:
     from auvtrack import claims
     from master import simulate
 
     parameters = dict(parse_param(p) for p in args.param)
+    multiples = dict(parse_multiple(m) for m in args.step_multiple)
     ssp = args.ssp
     if ssp is None:
         from auvtrack.build import build
         ssp = build(args.build_dir)
     result = simulate(ssp, args.out, stop_time=args.stop_time, step_size=args.step,
-                      parameters=parameters, algorithm=args.algorithm,
-                      progress=_progress_factory(not args.no_progress))
+                      parameters=parameters, parameter_sets=args.parameter_set,
+                      algorithm=args.algorithm, step_multiples=multiples, events=args.events,
+                      record=args.record, record_every=args.record_every,
+                      results_format=args.format, real_time=args.real_time,
+                      progress=_progress_factory(not args.no_progress),
+                      warn=lambda message: print(f"auvtrack: warning: {message}", file=sys.stderr))
     speed = (result.stop_time - result.start_time) / max(result.wall_time_s, 1e-9)
     print(f"{result.steps} steps of {result.step_size:g} s in {result.wall_time_s:.2f} s "
           f"({speed:.0f}x real time) -> {result.results_path}")
     write_run_record(args.out, ssp=ssp, result=result, algorithm=args.algorithm,
                      parameters=result.parameters)
-    columns = claims.load_columns(result.results_path)
+    columns = load_results(result.results_path)
     if not claims.is_tracking_run(columns):
         return EXIT_OK
     summary = claims.evaluate(columns, claims.Limits.from_parameters(result.parameters))

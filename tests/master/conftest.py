@@ -1,19 +1,44 @@
-"""Fixtures for the master tests: the test FMUs, built once per session with pythonfmu."""
+"""Fixtures for the master tests: the test FMUs, built once per session (pythonfmu, and
+one compiled from C with the system compiler)."""
+import shutil
+import subprocess
 import tempfile
+import zipfile
 from pathlib import Path
 
 import pytest
 from pythonfmu.builder import FmuBuilder
 
 SLAVES = Path(__file__).parent / "slaves"
+C_MODEL = Path(__file__).parent / "cfmu"
+BUILD_OPTIONS = {"stepper": {"canGetAndSetFMUstate": True}}
+
+
+def build_c_fmu(dest: Path) -> Path:
+    """Compile tests/master/cfmu/mastertest_c.c and zip it with its modelDescription.xml."""
+    cc = shutil.which("cc") or shutil.which("gcc")
+    if cc is None:
+        pytest.skip("no C compiler")
+    lib = dest / "mastertest_c.so"
+    subprocess.run([cc, "-shared", "-fPIC", "-O2", "-Wall", "-o", str(lib),
+                    str(C_MODEL / "mastertest_c.c")], check=True)
+    fmu = dest / "MasterTestC.fmu"
+    with zipfile.ZipFile(fmu, "w") as z:
+        z.write(C_MODEL / "modelDescription.xml", "modelDescription.xml")
+        z.write(lib, "binaries/linux64/mastertest_c.so")
+    return fmu
 
 
 @pytest.fixture(scope="session")
 def fmus(tmp_path_factory) -> dict[str, Path]:
-    """{"source"|"gain"|"integrator"|"probe": path to the built .fmu}."""
+    """{"source"|"gain"|"integrator"|"probe"|"stepper"|"c": path to the built .fmu}."""
     dest = tmp_path_factory.mktemp("master_fmus")
-    return {script.stem.removeprefix("mastertest_"): Path(FmuBuilder.build_FMU(script, dest=dest))
-            for script in sorted(SLAVES.glob("mastertest_*.py"))}
+    built = {}
+    for script in sorted(SLAVES.glob("mastertest_*.py")):
+        kind = script.stem.removeprefix("mastertest_")
+        built[kind] = Path(FmuBuilder.build_FMU(script, dest=dest, **BUILD_OPTIONS.get(kind, {})))
+    built["c"] = build_c_fmu(dest)
+    return built
 
 
 @pytest.fixture(autouse=True)

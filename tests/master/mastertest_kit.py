@@ -19,6 +19,11 @@ CONNECTORS = {
     "integrator": [("u", "input", "Real"), ("x", "output", "Real")],
     "probe": [("ri", "input", "Real"), ("ii", "input", "Integer"), ("bi", "input", "Boolean"),
               ("ro", "output", "Real"), ("io", "output", "Integer"), ("bo", "output", "Boolean")],
+    "stepper": [("u", "input", "Real"), ("x", "output", "Real"), ("steps", "output", "Integer")],
+    "c": [("u", "input", "Real"), ("y", "output", "Real"), ("x", "output", "Real"),
+          ("n", "output", "Integer"), ("mode_out", "output", "Enumeration name=\"Mode\""),
+          ("level_in", "input", "Enumeration name=\"Level\""), ("level_echo", "output", "Integer"),
+          ("b_in", "input", "Boolean"), ("b_out", "output", "Boolean")],
 }
 
 
@@ -60,8 +65,24 @@ def connection(start: str, end: str, transform: str = "") -> str:
             f'endConnector="{ec}">{transform}</ssd:Connection>')
 
 
+def units(**defs: str) -> str:
+    """An ssd:Units element: units(km='m="1" factor="1000"') -> <ssc:Unit name="km">..."""
+    body = "".join(f'<ssc:Unit name="{n}"><ssc:BaseUnit {b}/></ssc:Unit>' for n, b in defs.items())
+    return f"<ssd:Units>{body}</ssd:Units>"
+
+
+def system(name: str, elements: list[str], connections: list[str] = (), connectors=(),
+           bindings: str = "") -> str:
+    """A nested ssd:System; connectors are (name, kind, type)."""
+    conns = "".join(f'<ssd:Connector name="{n}" kind="{k}"><ssc:{t}/></ssd:Connector>' for n, k, t in connectors)
+    return (f'<ssd:System name="{name}">' + (f"<ssd:Connectors>{conns}</ssd:Connectors>" if conns else "")
+            + bindings + f"<ssd:Elements>{''.join(elements)}</ssd:Elements>"
+            + (f"<ssd:Connections>{''.join(connections)}</ssd:Connections>" if connections else "")
+            + "</ssd:System>")
+
+
 def ssd(components: list[str], connections: list[str] = (), *, start="0.0", stop="1.0",
-        step: str | None = "0.1") -> str:
+        step: str | None = "0.1", unit_defs: str = "", system_bindings: str = "") -> str:
     """A SystemStructure.ssd text; components and connections as from the helpers above."""
     ann = ""
     if step is not None:
@@ -73,8 +94,8 @@ def ssd(components: list[str], connections: list[str] = (), *, start="0.0", stop
     conns = f"<ssd:Connections>{''.join(connections)}</ssd:Connections>" if connections else ""
     # one element per line, so schema errors have meaningful line numbers
     return (f'<?xml version="1.0" encoding="UTF-8"?>\n<ssd:SystemStructureDescription {NS} version="1.0" name="test">\n'
-            f'<ssd:System name="sys">\n<ssd:Elements>\n' + "\n".join(components) + "\n</ssd:Elements>\n"
-            f"{conns}\n</ssd:System>\n<ssd:DefaultExperiment{times}>{ann}</ssd:DefaultExperiment>\n"
+            f'<ssd:System name="sys">\n{system_bindings}<ssd:Elements>\n' + "\n".join(components) + "\n</ssd:Elements>\n"
+            f"{conns}\n</ssd:System>\n{unit_defs}<ssd:DefaultExperiment{times}>{ann}</ssd:DefaultExperiment>\n"
             "</ssd:SystemStructureDescription>\n")
 
 
