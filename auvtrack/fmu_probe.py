@@ -129,38 +129,45 @@ def outputs_of(md) -> list[str]:
     return [v.name for v in md.modelVariables if v.causality == "output"]
 
 
-def run_steps(inst: Instance, outputs: list[str], start: float, h: float, n: int):
-    """n steps from ``start``; (rows of output values after each step, failed Call or None)."""
+class ProbeFailure(Exception):
+    """The check fails; the message says why."""
+
+
+def _ok(call: Call, context: str = "") -> Call:
+    if call.status > WARNING:
+        raise ProbeFailure(f"{context}{call}")
+    return call
+
+
+def _started(unzipped, md) -> tuple[Instance, list[str]]:
+    """A new instance after initialization, and the FMU's output names."""
+    inst = Instance(unzipped, md)
+    _ok(inst.initialize())
+    return inst, outputs_of(md)
+
+
+def run_steps(inst: Instance, outputs: list[str], start: float, h: float, n: int,
+              context: str = "") -> list[dict]:
+    """n steps from ``start``: the output values after each step."""
     rows = []
     for k in range(n):
-        call = inst.call("doStep", start + k * h, h)
-        if call.status > WARNING:
-            return rows, call
+        _ok(inst.call("doStep", start + k * h, h), f"{context}step {k + 1}: ")
         rows.append(inst.get(outputs))
-    return rows, None
+    return rows
 
 
-def _non_finite(rows: list[dict]) -> list[str]:
-    return sorted({n for row in rows for n, v in row.items()
-                   if isinstance(v, float) and not math.isfinite(v)})
+def _differ(outputs, first: list[dict], again: list[dict]) -> list[str]:
+    return [name for name in outputs if any(a[name] != b[name] for a, b in zip(first, again))]
 
 
 def smoke(unzipped, md, n, h) -> tuple[str, str]:
     """Instantiate, initialize, n steps, terminate, free; all outputs finite."""
-    inst = Instance(unzipped, md)
-    outputs = outputs_of(md)
-    call = inst.initialize()
-    if call.status > WARNING:
-        return "fail", str(call)
-    rows, failed = run_steps(inst, outputs, 0.0, h, n)
-    if failed:
-        return "fail", f"step {len(rows) + 1}: {failed}"
-    bad = _non_finite(rows)
-    for function in ("terminate",):
-        call = inst.call(function)
-        if call.status > WARNING:
-            return "fail", str(call)
+    inst, outputs = _started(unzipped, md)
+    rows = run_steps(inst, outputs, 0.0, h, n)
+    _ok(inst.call("terminate"))
     inst.free()
+    bad = sorted({name for row in rows for name, v in row.items()
+                  if isinstance(v, float) and not math.isfinite(v)})
     if bad:
         return "fail", f"non-finite outputs: {', '.join(bad)}"
     return "pass", f"{n} steps of {h:g} s, {len(outputs)} outputs, all finite"
@@ -172,66 +179,36 @@ def state_round_trip(unzipped, md, n, h) -> tuple[str, str]:
     cs = md.coSimulation
     if not cs.canGetAndSetFMUstate:
         return "skip", "canGetAndSetFMUstate is not declared"
-    inst = Instance(unzipped, md)
-    outputs = outputs_of(md)
-    call = inst.initialize()
-    if call.status > WARNING:
-        return "fail", str(call)
-    _, failed = run_steps(inst, outputs, 0.0, h, n)
+    inst, outputs = _started(unzipped, md)
+    run_steps(inst, outputs, 0.0, h, n)
     t1 = n * h
-    state = inst.call("getFMUstate")
-    if failed or state.status > WARNING:
-        return "fail", str(failed or state)
-    saved = inst.result
-    first, failed = run_steps(inst, outputs, t1, h, n)
-    if failed:
-        return "fail", str(failed)
+    saved = _ok(inst.call("getFMUstate")) and inst.result
+    first = run_steps(inst, outputs, t1, h, n)
     checks = [("get/set", saved)]
     if cs.canSerializeFMUstate:
-        ser = inst.call("serializeFMUstate", saved)
-        if ser.status > WARNING:
-            return "fail", str(ser)
-        de = inst.call("deSerializeFMUstate", inst.result)
-        if de.status > WARNING:
-            return "fail", str(de)
+        _ok(inst.call("serializeFMUstate", saved))
+        _ok(inst.call("deSerializeFMUstate", inst.result))
         checks.append(("serialize/deserialize", inst.result))
-    for label, s in checks:
-        call = inst.call("setFMUstate", s)
-        if call.status > WARNING:
-            return "fail", f"{label}: {call}"
-        again, failed = run_steps(inst, outputs, t1, h, n)
-        if failed:
-            return "fail", f"{label}: {failed}"
-        diff = [name for name in outputs
-                if any(a[name] != b[name] for a, b in zip(first, again))]
+    for label, state in checks:
+        _ok(inst.call("setFMUstate", state), f"{label}: ")
+        diff = _differ(outputs, first, run_steps(inst, outputs, t1, h, n, f"{label}: "))
         if diff:
             return "fail", (f"{label}: after restoring the state of t = {t1:g} s, "
                             f"{', '.join(diff)} differ from the first run")
     inst.call("terminate")
     inst.free()
-    return "pass", f"{' and '.join(l for l, _ in checks)} reproduce {n} steps exactly"
+    return "pass", f"{' and '.join(label for label, _ in checks)} reproduce {n} steps exactly"
 
 
 def reset(unzipped, md, n, h) -> tuple[str, str]:
     """n steps, fmi2Reset, initialize again, n steps -> identical outputs."""
-    inst = Instance(unzipped, md)
-    outputs = outputs_of(md)
-    runs = []
-    for attempt in range(2):
-        call = inst.initialize()
-        if call.status > WARNING:
-            return "fail", f"{'after reset: ' if attempt else ''}{call}"
-        rows, failed = run_steps(inst, outputs, 0.0, h, n)
-        if failed:
-            return "fail", f"{'after reset: ' if attempt else ''}{failed}"
-        runs.append(rows)
-        if attempt == 0:
-            call = inst.call("reset")
-            if call.status > WARNING:
-                return "fail", str(call)
+    inst, outputs = _started(unzipped, md)
+    first = run_steps(inst, outputs, 0.0, h, n)
+    _ok(inst.call("reset"))
+    _ok(inst.initialize(), "after reset: ")
+    diff = _differ(outputs, first, run_steps(inst, outputs, 0.0, h, n, "after reset: "))
     inst.call("terminate")
     inst.free()
-    diff = [name for name in outputs if any(a[name] != b[name] for a, b in zip(*runs))]
     if diff:
         return "fail", f"the run after fmi2Reset differs in {', '.join(diff)}"
     return "pass", f"the run after fmi2Reset repeats {n} steps exactly"
@@ -254,6 +231,8 @@ def main(argv=None) -> None:
     for name, check in CHECKS.items():
         try:
             status, detail = check(unzipped, md, args.steps, float(h))
+        except ProbeFailure as e:
+            status, detail = "fail", str(e)
         except Exception as e:  # noqa: BLE001 - reported, then the next check
             status, detail = "fail", f"{type(e).__name__}: {e}"
         print(json.dumps({"check": name, "status": status, "detail": detail}), flush=True)
