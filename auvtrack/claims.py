@@ -5,7 +5,8 @@ Controller.distance (Z_e, to the estimate), Controller.psi_e, Estimator.x/y, and
 range, bearing, valid, ping_count, ping_time, sensor_x/y/psi.
 
 * true distance d(t) = |AUV(t) - target(t)| from the same row (both at time t);
-* UKF error: Estimator.(x, y) at row t is the estimate for time t;
+* estimate error: Estimator.(x, y) at row t is the estimate for time t (the paper's UKF,
+  or whichever estimator FMU the SSP names);
 * raw sonar fix: sensor + range (cos(sensor_psi + bearing), sin(...)) of each valid ping,
   compared with the true target at the ping's own time (ping_time), one sample per ping.
 """
@@ -143,7 +144,8 @@ def evaluate(columns: dict[str, np.ndarray], limits: Limits = Limits()) -> Summa
               f"max |F| there {float(np.abs(c['Controller.F'][coast]).max(initial=0.0)):.3g} N"
               f" over {int(coast.sum())} steps",
               bool(np.all(c["Controller.F"][coast] == 0.0))),
-        Claim(f"UKF filters the sonar noise: RMSE <= 0.5 x raw fix RMSE ({after})",
+        Claim(f"the estimator (UKF) filters the sonar noise: RMSE <= 0.5 x raw fix RMSE "
+              f"({after})",
               f"{s.ukf_rmse:.3f} m vs {s.raw_fix_rmse:.3f} m",
               (s.ukf_rmse <= 0.5 * s.raw_fix_rmse) if raw_settled.size and has_settled
               else None),
@@ -159,7 +161,7 @@ def format_summary(s: Summary) -> str:
         f"{s.settled_distance_max:.2f} m)",
         f"heading error after {scenario.SETTLING_TIME:g} s: |psi_e| <= "
         f"{s.settled_heading_error_max_deg:.3f} deg",
-        f"target position RMSE after {scenario.SETTLING_TIME:g} s: UKF {s.ukf_rmse:.3f} m, "
+        f"target position RMSE after {scenario.SETTLING_TIME:g} s: estimate {s.ukf_rmse:.3f} m, "
         f"raw sonar fix {s.raw_fix_rmse:.3f} m ({s.pings} valid pings)",
         "paper claims:",
     ]

@@ -49,11 +49,11 @@ def _tracks(ax, c, window: np.ndarray):
             label="raw sonar fixes")
     ax.plot(c["Target.x"][window], c["Target.y"][window], "r-", lw=1.4, label="target (true)")
     ax.plot(c["Estimator.x"][window], c["Estimator.y"][window], "b--", lw=1.0,
-            label="target (UKF estimate)")
+            label="target (estimate)")
 
 
 def fig_trajectory(c, limits: Limits, path: Path) -> Path:
-    """Fig. 4: target, AUV, UKF estimate and raw sonar fixes in the plane."""
+    """Fig. 4: target, AUV, estimate and raw sonar fixes in the plane."""
     fig, (ax,) = _figure()
     everything = np.ones_like(c["time"], dtype=bool)
     _tracks(ax, c, everything)
@@ -133,7 +133,7 @@ def fig_distance(c, limits: Limits, path: Path) -> Path:
 
 # file name -> (caption, figure function)
 PAPER_FIGURES: dict[str, tuple[str, Callable]] = {
-    "fig4_trajectory.png": ("Target, AUV, UKF estimate and raw sonar fixes", fig_trajectory),
+    "fig4_trajectory.png": ("Target, AUV, the estimate and raw sonar fixes", fig_trajectory),
     "fig5_enlarged.png": ("Enlarged view of the last minute", fig_enlarged),
     "fig6_controls.png": ("Control force F and yaw torque T", fig_controls),
     "fig7_velocities.png": ("Surge u and sway v", fig_velocities),

@@ -67,7 +67,7 @@ def _render(summary: claims.Summary, record: dict) -> str:
     provenance += [(f"version: {k}", v) for k, v in record.get("versions", {}).items()]
     headline = (f"Distance {summary.settled_distance_min:.2f} .. "
                 f"{summary.settled_distance_max:.2f} m after 60 s, |psi_e| <= "
-                f"{summary.settled_heading_error_max_deg:.3f} deg, UKF RMSE "
+                f"{summary.settled_heading_error_max_deg:.3f} deg, estimate RMSE "
                 f"{summary.ukf_rmse:.3f} m against {summary.raw_fix_rmse:.3f} m for the raw "
                 f"sonar fix.")
     return env.get_template("report.html.j2").render(

@@ -12,8 +12,14 @@ START_TIME = 0.0
 STOP_TIME = 1440.0          # one target lap [s]
 STEP_SIZE = 0.1             # macro step [s]
 
-# instance name -> FMU file in the SSP's resources/ folder (= role's instance name)
+# instance names; each runs resources/<instance>.fmu unless a variant says otherwise
 COMPONENTS = ("Target", "Vehicle", "Sonar", "Estimator", "Controller")
+
+# SSP variants: folder under ssp/ (and <name>.ssp in the build) -> {instance: FMU model}
+VARIANTS = {
+    "paper": {},
+    "paper_ekf": {"Estimator": "EkfEstimator"},     # the EKF in the Estimator's place
+}
 
 # (start element, start connector, end element, end connector)
 CONNECTIONS = (

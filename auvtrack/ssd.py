@@ -1,4 +1,5 @@
-"""Write the paper scenario as SSP 1.0 files: ``python -m auvtrack.ssd [FOLDER]``.
+"""Write the paper scenario as SSP 1.0 files: ``python -m auvtrack.ssd [ROOT]`` writes
+ROOT/<variant>/ for every variant of ``auvtrack.scenario.VARIANTS`` (default ROOT: ssp/).
 
 Connectors come from the interface contract (``fmus.contract``), units from ``fmus.units``,
 components, connections and values from ``auvtrack.scenario``. The default experiment
@@ -24,7 +25,7 @@ for _prefix, _uri in NS.items():
     ET.register_namespace(_prefix, _uri)
 
 SSD_NAME = "SystemStructure.ssd"
-DEFAULT_FOLDER = Path(__file__).resolve().parent.parent / "ssp" / "paper"
+SSP_ROOT = Path(__file__).resolve().parent.parent / "ssp"
 
 
 def _q(tag: str) -> str:
@@ -54,8 +55,14 @@ def parameter_set(name: str, values: dict) -> ET.Element:
     return pset
 
 
-def system_structure() -> ET.Element:
-    """The paper scenario's SystemStructureDescription."""
+def fmu_models(variant: str = "paper") -> dict[str, str]:
+    """Instance name -> FMU model name (resources/<model>.fmu) of an SSP variant."""
+    return {name: scenario.VARIANTS[variant].get(name, name) for name in scenario.COMPONENTS}
+
+
+def system_structure(variant: str = "paper") -> ET.Element:
+    """The paper scenario's SystemStructureDescription (``variant`` picks the FMUs)."""
+    models = fmu_models(variant)
     root = ET.Element(_q("ssd:SystemStructureDescription"), version="1.0", name=scenario.NAME)
     system = _sub(root, "ssd:System", name="AUVTargetTracking",
                   description="AUV tracking a moving underwater target (paper, section V)")
@@ -65,7 +72,8 @@ def system_structure() -> ET.Element:
     for name in scenario.COMPONENTS:
         role = roles[name]
         comp = _sub(elements, "ssd:Component", name=name,
-                    type="application/x-fmu-sharedlibrary", source=f"resources/{name}.fmu")
+                    type="application/x-fmu-sharedlibrary",
+                    source=f"resources/{models[name]}.fmu")
         connectors = _sub(comp, "ssd:Connectors")
         for var in role.inputs + role.outputs:
             conn = _sub(connectors, "ssd:Connector", name=var.name, kind=var.causality)
@@ -107,20 +115,23 @@ def _serialize(root: ET.Element) -> bytes:
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True) + b"\n"
 
 
-def files() -> dict[str, bytes]:
-    """File name -> content of every file of the paper scenario's SSP folder."""
+def files(variant: str = "paper") -> dict[str, bytes]:
+    """File name -> content of every file of a variant's SSP folder."""
     return {
-        SSD_NAME: _serialize(system_structure()),
+        SSD_NAME: _serialize(system_structure(variant)),
         scenario.INITIAL_CONDITIONS_FILE: _serialize(
             parameter_set("initial_conditions", scenario.INITIAL_CONDITIONS)),
     }
 
 
-def write(folder: Path = DEFAULT_FOLDER) -> None:
-    folder.mkdir(parents=True, exist_ok=True)
-    for name, content in files().items():
-        (folder / name).write_bytes(content)
+def write(root: Path = SSP_ROOT) -> None:
+    """Write every variant's folder under ``root`` (default: the project's ssp/)."""
+    for variant in scenario.VARIANTS:
+        folder = root / variant
+        folder.mkdir(parents=True, exist_ok=True)
+        for name, content in files(variant).items():
+            (folder / name).write_bytes(content)
 
 
 if __name__ == "__main__":
-    write(Path(sys.argv[1]) if len(sys.argv) > 1 else DEFAULT_FOLDER)
+    write(Path(sys.argv[1]) if len(sys.argv) > 1 else SSP_ROOT)

@@ -1,18 +1,20 @@
-"""Build our five FMUs with pythonfmu: ``python -m fmus.build DEST_DIR``.
+"""Build our FMUs with pythonfmu: ``python -m fmus.build DEST_DIR``.
 
-Each FMU carries its code under a package named after a digest of that code, so that FMUs
-of different builds, and other pythonfmu FMUs, can share one process (Python caches
-modules by name for the whole process)::
+Each FMU carries its code under a package named after a digest of that code and the FMU's
+model (``<pkg>`` = ``auvtrack_<digest>_<model>``), so that FMUs of different builds, other
+pythonfmu FMUs, and our FMUs loaded one after another (each from its own, possibly since
+deleted, extraction folder) can share one process: Python caches modules by name for the
+whole process::
 
-    resources/auvtrack_<model>_<digest>.py     the slave script (slavemodule.txt names it)
-    resources/auvtrack_<digest>/__init__.py    fmus/bundle_init.py: sys.path and libpython
-    resources/auvtrack_<digest>/environment.json   the build's Python and site-packages
-    resources/auvtrack_<digest>/components/    the components package
-    resources/auvtrack_<digest>/fmus/          the shared FMI glue (GLUE) and the adapters
-    resources/auvtrack_<digest>/pythonfmu/     pythonfmu's Python side
+    resources/auvtrack_<script>_<digest>.py the slave script (slavemodule.txt names it)
+    resources/<pkg>/__init__.py             fmus/bundle_init.py: sys.path
+    resources/<pkg>/environment.json        the build's Python and site-packages
+    resources/<pkg>/components/             the components package
+    resources/<pkg>/fmus/                   the shared FMI glue (GLUE) and the adapters
+    resources/<pkg>/pythonfmu/              pythonfmu's Python side
 
 The ``from components...``, ``from fmus...`` and ``from pythonfmu...`` lines of the bundled
-files are rewritten to the digest package. The FMUs declare canGetAndSetFMUstate and
+files are rewritten to the bundle package. The FMUs declare canGetAndSetFMUstate and
 canSerializeFMUstate. Their linux64 binary is ours (``fmi2_shim.c``, compiled here with the
 system C compiler): it loads the build's libpython globally, so that a host that is not
 Python can load the FMU with an empty environment, and returns fmi2Error where pythonfmu
@@ -45,7 +47,17 @@ SLAVES = {
     "Sonar": "auvtrack_sonar.py",
     "Estimator": "auvtrack_estimator.py",
     "Controller": "auvtrack_controller.py",
+    "EkfEstimator": "auvtrack_ekf.py",
 }
+
+
+def model_role(model: str) -> str:
+    """The contract role (``fmus.contract.ROLES`` key) an FMU model of ours plays."""
+    import importlib
+    module = importlib.import_module(f"fmus.{Path(SLAVES[model]).stem}")
+    return getattr(module, model).role
+
+
 GLUE = ("__init__.py", "contract.py", "slave.py", "units.py")
 FMU_OPTIONS = {"canGetAndSetFMUstate": True, "canSerializeFMUstate": True}
 SHIM = "fmi2_shim.c"                     # our linux64 binary, over pythonfmu's
@@ -122,10 +134,9 @@ def _copy_rewritten(src: Path, dest: Path, package: str) -> None:
     dest.write_text(rewrite_imports(src.read_text(encoding="utf-8"), package), encoding="utf-8")
 
 
-def stage_bundle(stage: Path, digest: str, environment: dict) -> Path:
-    """Write the digest package into ``stage``; returns its folder."""
+def stage_bundle(stage: Path, package: str, environment: dict) -> Path:
+    """Write the bundle package ``package`` into ``stage``; returns its folder."""
     import pythonfmu
-    package = f"auvtrack_{digest}"
     root = stage / package
     for name, src in bundle_sources():
         target = root / ("__init__.py" if name == "fmus/bundle_init.py" else name)
@@ -184,22 +195,29 @@ def install_binary(fmu: Path, binary: Path) -> None:
     partial.replace(fmu)
 
 
+def bundle_package(digest: str, model: str) -> str:
+    """The package an FMU model bundles its code in: one per model and code digest, so two
+    FMUs never share module objects (one FMU's extraction folder may be deleted while
+    another of the same build is loaded later in the same process)."""
+    return f"auvtrack_{digest}_{model.lower()}"
+
+
 def build_fmus(dest: Path) -> dict[str, Path]:
     """Build every FMU into ``dest``; returns model name -> .fmu path."""
     from pythonfmu.builder import FmuBuilder
 
     dest.mkdir(parents=True, exist_ok=True)
     digest = code_digest()
-    package = f"auvtrack_{digest}"
     environment = build_environment()
     built = {}
     with tempfile.TemporaryDirectory(prefix="auvtrack_stage_") as tmp:
         stage = Path(tmp)
-        bundle = stage_bundle(stage, digest, environment)
         binary = compile_binary(environment, stage / "fmi2_shim.so")
-        _alias_pythonfmu(package)
         for model, script in SLAVES.items():
-            slave = stage / f"{Path(script).stem}_{digest}.py"
+            package = bundle_package(digest, model)
+            bundle = stage_bundle(stage / model, package, environment)
+            _alias_pythonfmu(package)
+            slave = stage / model / f"{Path(script).stem}_{digest}.py"
             _copy_rewritten(HERE / script, slave, package)
             fmu = FmuBuilder.build_FMU(slave, dest=dest / f"{model}.fmu",
                                        project_files=[bundle], **FMU_OPTIONS)

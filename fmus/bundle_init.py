@@ -1,4 +1,4 @@
-"""``__init__`` of the package an FMU bundles its code in (``resources/auvtrack_<digest>/``).
+"""``__init__`` of the package an FMU bundles its code in (``resources/auvtrack_<digest>_<model>/``).
 
 ``fmus/build.py`` copies this file there as ``__init__.py``, beside ``environment.json`` (the
 build environment). It runs before any of the FMU's own modules, in whatever process loads

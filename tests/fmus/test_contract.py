@@ -9,16 +9,18 @@ import pytest
 from lxml import etree
 
 from auvtrack import scenario, ssd
+from fmus.build import SLAVES, model_role
 from fmus.contract import ROLES, markdown
 
 ROOT = Path(__file__).resolve().parents[2]
 SCHEMA_DIR = Path(fmpy.__file__).parent / "ssp" / "schema"
 
 
-def test_committed_ssp_files_are_generated_from_the_scenario():
-    for name, content in ssd.files().items():
-        committed = (ROOT / "ssp" / "paper" / name).read_bytes()
-        assert committed == content, f"ssp/paper/{name} is stale: run python -m auvtrack.ssd"
+@pytest.mark.parametrize("variant", list(scenario.VARIANTS))
+def test_committed_ssp_files_are_generated_from_the_scenario(variant):
+    for name, content in ssd.files(variant).items():
+        committed = (ROOT / "ssp" / variant / name).read_bytes()
+        assert committed == content, f"ssp/{variant}/{name} is stale: run python -m auvtrack.ssd"
 
 
 def test_docs_interface_is_generated_from_the_contract():
@@ -59,8 +61,9 @@ def test_every_contract_input_is_connected_once():
 
 
 def test_built_fmus_declare_the_contract_with_units(build_dir):
-    for role in ROLES.values():
-        md = fmpy.read_model_description(str(build_dir / "fmus" / f"{role.instance}.fmu"))
+    for model in SLAVES:
+        role = ROLES[model_role(model)]
+        md = fmpy.read_model_description(str(build_dir / "fmus" / f"{model}.fmu"))
         variables = {v.name: v for v in md.modelVariables}
         for var in role.inputs + role.outputs:
             v = variables[var.name]
@@ -77,6 +80,6 @@ def test_built_fmus_declare_the_contract_with_units(build_dir):
 
 
 def test_built_fmus_pass_fmpy_validation(build_dir):
-    for role in ROLES.values():
-        problems = fmpy.validation.validate_fmu(str(build_dir / "fmus" / f"{role.instance}.fmu"))
-        assert problems == [], (role.instance, problems)
+    for model in SLAVES:
+        problems = fmpy.validation.validate_fmu(str(build_dir / "fmus" / f"{model}.fmu"))
+        assert problems == [], (model, problems)

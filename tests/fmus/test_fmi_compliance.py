@@ -19,26 +19,28 @@ from auvtrack import compliance
 from auvtrack.fmu_probe import DISCARD, ERROR, OK, Instance
 from components.target import CircularTarget
 from components.vehicle import Vehicle
+from fmus.build import SLAVES, model_role
 from fmus.contract import ROLES
 
 H = 0.1
-INSTANCES = [role.instance for role in ROLES.values()]
+INSTANCES = list(SLAVES)          # every FMU model we build
 
 
 def stimulus(model: str, t: float) -> dict:
     """Inputs at time t that make every part of the FMU's state move."""
     k = round(t / H)
+    role = model_role(model)
     return {
-        "Target": {},
-        "Vehicle": {"F": 100.0 + 50.0 * math.sin(0.3 * t), "T": 20.0 * math.sin(t)},
-        "Sonar": {"auv_x": 270.0 + t, "auv_y": 310.0, "auv_psi": -0.3 + 0.01 * t,
+        "target": {},
+        "vehicle": {"F": 100.0 + 50.0 * math.sin(0.3 * t), "T": 20.0 * math.sin(t)},
+        "sonar": {"auv_x": 270.0 + t, "auv_y": 310.0, "auv_psi": -0.3 + 0.01 * t,
                   "target_x": 300.0 + 0.5 * t, "target_y": 300.0},
-        "Estimator": {"range": 30.0 + math.sin(t), "bearing": 0.2 * math.cos(t),
+        "estimator": {"range": 30.0 + math.sin(t), "bearing": 0.2 * math.cos(t),
                       "valid": True, "ping_count": k + 1, "sensor_x": 270.0 + t,
                       "sensor_y": 310.0, "sensor_psi": -0.3},
-        "Controller": {"target_x": 300.0 + 0.5 * t, "target_y": 300.0, "target_valid": True,
+        "controller": {"target_x": 300.0 + 0.5 * t, "target_y": 300.0, "target_valid": True,
                        "x": 270.0 + t, "y": 310.0, "psi": -0.3, "r": 0.01},
-    }[model]
+    }[role]
 
 
 @pytest.fixture(scope="session")
@@ -54,7 +56,7 @@ def new(unzipped, model, name="a") -> Instance:
 
 
 def outputs(model):
-    return [v.name for v in ROLES[model.lower()].outputs]
+    return [v.name for v in ROLES[model_role(model)].outputs]
 
 
 def run(inst: Instance, model: str, t0: float, n: int) -> list[dict]:
@@ -145,8 +147,8 @@ def test_two_instances_are_independent(unzipped, model):
     b.free()
 
 
-INPUTS = [(m, next(v.name for v in ROLES[m.lower()].inputs if v.type == "Real"))
-          for m in INSTANCES if ROLES[m.lower()].inputs]
+INPUTS = [(m, next(v.name for v in ROLES[model_role(m)].inputs if v.type == "Real"))
+          for m in INSTANCES if ROLES[model_role(m)].inputs]
 
 
 @pytest.mark.parametrize("model, name", INPUTS)
@@ -172,6 +174,7 @@ INVALID = [("Vehicle", "m11", -1.0, "m11 must be > 0"),
            ("Vehicle", "internal_step", 0.0, "internal_step must be > 0"),
            ("Sonar", "sigma_range", -0.5, "sigma_range must be >= 0"),
            ("Estimator", "sigma_bearing", -0.01, "sigma_bearing must be > 0"),
+           ("EkfEstimator", "sigma_range", 0.0, "sigma_range must be > 0"),
            ("Controller", "limit_distance", 40.0, "desired_distance must be > limit_distance"),
            ("Target", "radius", math.nan, "parameter radius must be finite")]
 
@@ -210,7 +213,7 @@ def test_c_host_runs_the_fmu_with_an_empty_environment(unzipped, c_host, model):
     """No LD_PRELOAD, no PYTHONHOME/PYTHONPATH, no PATH: the binary loads libpython and the
     embedded interpreter finds its standard library and the build's site-packages."""
     md, folder = unzipped[model]
-    names = [v.name for v in ROLES[model.lower()].outputs if v.type == "Real"]
+    names = [v.name for v in ROLES[model_role(model)].outputs if v.type == "Real"]
     vrs = [str(v.valueReference) for v in md.modelVariables if v.name in names]
     uri = f"file://{folder}/resources"
     proc = subprocess.run([str(c_host), f"{folder}/binaries/linux64/{model}.so", uri, md.guid,
