@@ -58,7 +58,7 @@ class _FixedStep:
 
     name = ""
 
-    def __init__(self, multiples: dict[int, int] | None = None, rollback: bool = True,
+    def __init__(self, multiples: dict[int, int] | None = None, rollback: bool = False,
                  max_halvings: int = 3, max_init_iterations: int = 100):
         self._multiples = multiples or {}
         self.rollback_requested = rollback
@@ -90,7 +90,7 @@ class _FixedStep:
         except StepDiscarded as e:
             if not self.rollback:
                 why = (f"(no rollback: {', '.join(self.stateless)} cannot get and set "
-                       "FMU state)") if self.stateless and self.rollback_requested else ""
+                       "FMU state)") if self.rollback_requested else "(rollback is off)"
                 raise MasterError(f"{e.error} {why}") from None
             self._retry(k, e)
         ex.time = self.exp.time(k + 1)

@@ -54,7 +54,7 @@ def simulate(ssp_path: str | Path, out_dir: str | Path, *,
              parameter_sets: list[str] = (), algorithm: str = "jacobi",
              step_multiples: dict[str, int] | None = None, events: str | Path | None = None,
              record: list[str] = (), record_every: int = 1, results_format: str = "csv",
-             real_time: float | None = None, rollback: bool = True,
+             real_time: float | None = None, rollback: bool = False,
              progress: Callable[[int], object] | None = None,
              warn: Callable[[str], object] | None = None) -> SimulationResult:
     """Simulate the system of ``ssp_path`` (a .ssp, a .ssd or a folder holding

@@ -95,9 +95,10 @@ def add_parser(sub):
                    "this step)")
     r.add_argument("--step-multiple", action="append", default=[], metavar="COMP=N",
                    help="step component COMP every N macro steps (repeatable)")
-    r.add_argument("--no-rollback", action="store_true",
-                   help="do not save FMU states each step (faster; a discarded step then "
-                   "stops the run instead of being retried in sub-steps)")
+    r.add_argument("--rollback", action="store_true",
+                   help="save every FMU's state before each step, so that a discarded step "
+                   "is retried in 2, 4, 8 sub-steps (needs FMU state support; costs time "
+                   "each step: +60%% on the paper run)")
     r.add_argument("--parameter-set", action="append", default=[], metavar="NAME",
                    help="apply the SSP's parameter set NAME (an .ssv file in the SSP whose "
                    "ssv:ParameterSet name is NAME; names Component.variable), after the SSD's "
@@ -169,7 +170,7 @@ def execute(args) -> int:
                       algorithm=args.algorithm, step_multiples=multiples, events=args.events,
                       record=args.record, record_every=args.record_every,
                       results_format=args.format, real_time=args.real_time,
-                      rollback=not args.no_rollback,
+                      rollback=args.rollback,
                       progress=_progress_factory(not args.no_progress),
                       warn=lambda message: print(f"auvtrack: warning: {message}", file=sys.stderr))
     speed = (result.stop_time - result.start_time) / max(result.wall_time_s, 1e-9)

@@ -88,7 +88,8 @@ def test_discarded_step_is_rolled_back_and_retried_in_sub_steps(fmus, tmp_path, 
     # max_step 0.03 < h = 0.1: every macro step is discarded, then done in 4 sub-steps
     # (every FMU must support FMU state: the input u is left unconnected and set to 1)
     comps = [kit.component("S", kind, inline=[("max_step", "Real", "0.03"), ("u", "Real", "1.0")])]
-    r = run(fmus, tmp_path, comps, stop="0.3", algorithm=algorithm, warn=lambda w: None)
+    r = run(fmus, tmp_path, comps, stop="0.3", algorithm=algorithm, rollback=True,
+            warn=lambda w: None)
     assert r.retried_steps == 3
     assert kit.column(r.results_path, "S.x") == pytest.approx([0.0, 0.1, 0.2, 0.3], abs=1e-12)
     counter = "S.steps" if kind == "stepper" else "S.n"
@@ -101,11 +102,12 @@ def test_rollback_gives_up_after_bounded_halvings(fmus, tmp_path):
                                           r"\(step size 0\.0125\): step size 0\.0125 exceeds max_step 0\.001 "
                                           r"\(still discarded after rollback with 8 sub-steps\) "
                                           r"\(results up to t=0\.0 kept in .*results\.incomplete\.csv\)$"):
-        run(fmus, tmp_path, comps, warn=lambda w: None)
+        run(fmus, tmp_path, comps, rollback=True, warn=lambda w: None)
 
 
-def test_rollback_can_be_switched_off(fmus, tmp_path):
+def test_rollback_is_off_by_default(fmus, tmp_path):
     comps = [kit.component("S", "c", inline=[("max_step", "Real", "0.03")])]
     with pytest.raises(MasterError, match=r"fmi2DoStep failed \(discard\) at t=0\.0 \(step size 0\.1\): "
-                                          r"step size 0\.1 exceeds max_step 0\.03 \(results up to"):
-        run(fmus, tmp_path, comps, rollback=False, warn=lambda w: None)
+                                          r"step size 0\.1 exceeds max_step 0\.03 \(rollback is off\) "
+                                          r"\(results up to"):
+        run(fmus, tmp_path, comps, warn=lambda w: None)

@@ -192,7 +192,8 @@ def test_discarded_step_without_fmu_state_stops_and_keeps_incomplete_results(fmu
                  r"^component 'I': fmi2DoStep failed \(discard\) at t=0\.30000000000000004 \(step size 0\.1\): "
                  r"integrator refuses the step at t=0\.30000000000000004 "
                  r"\(no rollback: Src, G, I cannot get and set FMU state\) "
-                 r"\(results up to t=0\.30000000000000004 kept in .*out/results\.incomplete\.csv\)$")
+                 r"\(results up to t=0\.30000000000000004 kept in .*out/results\.incomplete\.csv\)$",
+                 rollback=True)
     assert sorted(fmi_calls["free"]) == ["G", "I", "Src"]
     assert sorted(fmi_calls["terminate"]) == ["G", "I", "Src"]
     times = kit.column(out / "results.incomplete.csv", "time")
