@@ -27,7 +27,7 @@ class TargetState(NamedTuple):
 
 
 class CircularTarget:
-    """A target moving on a circle at constant angular rate (stateless)."""
+    """A target moving on a circle at a constant angular rate, which ``retune`` can change."""
 
     def __init__(self, center_x=300.0, center_y=200.0, radius=100.0,
                  angular_rate=math.pi / 720, phase=0.0):
@@ -36,6 +36,23 @@ class CircularTarget:
         self.radius = validation.non_negative("radius", radius)
         self.angular_rate = validation.real("angular_rate", angular_rate)
         self.phase = validation.real("phase", phase)
+
+    def retune(self, angular_rate, at_time):
+        """Change the angular rate to ``angular_rate`` [rad/s] from ``at_time`` [s] on,
+        continuously: the phase becomes phase + (w_old - w_new) at_time, so theta(at_time)
+        and the position do not jump."""
+        new = validation.real("angular_rate", angular_rate)
+        self.phase += (self.angular_rate - new) * validation.real("at_time", at_time)
+        self.angular_rate = new
+
+    def get_state(self):
+        """JSON-serialisable state: the (possibly retuned) angular rate and phase."""
+        return {"angular_rate": self.angular_rate, "phase": self.phase}
+
+    def set_state(self, state):
+        """Restore a state from ``get_state``."""
+        self.angular_rate = validation.real("angular_rate", state["angular_rate"])
+        self.phase = validation.real("phase", state["phase"])
 
     def state(self, t):
         """Return the ``TargetState`` at time ``t`` [s]."""

@@ -108,13 +108,20 @@ class Vehicle:
             validation.real("v_r0", v_r0), validation.real("r0", r0))
         self.internal_step = validation.positive("internal_step", internal_step)
         # Inertial current [m/s] and the coefficient ratios of eqs. (4)-(6).
-        self._cx = self.current_speed * math.cos(self.current_direction)
-        self._cy = self.current_speed * math.sin(self.current_direction)
+        self.set_current(self.current_speed, self.current_direction)
         self._k = (c.m22 / c.m11, c.X_u / c.m11, c.X_uu / c.m11, 1.0 / c.m11,
                    c.m11 / c.m22, c.Y_v / c.m22, c.Y_vv / c.m22,
                    (c.m11 - c.m22) / c.m33, c.N_r / c.m33, c.N_rr / c.m33,
                    1.0 / c.m33)
         self.reset()
+
+    def set_current(self, speed, direction):
+        """Change the current to ``speed`` [m/s] >= 0 towards ``direction`` [rad] (from now on;
+        the state is kept)."""
+        self.current_speed = validation.non_negative("current_speed", speed)
+        self.current_direction = validation.real("current_direction", direction)
+        self._cx = self.current_speed * math.cos(self.current_direction)
+        self._cy = self.current_speed * math.sin(self.current_direction)
 
     def reset(self):
         """Return to the initial conditions."""

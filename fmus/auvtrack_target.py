@@ -14,8 +14,8 @@ class Target(ComponentSlave):
         par("center_x", "m", "circle centre, inertial x", _D["center_x"]),
         par("center_y", "m", "circle centre, inertial y", _D["center_y"]),
         par("radius", "m", "circle radius (>= 0)", _D["radius"]),
-        par("angular_rate", "rad/s", "angular rate w on the circle (pi/720: one lap in 1440 s)",
-            _D["angular_rate"]),
+        par("angular_rate", "rad/s", "angular rate w on the circle (pi/720: one lap in 1440 s;"
+            " tunable: the position stays continuous)", _D["angular_rate"], tunable=True),
         par("phase", "rad", "phase at t = 0", _D["phase"]),
     )
 
@@ -24,6 +24,9 @@ class Target(ComponentSlave):
 
     def refresh(self):
         self._show(self.start_time)
+
+    def tune(self, names):
+        self.model.retune(self.angular_rate, at_time=self.time)
 
     def step(self, t, h):
         self._show(t + h)

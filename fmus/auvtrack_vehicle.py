@@ -24,9 +24,10 @@ class Vehicle(ComponentSlave):
         par("N_rr", "kg.m2", "quadratic yaw damping N_r|r| (subtracted)", _C["N_rr"]),
     )
     parameters = coefficients + (
-        par("current_speed", "m/s", "U_c: speed of the constant current", _D["current_speed"]),
-        par("current_direction", "rad", "psi_c: direction the current flows to",
-            _D["current_direction"]),
+        par("current_speed", "m/s", "U_c: speed of the current (tunable: changes act from "
+            "the next step)", _D["current_speed"], tunable=True),
+        par("current_direction", "rad", "psi_c: direction the current flows to (tunable)",
+            _D["current_direction"], tunable=True),
         par("x0", "m", "initial position, inertial x", _D["x0"]),
         par("y0", "m", "initial position, inertial y", _D["y0"]),
         par("psi0", "rad", "initial heading", _D["psi0"]),
@@ -42,6 +43,9 @@ class Vehicle(ComponentSlave):
         coefficients = InfanteCoefficients(**{p.name: values.pop(p.name)
                                               for p in self.coefficients})
         self.model = VehicleModel(coefficients, **values)
+
+    def tune(self, names):
+        self.model.set_current(self.current_speed, self.current_direction)
 
     def refresh(self):
         self.publish(**self.model.outputs()._asdict())

@@ -96,6 +96,7 @@ class ComponentSlave(Fmi2Slave):
         self._real_outputs = [v.name for v in contract.outputs if v.type == REAL]
         self.model = None
         self.start_time = 0.0
+        self.time = 0.0             # the current communication point [s]
         self._mode = INSTANTIATED
         self._stale = True
         self._error: str | None = None
@@ -111,6 +112,11 @@ class ComponentSlave(Fmi2Slave):
 
     def finish_initialization(self) -> None:
         """Called once when initialization ends, after a last ``refresh``."""
+
+    def tune(self, names: set[str]) -> None:
+        """Apply tunable parameters ``names`` (already set as attributes) to the running
+        component; only adapters that declare tunable parameters override this."""
+        raise NotImplementedError(f"no tunable parameters: {', '.join(sorted(names))}")
 
     def step(self, t: float, h: float) -> None:
         """Advance the component from t to t + h [s] and set the outputs."""
@@ -139,7 +145,7 @@ class ComponentSlave(Fmi2Slave):
     # -- FMI life cycle -------------------------------------------------------------------
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
         try:
-            self.start_time = _finite("startTime", start_time)
+            self.start_time = self.time = _finite("startTime", start_time)
         except FmuInputError as e:
             self._fail(f"setupExperiment: {e}")
 
@@ -176,6 +182,7 @@ class ComponentSlave(Fmi2Slave):
             self._fail(f"doStep({current_time!r}, {step_size!r}): output {values} is not "
                        "finite; the outputs keep their previous values")
             return False
+        self.time = current_time + step_size
         return True
 
     def _guard(self, what: str, fn, *args) -> bool:
@@ -218,7 +225,7 @@ class ComponentSlave(Fmi2Slave):
 
     def _set(self, kind, setter, vrs, values) -> None:
         try:
-            self._check_set(vrs, values)
+            pairs = self._check_set(vrs, values)
             setter(vrs, values)
         except (FmuInputError, TypeError) as e:
             self._fail(f"set{kind}: {e}; no value was set")
@@ -228,6 +235,10 @@ class ComponentSlave(Fmi2Slave):
             return
         if self._mode == INITIALIZATION:
             self._stale = True
+        elif self._mode == STEPPING and self.model is not None:
+            tuned = {n for n, _ in pairs if self._by_name[n].causality == "parameter"}
+            if tuned:
+                self._guard("tunable parameter", self.tune, tuned)
 
     def _get(self, kind, getter, vrs, fallback):
         if self._mode == INITIALIZATION:
@@ -268,7 +279,8 @@ class ComponentSlave(Fmi2Slave):
                 "format": STATE_FORMAT, "model": self.modelName,
                 "variables": {v.name: getattr(self, v.name) for v in self._declared},
                 "adapter": {"mode": self._mode, "stale": self._stale,
-                            "start_time": self.start_time, "error": self._error},
+                            "start_time": self.start_time, "time": self.time,
+                            "error": self._error},
                 "component": component,
             }
             return json.loads(json.dumps(state))
@@ -293,6 +305,7 @@ class ComponentSlave(Fmi2Slave):
             self._mode = adapter["mode"]
             self._stale = adapter["stale"]
             self.start_time = adapter["start_time"]
+            self.time = adapter["time"]
             self._error = adapter["error"]
             self.model = None
             if state["component"] is not None:

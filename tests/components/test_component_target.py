@@ -58,3 +58,15 @@ def test_heading_wrapped_and_zero_radius():
 def test_rejects_bad_parameters(kwargs, message):
     with pytest.raises(ValueError, match=message.replace("(", r"\(").replace(")", r"\)")):
         CircularTarget(**kwargs)
+
+
+def test_retune_keeps_the_position_continuous_and_changes_the_speed():
+    t = CircularTarget()
+    before = t.state(600.0)
+    t.retune(2 * t.angular_rate, at_time=600.0)
+    after = t.state(600.0)
+    assert (after.x, after.y) == pytest.approx((before.x, before.y), abs=1e-9)
+    assert after.speed == pytest.approx(2 * before.speed)
+    restored = CircularTarget()
+    restored.set_state(t.get_state())
+    assert restored.state(700.0) == t.state(700.0)

@@ -195,3 +195,16 @@ def test_light_modules_do_not_import_filterpy():
             "components.controller, components.angles; "
             "assert 'filterpy' not in sys.modules, 'filterpy imported'")
     subprocess.run([sys.executable, "-c", code], cwd=root, check=True)
+
+
+def test_set_current_changes_the_drift_from_now_on():
+    v = Vehicle(current_speed=0.1, current_direction=0.0)
+    v.step(10.0, 0.0, 0.0)
+    x_then = v.outputs().x
+    v.set_current(0.3, math.pi / 2)
+    v.step(10.0, 0.0, 0.0)
+    out = v.outputs()
+    assert out.x == pytest.approx(x_then, abs=1e-9)        # no more drift along x
+    assert out.y == pytest.approx(3.0, abs=1e-9)           # 0.3 m/s along y for 10 s
+    with pytest.raises(ValueError, match="current_speed"):
+        v.set_current(-1.0, 0.0)

@@ -51,9 +51,9 @@ def test_parquet_globs_and_every_n_on_the_paper_system(paper_ssp, tmp_path):
 
 def test_event_on_a_fixed_parameter_is_refused(paper_ssp, tmp_path):
     events = tmp_path / "events.toml"
-    events.write_text('[[event]]\ntime = 600.0\nset = { "Target.angular_rate" = 0.0087 }\n')
+    events.write_text('[[event]]\ntime = 600.0\nset = { "Vehicle.m11" = 300.0 }\n')
     proc = auvtrack("run", paper_ssp, "--events", events, "--out", tmp_path / "out", "--no-progress")
     assert proc.returncode == 1
     assert proc.stderr.strip().splitlines() == [
-        f"auvtrack: error: {events}: event 1: 'Target.angular_rate': is not tunable (variability "
+        f"auvtrack: error: {events}: event 1: 'Vehicle.m11': is not tunable (variability "
         "'fixed'): the FMU does not allow changing it during the simulation"]
