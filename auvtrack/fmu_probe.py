@@ -19,29 +19,16 @@ import json
 import math
 import os
 import sys
-from ctypes import byref
 from dataclasses import dataclass, field
 
-from fmpy import calloc, extract, free, read_model_description
-from fmpy.fmi1 import FMICallException, printLogMessage
-from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
-                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+from fmpy import extract, read_model_description
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import FMU2Slave
+
+from master.callbacks import callbacks_for
 
 STATUS = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
 OK, WARNING, DISCARD, ERROR, FATAL = range(5)
-_SINKS: dict[int, "Instance"] = {}
-
-
-def _dispatch(env, instance_name, status, category, message) -> None:
-    sink = _SINKS.get(env or 0)
-    if sink is None:
-        printLogMessage(env, instance_name, status, category, message)
-    else:
-        sink.messages.append((status, message.decode("utf-8", "replace") if message else ""))
-
-
-# one callback for the process: fmpy's native logger proxy keeps a single global target
-_LOGGER = fmi2CallbackLoggerTYPE(_dispatch)
 
 
 @dataclass
@@ -66,22 +53,15 @@ class Instance:
         self.vr = {v.name: v.valueReference for v in model_description.modelVariables}
         self.variables = {v.name: v for v in model_description.modelVariables}
         self.messages: list[tuple[int, str]] = []
-        self._key = id(self)
-        _SINKS[self._key] = self
-        self.callbacks = fmi2CallbackFunctions()
-        self.callbacks.logger = _LOGGER
-        self.callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        self.callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        self.callbacks.componentEnvironment = self._key
-        try:
-            from fmpy.logging import addLoggerProxy
-            addLoggerProxy(byref(self.callbacks))
-        except Exception:  # pragma: no cover - fmpy without its native helper
-            pass
+        self.callbacks = callbacks_for(self)
         self.fmu = FMU2Slave(guid=model_description.guid, unzipDirectory=unzipped,
                              modelIdentifier=model_description.coSimulation.modelIdentifier,
                              instanceName=name)
         self.fmu.instantiate(callbacks=self.callbacks, loggingOn=logging_on)
+
+    def add(self, instance_name, status: int, message) -> None:
+        """Log sink (``master.callbacks``): keep every message of this instance."""
+        self.messages.append((status, message.decode("utf-8", "replace") if message else ""))
 
     def call(self, function: str, *args) -> Call:
         """``FMU2Slave.<function>(*args)``; the status and new log messages."""
@@ -117,7 +97,6 @@ class Instance:
 
     def free(self) -> None:
         self.fmu.freeInstance()
-        _SINKS.pop(self._key, None)
 
 
 def open_fmu(path: str):

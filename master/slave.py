@@ -8,38 +8,19 @@ does), so such instances are deliberately left allocated.
 
 from __future__ import annotations
 
-import itertools
 import logging
-import weakref
 from collections import deque
-from ctypes import byref
 
-from fmpy import calloc, free
-from fmpy.fmi1 import FMICallException, printLogMessage
-from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
-                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import FMU2Slave
 
+from master.callbacks import callbacks_for
 from master.errors import MasterError
 from master.model import FmuModel
 
 _LOG = logging.getLogger("master.fmu")
 STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
 _ABANDONED: list[object] = []  # instances after fmi2Fatal, and their logs: kept alive, never freed
-_SINKS: "weakref.WeakValueDictionary[int, FmuLog]" = weakref.WeakValueDictionary()
-_NEXT_KEY = itertools.count(1)
-
-
-def _dispatch(env, instance_name, status, category, message) -> None:
-    sink = _SINKS.get(env)
-    if sink is None:  # not one of ours: behave like fmpy's default logger
-        printLogMessage(env, instance_name, status, category, message)
-    else:
-        sink.add(instance_name, status, message)
-
-
-# One logger function for the whole process: fmpy's native proxy (which formats printf-style
-# messages) keeps a single global target, so it must never point to a freed callback.
-_DISPATCH = fmi2CallbackLoggerTYPE(_dispatch)
 
 
 class FmuLog:
@@ -49,18 +30,7 @@ class FmuLog:
     def __init__(self, keep: int = 20):
         self._keep = keep
         self._messages: dict[str, deque[tuple[int, str]]] = {}
-        self._key = next(_NEXT_KEY)
-        _SINKS[self._key] = self
-        self.callbacks = fmi2CallbackFunctions()
-        self.callbacks.logger = _DISPATCH
-        self.callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        self.callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        self.callbacks.componentEnvironment = self._key
-        try:
-            from fmpy.logging import addLoggerProxy
-            addLoggerProxy(byref(self.callbacks))
-        except Exception:  # pragma: no cover - fmpy without its native helper
-            pass
+        self.callbacks = callbacks_for(self)
 
     def add(self, instance_name: bytes | None, status: int, message: bytes | None) -> None:
         name = instance_name.decode("utf-8", "replace") if instance_name else "?"
