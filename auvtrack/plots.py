@@ -77,24 +77,27 @@ def fig_enlarged(c, limits: Limits, path: Path) -> Path:
     return _save(fig, path)
 
 
+def _two_panels(c, top: str, bottom: str, top_label: str, bottom_label: str, title: str,
+                path: Path) -> Path:
+    """Two columns of results against time, one above the other."""
+    fig, (ax1, ax2) = _figure(2)
+    ax1.plot(c["time"], c[top], "k-", lw=0.8)
+    ax1.set(ylabel=top_label, title=title)
+    ax2.plot(c["time"], c[bottom], "b-", lw=0.8)
+    ax2.set(xlabel="time [s]", ylabel=bottom_label)
+    return _save(fig, path)
+
+
 def fig_controls(c, limits: Limits, path: Path) -> Path:
     """Fig. 6: control force F and yaw torque T."""
-    fig, (ax1, ax2) = _figure(2)
-    ax1.plot(c["time"], c["Controller.F"], "k-", lw=0.8)
-    ax1.set(ylabel="F [N]", title="Fig. 6: control force and yaw torque")
-    ax2.plot(c["time"], c["Controller.T"], "b-", lw=0.8)
-    ax2.set(xlabel="time [s]", ylabel="T [N m]")
-    return _save(fig, path)
+    return _two_panels(c, "Controller.F", "Controller.T", "F [N]", "T [N m]",
+                       "Fig. 6: control force and yaw torque", path)
 
 
 def fig_velocities(c, limits: Limits, path: Path) -> Path:
     """Fig. 7: surge u and sway v of the AUV (over ground, body frame)."""
-    fig, (ax1, ax2) = _figure(2)
-    ax1.plot(c["time"], c["Vehicle.u"], "k-", lw=0.8)
-    ax1.set(ylabel="surge u [m/s]", title="Fig. 7: surge and sway of the AUV")
-    ax2.plot(c["time"], c["Vehicle.v"], "b-", lw=0.8)
-    ax2.set(xlabel="time [s]", ylabel="sway v [m/s]")
-    return _save(fig, path)
+    return _two_panels(c, "Vehicle.u", "Vehicle.v", "surge u [m/s]", "sway v [m/s]",
+                       "Fig. 7: surge and sway of the AUV", path)
 
 
 def fig_heading(c, limits: Limits, path: Path) -> Path:
