@@ -27,6 +27,7 @@ from __future__ import annotations
 import inspect
 import json
 import math
+from operator import attrgetter
 from typing import ClassVar, Iterable
 from xml.etree.ElementTree import Element, SubElement
 
@@ -56,6 +57,24 @@ def _variability(var: Variable) -> Fmi2Variability:
     if var.causality == "parameter":
         return Fmi2Variability.tunable if var.tunable else Fmi2Variability.fixed
     return Fmi2Variability.continuous if var.type == REAL else Fmi2Variability.discrete
+
+
+_isfinite = math.isfinite
+
+
+def _tuple_getter(names):
+    """A function obj -> tuple of the attributes ``names`` (also for one or no name)."""
+    if len(names) == 1:
+        name = names[0]
+        return lambda obj: (getattr(obj, name),)
+    if not names:
+        return lambda obj: ()
+    return attrgetter(*names)
+
+
+def _pythonfmu_accessor(fn) -> bool:
+    """Whether ``fn`` is pythonfmu's own attribute getter/setter (``register_variable``)."""
+    return getattr(fn, "__qualname__", "").startswith("Fmi2Slave.register_variable.")
 
 
 class FmuInputError(Exception):
@@ -94,6 +113,8 @@ class ComponentSlave(Fmi2Slave):
                                         variability=_variability(var),
                                         description=var.description))
         self._real_outputs = [v.name for v in contract.outputs if v.type == REAL]
+        self._held = _tuple_getter(self._real_outputs)
+        self._fast_tables()
         self.model = None
         self.start_time = 0.0
         self.time = 0.0             # the current communication point [s]
@@ -171,19 +192,23 @@ class ComponentSlave(Fmi2Slave):
             self._fail(f"doStep: communication step size must be > 0 and finite "
                        f"(got t = {current_time!r}, h = {step_size!r})")
             return False
-        held = {name: getattr(self, name) for name in self._real_outputs}
+        held = self._held(self)
         if not self._guard("doStep", self.step, current_time, step_size):
-            self.publish(**held)
+            self._restore(held)
             return False
-        bad = [n for n in self._real_outputs if not math.isfinite(getattr(self, n))]
-        if bad:
+        if not all(map(_isfinite, self._held(self))):
+            bad = [n for n in self._real_outputs if not math.isfinite(getattr(self, n))]
             values = ", ".join(f"{n} = {getattr(self, n)!r}" for n in bad)
-            self.publish(**held)
+            self._restore(held)
             self._fail(f"doStep({current_time!r}, {step_size!r}): output {values} is not "
                        "finite; the outputs keep their previous values")
             return False
         self.time = current_time + step_size
         return True
+
+    def _restore(self, held: tuple) -> None:
+        for name, value in zip(self._real_outputs, held):
+            setattr(self, name, value)
 
     def _guard(self, what: str, fn, *args) -> bool:
         """Run ``fn``; a component's ``ValueError`` (or any exception) becomes an error."""
@@ -249,23 +274,78 @@ class ComponentSlave(Fmi2Slave):
             self._fail(f"get{kind}: {type(e).__name__}: {e}")
             return [fallback] * len(vrs)
 
+    # Fast paths (the master calls these every step). They do what pythonfmu's loops over
+    # ``self.vars`` and the checks above do, for the common case only: a set of inputs
+    # (finite Reals), a get of variables with pythonfmu's own attribute getters. Anything
+    # else (parameters, outputs, unknown references, non-finite values, custom getters)
+    # takes the general path, which reports it.
+    def _fast_tables(self) -> None:
+        self._fast_inputs = {Real: {}, Integer: {}, Boolean: {}}
+        self._fast_vars = {Real: {}, Integer: {}, Boolean: {}}
+        for vr, var in self.vars.items():
+            kind = type(var)
+            if kind not in self._fast_vars or "." in var.name:
+                continue
+            if _pythonfmu_accessor(var.getter):
+                self._fast_vars[kind][vr] = var.local_name
+            if (self._by_name.get(var.name) is not None
+                    and self._by_name[var.name].causality == "input"
+                    and _pythonfmu_accessor(var.setter)):
+                self._fast_inputs[kind][vr] = var.local_name
+        self._getters: dict = {}
+
+    def _fast_set(self, kind, vrs, values) -> bool:
+        table = self._fast_inputs[kind]
+        try:
+            names = [table[vr] for vr in vrs]
+        except (KeyError, TypeError):
+            return False
+        if kind is Real and not all(map(_isfinite, values)):
+            return False
+        for name, value in zip(names, values):
+            setattr(self, name, value)
+        if self._mode == INITIALIZATION:
+            self._stale = True
+        return True
+
+    def _fast_get(self, kind, convert, vrs):
+        key = (kind, tuple(vrs))
+        getter = self._getters.get(key)
+        if getter is None:
+            table = self._fast_vars[kind]
+            if not all(vr in table for vr in key[1]) or len(self._getters) >= 64:
+                return None
+            getter = self._getters[key] = _tuple_getter([table[vr] for vr in key[1]])
+        if self._mode == INITIALIZATION:
+            self._refresh_if_stale()
+        try:
+            return list(map(convert, getter(self)))
+        except Exception:  # noqa: BLE001 - the general path reports it
+            return None
+
     def set_real(self, vrs, values):
-        self._set("Real", super().set_real, vrs, values)
+        if not self._fast_set(Real, vrs, values):
+            self._set("Real", super().set_real, vrs, values)
 
     def set_integer(self, vrs, values):
-        self._set("Integer", super().set_integer, vrs, values)
+        if not self._fast_set(Integer, vrs, values):
+            self._set("Integer", super().set_integer, vrs, values)
 
     def set_boolean(self, vrs, values):
-        self._set("Boolean", super().set_boolean, vrs, values)
+        if not self._fast_set(Boolean, vrs, values):
+            self._set("Boolean", super().set_boolean, vrs, values)
 
     def get_real(self, vrs):
-        return self._get("Real", super().get_real, vrs, 0.0)
+        got = self._fast_get(Real, float, vrs)
+        return got if got is not None else self._get("Real", super().get_real, vrs, 0.0)
 
     def get_integer(self, vrs):
-        return self._get("Integer", super().get_integer, vrs, 0)
+        got = self._fast_get(Integer, int, vrs)
+        return got if got is not None else self._get("Integer", super().get_integer, vrs, 0)
 
     def get_boolean(self, vrs):
-        return self._get("Boolean", super().get_boolean, vrs, False)
+        got = self._fast_get(Boolean, bool, vrs)
+        return got if got is not None else self._get("Boolean", super().get_boolean, vrs, False)
 
     # -- FMU state ------------------------------------------------------------------------
     def _get_fmu_state(self) -> dict:
