@@ -11,6 +11,7 @@ path uses preallocated ctypes buffers and fmpy's ``fmi2*`` calls directly.
 from __future__ import annotations
 
 from ctypes import byref
+from operator import itemgetter
 
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (fmi2Boolean, fmi2FMUstate, fmi2Integer, fmi2Real, fmi2String, fmi2True,
@@ -23,6 +24,7 @@ from master.wiring import Wiring, WriteGroup, access_type
 
 _CTYPE = {"Real": fmi2Real, "Integer": fmi2Integer, "Boolean": fmi2Boolean, "String": fmi2String}
 DISCARD = 2
+_WARNING = 1  # statuses above it are failures
 
 
 class StepDiscarded(Exception):
@@ -69,6 +71,7 @@ class Execution:
             self._reads[g.index].append(op)
             self._all_reads.append(op)
         self._writes = self.compile_writes(self.wiring.writes)
+        self._do_steps = [(_raw(s.fmu, "fmi2DoStep"), s.fmu.component, s) for s in self.slaves]
 
     def compile_reads(self, groups) -> list[tuple]:
         """Bound get operations for ``groups`` (after ``instantiate``); slots past
@@ -79,7 +82,7 @@ class Execution:
             end = g.first + len(g.vrs)
             if end > len(self.values):
                 self.values.extend([None] * (end - len(self.values)))
-            ops.append((getattr(s.fmu, f"fmi2Get{g.type}"), s.fmu.component, _vrs(g.vrs), len(g.vrs),
+            ops.append((_raw(s.fmu, f"fmi2Get{g.type}"), s.fmu.component, _vrs(g.vrs), len(g.vrs),
                         (_CTYPE[g.type] * len(g.vrs))(), g.first, end, s, g.type))
         return ops
 
@@ -88,8 +91,9 @@ class Execution:
         ops = []
         for g in groups:
             s = self.slaves[g.index]
-            ops.append((getattr(s.fmu, f"fmi2Set{g.type}"), s.fmu.component, _vrs(g.vrs), len(g.vrs),
-                        (_CTYPE[g.type] * len(g.vrs))(), g.sources, g.converts, g.slots, s, g.type))
+            ops.append((_raw(s.fmu, f"fmi2Set{g.type}"), s.fmu.component, _vrs(g.vrs), len(g.vrs),
+                        (_CTYPE[g.type] * len(g.vrs))(), _tuple_getter(g.sources), g.converts,
+                        g.slots, s, g.type))
         return ops
 
     def set_start_values(self, values: list[StartValue]) -> None:
@@ -121,7 +125,9 @@ class Execution:
         values = self.values
         try:
             for get, c, vrs, n, buf, first, end, slave, kind in (self._all_reads if ops is None else ops):
-                get(c, vrs, n, buf)
+                status = get(c, vrs, n, buf)
+                if status > _WARNING:
+                    raise FMICallException(function=f"fmi2Get{kind}", status=status)
                 values[first:end] = buf
         except FMICallException as e:
             raise slave.failure(f"fmi2Get{kind}", e.status, self._when()) from None
@@ -136,27 +142,27 @@ class Execution:
         try:
             for put, c, vrs, n, buf, sources, converts, slots, slave, kind in (
                     self._writes if ops is None else ops):
-                if converts is None:
-                    new = [values[i] for i in sources]
-                else:
-                    new = [_convert(f, values[i]) for i, f in zip(sources, converts)]
+                new = sources(values)
+                if converts is not None:
+                    new = [_convert(f, v) for v, f in zip(new, converts)]
                 for j, v in zip(slots, new):
                     values[j] = v
                 buf[:] = new
-                put(c, vrs, n, buf)
+                status = put(c, vrs, n, buf)
+                if status > _WARNING:
+                    raise FMICallException(function=f"fmi2Set{kind}", status=status)
         except FMICallException as e:
             raise slave.failure(f"fmi2Set{kind}", e.status, self._when()) from None
 
     def step(self, index: int, t: float, h: float) -> None:
         """``fmi2DoStep(t, h)`` on one FMU; a discard raises ``StepDiscarded``."""
-        s = self.slaves[index]
-        try:
-            s.fmu.fmi2DoStep(s.fmu.component, t, h, fmi2True)
-        except FMICallException as e:
-            error = s.failure("fmi2DoStep", e.status, f"at t={t!r} (step size {h!r})")
-            if e.status == DISCARD:
-                raise StepDiscarded(error, index) from None
-            raise error from None
+        do_step, c, s = self._do_steps[index]
+        status = do_step(c, t, h, fmi2True)
+        if status > _WARNING:
+            error = s.failure("fmi2DoStep", status, f"at t={t!r} (step size {h!r})")
+            if status == DISCARD:
+                raise StepDiscarded(error, index)
+            raise error
 
     # --- single variables (initialization, events) -------------------------------
 
@@ -197,6 +203,32 @@ class Execution:
 
     def _when(self) -> str:
         return "during initialization" if self.time is None else f"at t={self.time!r}"
+
+
+def _raw(fmu, name: str):
+    """The FMU's C function ``name`` as fmpy bound it (argument types set), returning the
+    fmi2Status; fmpy's Python wrapper (call logging, raising) is skipped on the hot path,
+    unless an FMI call logger is set."""
+    functions = getattr(fmu, "_functions", None)
+    if functions is None or name not in functions or getattr(fmu, "fmiCallLogger", None) is not None:
+        wrapped = getattr(fmu, name)
+
+        def call(*args):
+            try:
+                wrapped(*args)
+                return 0
+            except FMICallException as e:
+                return e.status
+        return call
+    return functions[name]
+
+
+def _tuple_getter(slots: tuple[int, ...]):
+    """values -> the tuple of ``values[i]`` for i in ``slots``."""
+    if len(slots) == 1:
+        i = slots[0]
+        return lambda values: (values[i],)
+    return itemgetter(*slots)
 
 
 def _vrs(vrs: tuple[int, ...]):

@@ -19,6 +19,7 @@ from __future__ import annotations
 import csv
 import os
 import tempfile
+from operator import itemgetter
 from pathlib import Path
 from typing import Protocol
 
@@ -110,16 +111,48 @@ class Recorder:
 
 
 class _CsvSink:
+    """Rows formatted into a list of lines and written in blocks of ``rows_per_group``.
+
+    Reals and Integers are written with ``repr`` (for an int the same text as ``str``),
+    Booleans as 1/0; rows without String columns (which may need quoting) are joined
+    directly, the same text the ``csv`` module writes for them."""
+
     def __init__(self, fd: int, columns: tuple[Column, ...], rows_per_group: int):
         self._file = os.fdopen(fd, "w", newline="", encoding="utf-8")
         self._writer = csv.writer(self._file, lineterminator="\n")
         self._writer.writerow(["time", *(c.name for c in columns)])
         self._cells = [(_CSV_FORMAT[c.type], c.slot) for c in columns]
+        self._plain = all(c.type in ("Real", "Integer", "Enumeration", "Boolean") for c in columns)
+        slots = [c.slot for c in columns]
+        self._get = (itemgetter(*slots) if len(slots) > 1
+                     else (lambda values: (values[slots[0]],)) if slots else (lambda values: ()))
+        self._booleans = [p for p, c in enumerate(columns) if c.type == "Boolean"]
+        self._lines: list[str] = []
+        self._limit = max(1, min(rows_per_group, 1024))
 
     def write(self, time: float, values: list) -> None:
-        self._writer.writerow([repr(time), *[f(values[i]) for f, i in self._cells]])
+        if not self._plain:
+            self._writer.writerow([repr(time), *[f(values[i]) for f, i in self._cells]])
+            return
+        cells = self._get(values)
+        text = list(map(repr, cells))
+        for p in self._booleans:
+            text[p] = "1" if cells[p] else "0"
+        text.insert(0, repr(time))
+        lines = self._lines
+        lines.append(",".join(text))
+        if len(lines) >= self._limit:
+            self._flush()
+
+    def _flush(self) -> None:
+        if self._lines:
+            self._lines.append("")
+            self._file.write("\n".join(self._lines))
+            self._lines = []
 
     def close(self, flush: bool = True) -> None:
+        if flush:
+            self._flush()
         self._file.close()
 
 
