@@ -15,12 +15,12 @@ from master.algorithm import make_algorithm
 from master.coupling import couple
 from master.errors import MasterError
 from master.execution import Execution
-from master.experiment import resolve_experiment
+from master.experiment import Experiment, resolve_experiment
 from master.flatten import flatten
 from master.model import ModelCache
 from master.package import open_source
 from master.parameters import binding_values, effective_parameters, named_set_values, override_values
-from master.recorder import Recorder
+from master.recorder import Observer, Recorder
 from master.selection import select_columns
 from master.ssd import load_ssd
 from master.wiring import wire
@@ -102,30 +102,16 @@ def simulate(ssp_path: str | Path, out_dir: str | Path, *,
         for w in warnings:
             warn(w)
         execution = Execution.create(names, models, wiring)
-        recorder = bar = None
+        recorder = None
         done = False
         try:
             execution.instantiate(experiment.start_time, max(experiment.stop_time, experiment.end_time))
             execution.set_start_values(start_values)
             recorder = Recorder(Path(out_dir), columns, results_format)
-            extra_ops = execution.compile_reads(extra)
-            algo.initialize(execution, experiment, models)
-            values = execution.values
-            _at(execution, timed, 0)
-            execution.read(extra_ops)
-            recorder.observe(experiment.time(0), values)
-            bar = progress(experiment.steps) if progress is not None else None
-            pace = _Pacer(options["real_time"], experiment.start_time)
-            every, steps = options["record_every"], experiment.steps
-            for k in range(steps):
-                algo.step(k)
-                _at(execution, timed, k + 1)
-                if (k + 1) % every == 0 or k + 1 == steps:
-                    execution.read(extra_ops)
-                    recorder.observe(experiment.time(k + 1), values)
-                if bar is not None:
-                    bar.update(1)
-                pace(experiment.time(k + 1))
+            run_steps(execution, algo, experiment, models, recorder,
+                      extra_ops=execution.compile_reads(extra), timed=timed,
+                      record_every=options["record_every"], real_time=options["real_time"],
+                      progress=progress)
             results_path = recorder.commit()
             rows, done = recorder.rows, True
         except MasterError as e:
@@ -141,8 +127,6 @@ def simulate(ssp_path: str | Path, out_dir: str | Path, *,
                 recorder = None
             raise
         finally:
-            if bar is not None:
-                bar.close()
             if recorder is not None and not done:
                 recorder.discard()
             execution.close()
@@ -154,6 +138,41 @@ def simulate(ssp_path: str | Path, out_dir: str | Path, *,
         columns=["time", *(c.name for c in columns)],
         parameters=effective_parameters(names, models, start_values), algorithm=algo.name, order=order,
         warnings=warnings, retried_steps=algo.retries, rows=rows)
+
+
+def run_steps(execution: Execution, algo, experiment: Experiment, models: list, recorder: Observer,
+              *, extra_ops=(), timed: dict | None = None, record_every: int = 1,
+              real_time: float | None = None, progress: Callable[[int], object] | None = None) -> None:
+    """The master's one stepping loop (``simulate`` and ``master.session.Session.run``).
+
+    ``execution`` is instantiated and its start values are set. ``algo`` initializes it,
+    then steps it from the start to the stop of ``experiment``, applying the ``timed``
+    events; ``recorder.observe(t, values)`` gets the row after initialization, every
+    ``record_every``-th one and the last (``extra_ops``: reads of recorded variables that
+    are not exchanged). ``progress`` and ``real_time`` as for ``simulate``.
+    """
+    timed = timed or {}
+    algo.initialize(execution, experiment, models)
+    values = execution.values
+    _at(execution, timed, 0)
+    execution.read(extra_ops)
+    recorder.observe(experiment.time(0), values)
+    bar = progress(experiment.steps) if progress is not None else None
+    try:
+        pace = _Pacer(real_time, experiment.start_time)
+        every, steps = record_every, experiment.steps
+        for k in range(steps):
+            algo.step(k)
+            _at(execution, timed, k + 1)
+            if (k + 1) % every == 0 or k + 1 == steps:
+                execution.read(extra_ops)
+                recorder.observe(experiment.time(k + 1), values)
+            if bar is not None:
+                bar.update(1)
+            pace(experiment.time(k + 1))
+    finally:
+        if bar is not None:
+            bar.close()
 
 
 def _at(execution: Execution, timed: dict, k: int) -> None:
