@@ -6,6 +6,7 @@ import json
 import sys
 from pathlib import Path
 
+from auvtrack.engines import DEFAULT_ENGINE, ENGINES
 from auvtrack.errors import EXIT_CLAIMS, EXIT_OK, UsageError
 from auvtrack.provenance import write_run_record
 
@@ -32,8 +33,20 @@ examples:
   auvtrack run --stop-time 300 --param Sonar.seed=7 --out results/seed7
   auvtrack run build/paper.ssp --param Sonar.sigma_bearing=0.035
   auvtrack run --algorithm gauss-seidel --record 'Vehicle.*' --record-every 10 --format parquet
+  auvtrack run build/paper.ssp --engine libcosim --out results/libcosim
 exit status: 0 done, 1 error (bad input or a failed FMU), 2 usage, 3 a paper claim failed
-with --strict, 130 interrupted."""
+with --strict, 130 interrupted.
+
+--engine libcosim runs the SSP unchanged in OSP libcosim (package libcosimpy), in a child
+process: the same results layout without the first row (libcosim records nothing before
+its first step), times on libcosim's nanosecond clock; it takes --stop-time, --step,
+--param, --record-every and --format (docs/interop.md)."""
+
+# options only our master has: (attribute, flag, value meaning "not given")
+MASTER_ONLY = (("algorithm", "--algorithm gauss-seidel", "jacobi"),
+               ("step_multiple", "--step-multiple", []), ("rollback", "--rollback", False),
+               ("parameter_set", "--parameter-set", []), ("events", "--events", None),
+               ("record", "--record", []), ("real_time", "--real-time", None))
 
 
 def parse_param(text: str) -> tuple[str, str]:
@@ -88,6 +101,9 @@ def add_parser(sub):
                    help="stop time [s] (default: the SSD's DefaultExperiment)")
     r.add_argument("--step", type=float, metavar="H",
                    help="macro step [s] (default: the SSD's OSP FixedStepAlgorithm annotation)")
+    r.add_argument("--engine", choices=ENGINES, default=DEFAULT_ENGINE,
+                   help="who runs the SSP (default: master, ours; libcosim: OSP libcosim in "
+                   "a child process, see below)")
     r.add_argument("--algorithm", choices=["jacobi", "gauss-seidel"], default="jacobi",
                    help="co-simulation algorithm (default: jacobi: every FMU steps on the "
                    "values exchanged at the end of the previous step; gauss-seidel: the FMUs "
@@ -160,23 +176,32 @@ def execute(args) -> int:
     from master import simulate
 
     parameters = dict(parse_param(p) for p in args.param)
+    if args.engine == "libcosim":
+        for attr, flag, unset in MASTER_ONLY:
+            if getattr(args, attr) != unset:
+                raise UsageError(f"--engine libcosim does not support {flag} (only the "
+                                 "default engine, master, does)")
     multiples = dict(parse_multiple(m) for m in args.step_multiple)
     ssp = args.ssp
     if ssp is None:
         from auvtrack.build import build
         ssp = build(args.build_dir)
-    result = simulate(ssp, args.out, stop_time=args.stop_time, step_size=args.step,
-                      parameters=parameters, parameter_sets=args.parameter_set,
-                      algorithm=args.algorithm, step_multiples=multiples, events=args.events,
-                      record=args.record, record_every=args.record_every,
-                      results_format=args.format, real_time=args.real_time,
-                      rollback=args.rollback,
-                      progress=_progress_factory(not args.no_progress),
-                      warn=lambda message: print(f"auvtrack: warning: {message}", file=sys.stderr))
+    if args.engine == "libcosim":
+        result = _run_libcosim(args, ssp, parameters)
+    else:
+        result = simulate(ssp, args.out, stop_time=args.stop_time, step_size=args.step,
+                          parameters=parameters, parameter_sets=args.parameter_set,
+                          algorithm=args.algorithm, step_multiples=multiples, events=args.events,
+                          record=args.record, record_every=args.record_every,
+                          results_format=args.format, real_time=args.real_time,
+                          rollback=args.rollback,
+                          progress=_progress_factory(not args.no_progress),
+                          warn=lambda message: print(f"auvtrack: warning: {message}", file=sys.stderr))
     speed = (result.stop_time - result.start_time) / max(result.wall_time_s, 1e-9)
     print(f"{result.steps} steps of {result.step_size:g} s in {result.wall_time_s:.2f} s "
           f"({speed:.0f}x real time) -> {result.results_path}")
-    write_run_record(args.out, ssp=ssp, result=result, algorithm=args.algorithm,
+    write_run_record(args.out, ssp=ssp, result=result,
+                     algorithm=args.algorithm if args.engine == "master" else result.algorithm,
                      parameters=result.parameters)
     columns = load_results(result.results_path)
     if not claims.is_tracking_run(columns):
@@ -188,3 +213,11 @@ def execute(args) -> int:
         from auvtrack.report import write_report
         print(f"report: {write_report(args.out, columns, summary)} (and Figs. 4-9 beside it)")
     return EXIT_CLAIMS if args.strict and not summary.all_passed else EXIT_OK
+
+
+def _run_libcosim(args, ssp, parameters: dict):
+    from auvtrack.engines.libcosim import simulate_libcosim
+    return simulate_libcosim(ssp, args.out, stop_time=args.stop_time, step_size=args.step,
+                             parameters=parameters, record_every=args.record_every,
+                             results_format=args.format,
+                             progress=_progress_factory(not args.no_progress))

@@ -1,0 +1,147 @@
+"""OSP libcosim runs our paper .ssp unchanged (``auvtrack run --engine libcosim``, in a child
+process) and agrees with our master, row by row (docs/interop.md)."""
+from __future__ import annotations
+
+import json
+import subprocess
+import zipfile
+
+import pytest
+
+import fmu_kit
+from interop_kit import (ROOT, auvtrack, clock_runner, differences, input_columns, run_all)
+from auvtrack.claims import load_columns
+
+LENGTHS = ("Vehicle.x", "Vehicle.y", "Target.x", "Target.y", "Estimator.x", "Estimator.y",
+           "Sonar.range", "Controller.distance")
+ANGLES = ("Vehicle.psi", "Sonar.bearing", "Controller.psi_e", "Controller.psi_d")
+
+
+def one_line_error(proc, code=1):
+    assert proc.returncode == code, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("auvtrack: error: "), proc.stderr
+    assert "Traceback" not in proc.stderr
+    return lines[0]
+
+
+def test_short_run_matches_our_master_on_libcosims_clock_exactly(paper_ssp, tmp_path):
+    """20 s with another seed (a --param through libcosim's initial values): libcosim and our
+    master stepping on libcosim's clock agree in every bit of every shared value; our
+    master on its own clock within 1e-6 m and 1e-7 rad (see below)."""
+    lc, clock, ours = tmp_path / "lc", tmp_path / "clock", tmp_path / "ours"
+    procs = run_all(
+        auvtrack("run", paper_ssp, "--engine", "libcosim", "--stop-time", 20,
+                 "--param", "Sonar.seed=7", "--out", lc, "--no-progress", "--no-report"),
+        clock_runner(paper_ssp, clock, 20, ["Sonar.seed=7"]),
+        auvtrack("run", paper_ssp, "--stop-time", 20, "--param", "Sonar.seed=7", "--out", ours,
+                 "--no-progress", "--no-report"))
+    assert "200 steps of 0.1 s" in procs[0].stdout
+    inputs = input_columns(paper_ssp)
+    exact = differences(clock / "results.csv", lc / "results.csv", inputs)
+    assert max(v for k, v in exact.items() if k != "time") == 0.0, exact
+    close = differences(ours / "results.csv", lc / "results.csv", inputs)
+    assert max(close[k] for k in LENGTHS) <= 1e-6 and max(close[k] for k in ANGLES) <= 1e-7
+    # same layout: the header is ours, the rows are ours without the first
+    head = lambda p: (p / "results.csv").read_text().splitlines()[0]
+    assert head(lc) == head(ours)
+    c = load_columns(lc / "results.csv")
+    assert c["time"][0] == 0.1 and c["time"][-1] == 20.0 and len(c["time"]) == 200
+    assert c["time"][2] == 0.3          # libcosim's clock: integer nanoseconds
+    run = json.loads((lc / "run.json").read_text())
+    assert run["algorithm"].startswith("libcosim") and run["steps"] == 200
+    assert run["parameters"]["Sonar.seed"] == 7 and run["parameters"]["Vehicle.x0"] == 270.0
+
+
+@pytest.mark.slow
+def test_full_paper_run_agrees_with_our_master(paper_ssp, tmp_path):
+    """The whole paper run (1440 s, 14400 steps): every column of every shared row.
+    On libcosim's clock: bit for bit. Our master on its own clock (start + k h, step h):
+    within 1e-6 m and 1e-7 rad (measured 3.4e-7 m, 1.2e-8 rad): libcosim passes doStep
+    the step t_{k+1} - t_k, which differs from h in the last bit, and the UKF amplifies it."""
+    lc, clock, ours = tmp_path / "lc", tmp_path / "clock", tmp_path / "ours"
+    procs = run_all(
+        auvtrack("run", paper_ssp, "--engine", "libcosim", "--out", lc, "--no-progress",
+                 "--no-report", "--strict"),
+        clock_runner(paper_ssp, clock),
+        auvtrack("run", paper_ssp, "--out", ours, "--no-progress", "--no-report"))
+    inputs = input_columns(paper_ssp)
+    exact = differences(clock / "results.csv", lc / "results.csv", inputs)
+    assert len(exact) == 57
+    assert max(v for k, v in exact.items() if k != "time") == 0.0, exact
+    assert exact["time"] < 1e-9
+    close = differences(ours / "results.csv", lc / "results.csv", inputs)
+    print("max |ours - libcosim|:", json.dumps(close))
+    assert max(close[k] for k in LENGTHS) <= 1e-6
+    assert max(close[k] for k in ANGLES) <= 1e-7
+    for name in ("Sonar.valid", "Sonar.ping_count", "Estimator.initialized", "Controller.mode"):
+        assert close[name] == 0.0
+    assert "PASS" in procs[0].stdout and "FAIL" not in procs[0].stdout
+    summary = json.loads((lc / "summary.json").read_text())
+    assert summary["all_passed"]
+
+
+def test_master_only_options_are_refused(paper_ssp, tmp_path):
+    for option in (["--rollback"], ["--algorithm", "gauss-seidel"], ["--record", "Vehicle.*"],
+                   ["--step-multiple", "Sonar=2"], ["--real-time"]):
+        proc = subprocess.run(auvtrack("run", paper_ssp, "--engine", "libcosim", *option,
+                                       "--out", tmp_path / "o"),
+                              capture_output=True, text=True, cwd=ROOT)
+        line = one_line_error(proc, code=2)
+        assert option[0] in line and "libcosim" in line
+    assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("param, message", [
+    ("Sonar.sed=7", "libcosim knows no variable 'Sonar.sed'"),
+    ("Sonar.range=7", "'Sonar.range' cannot be set (causality output)"),
+    ("Sonar.seed=seven", "'seven' is not an Integer"),
+    ("Nobody.x=1", "no component 'Nobody'"),
+])
+def test_bad_param_is_one_line(paper_ssp, tmp_path, param, message):
+    proc = subprocess.run(auvtrack("run", paper_ssp, "--engine", "libcosim", "--stop-time", 1,
+                                   "--param", param, "--out", tmp_path / "o"),
+                          capture_output=True, text=True, cwd=ROOT)
+    assert message in one_line_error(proc)
+    assert not list((tmp_path / "o").glob("results*")) and not list((tmp_path / "o").glob(".results-*"))
+
+
+SSD = """<?xml version="1.0" encoding="UTF-8"?>
+<ssd:SystemStructureDescription xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription"
+  xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon"
+  xmlns:osp="http://opensimulationplatform.com/SSP/OSPAnnotations" version="1.0" name="Crash">
+  <ssd:System name="Crash">
+    <ssd:Elements>
+      <ssd:Component name="Circle" type="application/x-fmu-sharedlibrary" source="resources/CircleC_crash.fmu">
+        <ssd:Connectors>
+          <ssd:Connector name="x" kind="output"><ssc:Real/></ssd:Connector>
+        </ssd:Connectors>
+      </ssd:Component>
+    </ssd:Elements>
+  </ssd:System>
+  <ssd:DefaultExperiment startTime="0" stopTime="1">
+    <ssd:Annotations><ssc:Annotation type="com.opensimulationplatform"><osp:Algorithm>
+      <osp:FixedStepAlgorithm baseStepSize="0.1"/></osp:Algorithm></ssc:Annotation></ssd:Annotations>
+  </ssd:DefaultExperiment>
+</ssd:SystemStructureDescription>
+"""
+
+
+def test_an_fmu_that_crashes_libcosims_process_is_one_line(tmp_path):
+    fmu = fmu_kit.build_c_fmu(tmp_path, crash=True)
+    ssp = tmp_path / "crash.ssp"
+    with zipfile.ZipFile(ssp, "w") as zf:
+        zf.writestr("SystemStructure.ssd", SSD)
+        zf.write(fmu, "resources/CircleC_crash.fmu")
+    out = tmp_path / "out"
+    proc = subprocess.run(auvtrack("run", ssp, "--engine", "libcosim", "--out", out),
+                          capture_output=True, text=True, cwd=ROOT)
+    assert "libcosim crashed its process (SIGSEGV)" in one_line_error(proc)
+    assert not list(out.glob("results*")) and not list(out.glob(".results-*"))
+
+
+def test_step_that_is_not_whole_nanoseconds(paper_ssp, tmp_path):
+    proc = subprocess.run(auvtrack("run", paper_ssp, "--engine", "libcosim", "--stop-time",
+                                   "1e-8", "--step", "5e-10", "--out", tmp_path / "o"),
+                          capture_output=True, text=True, cwd=ROOT)
+    assert "whole nanoseconds" in one_line_error(proc)
