@@ -3,7 +3,8 @@
 * ``build_pythonfmu``: a pythonfmu 0.7.0 FMU from slave source text, as pythonfmu builds it
   (in a fresh process, like any user's build).
 * ``build_c_fmu``: a hand-written FMI 2.0 co-simulation FMU in C (``c_fmu/``): the target
-  circle of eq. (21) with outputs x, y [m] and heading in degrees, no FMU state.
+  circle of eq. (21) with outputs x, y [m] and heading in degrees, no FMU state;
+  ``compile_c_fmu``: any one-file C FMU with its modelDescription.xml.
 * ``compile_c_host``: ``fmus/c_host/fmi2_host.c``, a host that is not Python.
 """
 from __future__ import annotations
@@ -48,17 +49,24 @@ def build_pythonfmu(source: str, script_name: str, dest: Path, project_files=())
 def build_c_fmu(dest: Path, crash: bool = False) -> Path:
     """Compile c_fmu/circle.c into an FMU with c_fmu/modelDescription.xml (``crash``: one
     whose fmi2DoStep crashes)."""
-    model_identifier = "CircleC"
-    stage = dest / f"stage_{model_identifier}{'_crash' if crash else ''}"
+    return compile_c_fmu(C_FMU / "circle.c", C_FMU / "modelDescription.xml", "CircleC", dest,
+                         flags=["-DCRASH_IN_DO_STEP"] if crash else [],
+                         suffix="_crash" if crash else "")
+
+
+def compile_c_fmu(source: Path, model_description: Path, model_identifier: str, dest: Path,
+                  flags=(), suffix: str = "") -> Path:
+    """Compile one C file into ``dest/<model_identifier><suffix>.fmu`` (linux64 binary named
+    after the model identifier) with the given modelDescription.xml."""
+    stage = dest / f"stage_{model_identifier}{suffix}"
     binaries = stage / "binaries" / "linux64"
     binaries.mkdir(parents=True)
-    flags = ["-DCRASH_IN_DO_STEP"] if crash else []
     proc = subprocess.run([cc(), "-std=c99", "-shared", "-fPIC", "-O2", "-Wall", *flags, "-o",
-                           str(binaries / f"{model_identifier}.so"), str(C_FMU / "circle.c"),
-                           "-lm"], capture_output=True, text=True)
+                           str(binaries / f"{model_identifier}.so"), str(source), "-lm"],
+                          capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
-    shutil.copy2(C_FMU / "modelDescription.xml", stage / "modelDescription.xml")
-    fmu = dest / f"{model_identifier}{'_crash' if crash else ''}.fmu"
+    shutil.copy2(model_description, stage / "modelDescription.xml")
+    fmu = dest / f"{model_identifier}{suffix}.fmu"
     with zipfile.ZipFile(fmu, "w", zipfile.ZIP_DEFLATED) as zf:
         for path in sorted(stage.rglob("*")):
             if path.is_file():
