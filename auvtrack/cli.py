@@ -7,10 +7,10 @@ import argparse
 import os
 import sys
 
-from auvtrack.commands import build, check, plot, report, run
+from auvtrack.commands import build, check, export, plot, report, run
 from auvtrack.errors import EXIT_ERROR, EXIT_USAGE, UsageError
 
-COMMANDS = (build, run, report, plot, check)
+COMMANDS = (build, run, report, plot, check, export)
 
 DESCRIPTION = """\
 FMI 2.0 co-simulation of an AUV tracking an underwater target (UKF on sonar range/bearing,

@@ -1,0 +1,167 @@
+"""``auvtrack export DIR``: our FMUs, the .ssp files and a README, for another FMI tool."""
+from __future__ import annotations
+
+import json
+import shutil
+import zipfile
+from importlib import metadata
+from pathlib import Path
+
+from auvtrack import scenario
+from auvtrack.build import BuildError
+from auvtrack.errors import EXIT_OK
+
+NAME = "export"
+README = "README.md"
+
+
+class ExportError(BuildError):
+    """The export cannot be written; the message says why (exit status 1)."""
+
+
+def add_parser(sub):
+    e = sub.add_parser(NAME, help="copy the FMUs and the .ssp files, with a README, for "
+                       "another FMI tool",
+                       description="Build (if needed) and copy our FMUs (DIR/fmus/*.fmu), "
+                       "the paper scenario's .ssp files (DIR/paper.ssp, DIR/paper_ekf.ssp) "
+                       "and DIR/README.md: how to load them in FMPy, OSP libcosim, "
+                       "OMSimulator or a C host, and what Python the FMUs need.")
+    e.add_argument("dir", type=Path, metavar="DIR", help="folder to write (new or empty)")
+    e.add_argument("--build-dir", type=Path, default=Path("build"),
+                   help="build folder (default: ./build; built when out of date)")
+    e.add_argument("--force", action="store_true",
+                   help="write into DIR even when it is not empty (our files are replaced)")
+    return e
+
+
+def execute(args) -> int:
+    from auvtrack.build import build
+
+    dest = Path(args.dir)
+    if dest.exists() and not dest.is_dir():
+        raise ExportError(f"{dest}: exists and is not a folder")
+    if dest.is_dir() and any(dest.iterdir()) and not args.force:
+        raise ExportError(f"{dest}: folder is not empty (use --force to write into it)")
+    if dest.resolve() == Path(args.build_dir).resolve():
+        raise ExportError(f"{dest}: is the build folder; export elsewhere")
+    build(args.build_dir)
+    fmu_src = Path(args.build_dir) / "fmus"
+    fmus = sorted(fmu_src.glob("*.fmu"))
+    try:
+        (dest / "fmus").mkdir(parents=True, exist_ok=True)
+        for fmu in fmus:
+            shutil.copy2(fmu, dest / "fmus" / fmu.name)
+        for variant in scenario.VARIANTS:
+            shutil.copy2(Path(args.build_dir) / f"{variant}.ssp", dest / f"{variant}.ssp")
+        (dest / README).write_text(readme(fmus))
+    except OSError as e:
+        raise ExportError(f"cannot write {dest}: {e.strerror or e}") from None
+    print(f"exported {len(fmus)} FMUs, {len(scenario.VARIANTS)} .ssp files and {README} "
+          f"to {dest}")
+    return EXIT_OK
+
+
+def _environment(fmu: Path) -> dict:
+    """The build's Python, as the FMU records it (resources/<pkg>/environment.json)."""
+    with zipfile.ZipFile(fmu) as zf:
+        name = next((n for n in zf.namelist() if n.endswith("/environment.json")), None)
+        return json.loads(zf.read(name)) if name else {}
+
+
+def _version(package: str) -> str:
+    try:
+        return metadata.version(package)
+    except metadata.PackageNotFoundError:
+        return "not installed"
+
+
+def readme(fmus: list[Path]) -> str:
+    env = _environment(fmus[0]) if fmus else {}
+    names = ", ".join(f"`{f.name}`" for f in fmus)
+    site = "; ".join(f"`{p}`" for p in env.get("site_packages", [])) or "(unknown)"
+    return f"""# auvtrack FMUs and SSP files
+
+Exported by `auvtrack export`. FMI 2.0 co-simulation FMUs (pythonfmu 0.7.0 with our FMI
+binary) and SSP 1.0 archives of the AUV target-tracking scenario; the interfaces are in
+the project's `docs/interface.md`.
+
+| file | what |
+|---|---|
+| `fmus/` | {names} |
+| `paper.ssp` | the paper scenario: Target, Vehicle, Sonar, Estimator (UKF), Controller; 0..1440 s at 0.1 s |
+| `paper_ekf.ssp` | the same with the EKF (`EkfEstimator.fmu`) as the Estimator |
+
+The macro step (0.1 s) is in the SSD's `DefaultExperiment` as an OSP
+`FixedStepAlgorithm baseStepSize` annotation; the initial conditions are in
+`initial_conditions.ssv`, bound to the Vehicle.
+
+## What the FMUs need at run time
+
+Each FMU runs Python inside the host process. These were built with:
+
+* Python {env.get("python", "?")} at `{env.get("prefix", "?")}`, loaded from
+  `{env.get("libpython", "?")}`: the same build must exist at the same path;
+* the packages numpy ({_version("numpy")}) and filterpy ({_version("filterpy")}, which
+  imports scipy {_version("scipy")}; only the estimators): the FMUs add {site} to
+  `sys.path`, so the same virtual environment at the same path needs no setting;
+  otherwise the host's Python must have them;
+* Linux x86-64 (`binaries/linux64`).
+
+On another machine rebuild from the source checkout there (`make build`, or
+`pip install -e . && auvtrack build`; Python 3.10+ with a shared libpython and a C
+compiler). A Python host must be that same Python build. pythonfmu 0.7.0 can abort a host
+process **at exit** (a use-after-free in its unload-time finalizer, after all results are
+written): end a Python host with `os._exit(0)` after flushing, a C host with `_exit(0)`.
+
+## FMPy
+
+GUI: `python -m fmpy.gui`, then File > Open an FMU (`fmus/Target.fmu` runs alone; the
+others have inputs). Script:
+
+```python
+import os, fmpy
+result = fmpy.simulate_fmu("fmus/Target.fmu", stop_time=100, output_interval=0.1)
+print(result["x"][-1])
+os._exit(0)            # see above
+```
+
+`fmpy.ssp.simulation.simulate_ssp("paper.ssp", stop_time=60, step_size=0.1)` runs the
+system, but differently from OSP libcosim or auvtrack's master: it applies none of the SSD's
+parameter bindings (pass them as `parameter_set`, names `Component.variable`), it does no
+initialization (every connector starts at 0.0, so the first ping sees the AUV and the
+target at (0, 0)), and its row at time t holds the values after the step from t.
+
+## OSP libcosim
+
+```python
+import os
+from libcosimpy.CosimExecution import CosimExecution
+from libcosimpy.CosimObserver import CosimObserver
+ex = CosimExecution.from_ssp_file("paper.ssp")        # the step size from the SSD
+obs = CosimObserver.create_last_value(); ex.add_observer(obs)
+ex.step(14400)                                        # libcosim ignores stopTime
+i = ex.slave_index_from_instance_name("Vehicle")
+print(obs.last_real_values(i, [v.reference for v in ex.slave_variables(i) if v.name == b"x"]))
+os._exit(0)
+```
+
+Results agree with auvtrack's master step for step (auvtrack's `run --engine libcosim`
+does this in a child process and writes results.csv). libcosim has no observation of the
+state after initialization: its first values are those after the first step.
+
+## OMSimulator (unverified)
+
+`OMSimulator paper.ssp --stopTime=1440` or, in its Python API, `oms_importFile("paper.ssp")`,
+then `oms_instantiate`, `oms_initialize`, `oms_simulate`. We have not run OMSimulator on
+these files; its handling of the OSP step-size annotation and of Boolean/Integer
+connectors is untested.
+
+## A C host
+
+`dlopen("binaries/linux64/<modelIdentifier>.so")` of the extracted FMU, then the FMI 2.0
+co-simulation calls: `fmi2Instantiate` (with the `resources` URI of the extraction folder),
+`fmi2SetupExperiment`, `fmi2EnterInitializationMode`, `fmi2ExitInitializationMode`,
+`fmi2DoStep`..., `fmi2Terminate`, `fmi2FreeInstance`. No `LD_PRELOAD` or environment
+variable is needed (our binary loads libpython itself); end the process with `_exit(0)`.
+The project's tests do exactly this in `tests/fmus/c_host/fmi2_host.c`.
+"""

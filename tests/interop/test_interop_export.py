@@ -1,0 +1,64 @@
+"""``auvtrack export DIR``: the FMUs, the .ssp files and a README for another tool."""
+from __future__ import annotations
+
+import subprocess
+import sys
+import zipfile
+
+from interop_kit import ROOT, auvtrack
+
+RUN_EXPORTED = """
+import os, sys
+import fmpy
+r = fmpy.simulate_fmu(sys.argv[1], stop_time=1.0, output_interval=0.1)
+print(repr(float(r["x"][-1])))
+sys.stdout.flush(); os._exit(0)
+"""
+
+
+def run(*args):
+    return subprocess.run(auvtrack(*args), capture_output=True, text=True, cwd=ROOT)
+
+
+def one_line_error(proc):
+    assert proc.returncode == 1, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("auvtrack: error: ") and "Traceback" not in proc.stderr
+    return lines[0]
+
+
+def test_export_writes_fmus_ssps_and_a_readme(build_dir, tmp_path):
+    dest = tmp_path / "export"
+    proc = run("export", dest, "--build-dir", build_dir)
+    assert proc.returncode == 0, proc.stderr
+    assert "exported 6 FMUs, 2 .ssp files and README.md" in proc.stdout
+    names = sorted(p.name for p in (dest / "fmus").iterdir())
+    assert names == ["Controller.fmu", "EkfEstimator.fmu", "Estimator.fmu", "Sonar.fmu",
+                     "Target.fmu", "Vehicle.fmu"]
+    for ssp in ("paper.ssp", "paper_ekf.ssp"):
+        assert (dest / ssp).read_bytes() == (build_dir / ssp).read_bytes()
+        with zipfile.ZipFile(dest / ssp) as zf:
+            assert "SystemStructure.ssd" in zf.namelist()
+    readme = (dest / "README.md").read_text()
+    for topic in ("FMPy", "simulate_fmu", "python -m fmpy.gui", "simulate_ssp", "libcosim",
+                  "OMSimulator", "C host", "os._exit", sys.base_prefix, "numpy", "filterpy"):
+        assert topic in readme, topic
+    # the exported FMU runs in a plain FMPy host
+    proc = subprocess.run([sys.executable, "-c", RUN_EXPORTED, str(dest / "fmus" / "Target.fmu")],
+                          capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    assert abs(float(proc.stdout.strip()) - 300.436) < 0.01
+    # a second export into the same folder needs --force
+    assert "folder is not empty (use --force" in one_line_error(run("export", dest, "--build-dir", build_dir))
+    assert run("export", dest, "--build-dir", build_dir, "--force").returncode == 0
+
+
+def test_export_onto_a_file_is_one_line(build_dir, tmp_path):
+    target = tmp_path / "a_file"
+    target.write_text("x")
+    assert "exists and is not a folder" in one_line_error(run("export", target, "--build-dir", build_dir))
+
+
+def test_export_needs_a_folder_argument():
+    proc = run("export")
+    assert proc.returncode == 2 and "DIR" in proc.stderr and "Traceback" not in proc.stderr
