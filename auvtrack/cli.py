@@ -7,10 +7,10 @@ import argparse
 import os
 import sys
 
-from auvtrack.commands import build, check, export, plot, report, run
+from auvtrack.commands import build, check, export, plot, report, run, sweep
 from auvtrack.errors import EXIT_ERROR, EXIT_USAGE, UsageError
 
-COMMANDS = (build, run, report, plot, check, export)
+COMMANDS = (build, run, report, plot, check, sweep, export)
 
 DESCRIPTION = """\
 FMI 2.0 co-simulation of an AUV tracking an underwater target (UKF on sonar range/bearing,

@@ -1,0 +1,221 @@
+"""Running a campaign on Dask: a LocalCluster (one worker process per core) or a scheduler.
+
+The client sends the system once (the .ssp bytes, broadcast to every worker), submits one
+task per run that has not finished in an earlier sweep of the same folder, and writes each
+row to the journal as it arrives (``store``). Workers keep one ``master.session.Session``
+each (``worker``): per-run cost is the run, not the FMUs' start-up.
+"""
+from __future__ import annotations
+
+import hashlib
+import io
+import logging
+import math
+import os
+import signal
+import tempfile
+import threading
+import time
+import zipfile
+from dataclasses import dataclass
+from pathlib import Path
+
+from auvtrack.sweep import metrics as _metrics
+from auvtrack.sweep.campaign import Campaign, CampaignError
+from auvtrack.sweep.store import RunStore
+
+
+@dataclass
+class SweepResult:
+    out_dir: Path
+    runs_path: Path
+    aggregate_path: Path
+    total: int
+    skipped: int          # finished in an earlier sweep
+    ran: int              # finished in this sweep
+    ok: int               # runs in the table that completed (this sweep and earlier ones)
+    failed: int           # runs in the table that failed
+    wall_time_s: float
+    workers: int
+    plots: list[Path]
+
+
+def resolve_ssp(campaign: Campaign, build_dir: Path) -> Path:
+    """The campaign's system: a built scenario variant (default: paper) or a path."""
+    from auvtrack import scenario
+
+    if campaign.ssp is None or campaign.ssp in scenario.VARIANTS:
+        from auvtrack.build import build, ssp_path
+        build(build_dir)
+        return ssp_path(build_dir, campaign.ssp or "paper")
+    path = Path(campaign.ssp)
+    if not path.is_absolute():
+        path = campaign.path.parent / path
+    if not path.exists():
+        raise CampaignError(f"{campaign.path}: [campaign] ssp {campaign.ssp!r}: no such file "
+                            f"({path}); or a built scenario: {', '.join(scenario.VARIANTS)}")
+    return path
+
+
+def pack_ssp(path: Path) -> bytes:
+    """The system as .ssp archive bytes (an archive as it is; a folder or .ssd zipped)."""
+    path = Path(path)
+    if path.is_file() and path.suffix.lower() != ".ssd":
+        return path.read_bytes()
+    folder, ssd = (path, path / "SystemStructure.ssd") if path.is_dir() else (path.parent, path)
+    buf = io.BytesIO()
+    with zipfile.ZipFile(buf, "w", zipfile.ZIP_DEFLATED) as zf:
+        for f in sorted(folder.rglob("*")):
+            if f.is_file() and (f.suffix.lower() != ".ssd" or f == ssd):
+                zf.write(f, "SystemStructure.ssd" if f == ssd else f.relative_to(folder).as_posix())
+    return buf.getvalue()
+
+
+def check_names(ssp_bytes: bytes, names: list[str], variables: list[str]) -> None:
+    """Refuse, before any run, parameter names the system does not have or cannot set,
+    and metric variables it does not have (reads the model descriptions only)."""
+    from master import MasterError
+    from master.flatten import flatten
+    from master.model import ModelCache
+    from master.package import open_source
+    from master.parameters import not_settable_reason, resolve_name
+    from master.ssd import load_ssd
+
+    with tempfile.TemporaryDirectory(prefix="auvtrack-check-", ignore_cleanup_errors=True) as tmp:
+        archive = Path(tmp) / "system.ssp"
+        archive.write_bytes(ssp_bytes)
+        work = Path(tmp) / "work"
+        work.mkdir()
+        source = open_source(archive, work)
+        system = flatten(load_ssd(source))
+        cache = ModelCache(work / "fmus")
+        models = [cache.load(c.path, source.display(c.path)) for c in system.components]
+        for name in names:
+            _, var = resolve_name(name, system, models, f"parameter '{name}'")
+            reason = not_settable_reason(var)
+            if reason:
+                raise MasterError(f"parameter '{name}' cannot be set ({reason})")
+        for name in variables:
+            resolve_name(name, system, models, f"metric variable '{name}'")
+
+
+def _client(workers: int | None, scheduler: str | None):
+    from dask.distributed import Client, LocalCluster
+
+    if scheduler:
+        client = Client(scheduler, timeout="20s")
+        return client, None
+    # Ctrl-C in a terminal reaches every process of the group: the workers start with
+    # SIGINT ignored (inherited), and the client alone stops the sweep and closes them.
+    main = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
+    try:
+        cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
+                               processes=True, dashboard_address=None, silence_logs=logging.ERROR)
+    finally:
+        if main:
+            signal.signal(signal.SIGINT, previous)
+    return Client(cluster), cluster
+
+
+def run_campaign(campaign: Campaign, out_dir: Path, *, workers: int | None = None,
+                 scheduler: str | None = None, build_dir: Path = Path("build"),
+                 progress: bool = True, retry_failed: bool = False, fmt: str | None = None,
+                 plots: bool = True, log=print) -> SweepResult:
+    """Run every run of ``campaign`` not yet finished in ``out_dir``; write the tables.
+
+    A run whose FMU fails is recorded as failed with the master's message; Ctrl-C
+    (KeyboardInterrupt) stops the sweep after writing the tables of what finished.
+    """
+    began = time.perf_counter()
+    metric_names = campaign.metrics or list(_metrics.TRACKING)
+    try:
+        _metrics.check(metric_names)
+    except _metrics.MetricError as e:
+        raise CampaignError(f"{campaign.path}: [campaign] {e}") from None
+    plot_metrics = campaign.plots if campaign.plots is not None else [
+        m for m in _metrics.DEFAULT_PLOTS if m in metric_names]
+    metric_columns = _metrics.columns_of(metric_names)
+    bad = [p for p in plot_metrics if p not in metric_columns]
+    if bad:
+        raise CampaignError(f"{campaign.path}: [campaign] plots: {', '.join(bad)} not among the metrics")
+    record = tuple(_metrics.recorded_variables(metric_names))
+    ssp = resolve_ssp(campaign, build_dir)
+    ssp_bytes = pack_ssp(ssp)
+    digest = hashlib.sha256(ssp_bytes).hexdigest()
+    check_names(ssp_bytes, campaign.parameter_names, list(record))
+    specs = campaign.runs(digest)
+    store = RunStore(out_dir, campaign, specs, metric_columns)
+    finished = store.finished(retry_failed)
+    pending = [s for s in specs if s.run_id not in finished]
+    fmt = fmt or campaign.format
+    log(f"campaign {campaign.name}: {len(specs)} runs ({len(specs) - len(pending)} finished "
+        f"earlier) of {ssp}")
+    n_workers = 0
+    ran = 0
+    try:
+        if pending:
+            ran, n_workers = _submit(pending, ssp_bytes, digest, record, campaign, metric_names,
+                                     store, workers, scheduler, progress, len(specs))
+    finally:
+        runs_path = store.write_runs(fmt)
+        aggregate = store.aggregate()
+        aggregate_path = store.write_aggregate(aggregate)
+    rows = store.table_rows()
+    figures = []
+    if plots:
+        from auvtrack.sweep.figures import write_figures
+        figures = write_figures(rows, aggregate, campaign, plot_metrics, out_dir)
+    return SweepResult(Path(out_dir), runs_path, aggregate_path, len(specs),
+                       len(specs) - len(pending), ran,
+                       sum(r["status"] == "ok" for r in rows),
+                       sum(r["status"] == "failed" for r in rows),
+                       time.perf_counter() - began, n_workers, figures)
+
+
+def _submit(pending, ssp_bytes, digest, record, campaign, metric_names, store, workers,
+            scheduler, progress, total) -> tuple[int, int]:
+    from dask.distributed import as_completed
+    from tqdm import tqdm
+
+    from auvtrack.sweep.worker import run_task
+
+    client, cluster = _client(workers, scheduler)
+    futures = []
+    bar = None
+    ran = 0
+    try:
+        n_workers = len(client.scheduler_info(n_workers=-1).get("workers", {}))
+        ssp_future = client.scatter(ssp_bytes, broadcast=True, hash=False)
+        by_key = {}
+        for spec in pending:
+            task = {"run_id": spec.run_id, "parameters": spec.parameters,
+                    "stop_time": campaign.stop_time, "step": campaign.step,
+                    "algorithm": campaign.algorithm, "metrics": metric_names}
+            f = client.submit(run_task, ssp_future, digest, record, task, pure=False)
+            futures.append(f)
+            by_key[f.key] = spec
+        bar = tqdm(total=total, initial=total - len(pending), unit="run", desc="sweep",
+                   disable=None if progress else True, mininterval=0.5)
+        for f in as_completed(futures):
+            spec = by_key[f.key]
+            try:
+                row = f.result()
+            except Exception as e:  # the worker died (KilledWorker), or lost the task
+                row = {"run_id": spec.run_id, "status": "failed", "wall_time_s": math.nan,
+                       "message": f"the worker failed: {type(e).__name__}: {e}"}
+            store.add(row)
+            ran += 1
+            bar.update(1)
+            f.release()
+        return ran, n_workers
+    finally:
+        if bar is not None:
+            bar.close()
+        try:
+            client.cancel([f for f in futures if not f.done()])
+        except Exception:
+            pass
+        client.close()
+        if cluster is not None:
+            cluster.close()

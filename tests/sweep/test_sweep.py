@@ -1,0 +1,262 @@
+"""auvtrack sweep: campaign files, a small campaign on a 2-worker LocalCluster, resume,
+failed runs, Ctrl-C, worker exit."""
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pyarrow.parquet as pq
+import pytest
+
+from auvtrack.sweep import CampaignError, load_campaign, run_campaign
+from auvtrack.sweep.runner import pack_ssp
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def write(tmp_path, text, name="c.toml"):
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+SMALL = """
+[campaign]
+name = "small"
+ssp = "{ssp}"
+stop_time = 60.0
+step = 0.1
+[grid]
+"Sonar.sigma_bearing" = [0.017453, 0.034907, 0.069813]
+[seeds]
+variables = ["Sonar.seed"]
+range = [1, 2]
+"""
+
+
+# --- campaign files (no FMU) -------------------------------------------------------------
+
+def test_runs_are_grid_times_draws_times_seeds(tmp_path):
+    c = load_campaign(write(tmp_path, """
+[campaign]
+stop_time = 10
+[parameters]
+"Controller.desired_distance" = 40
+[grid]
+"Sonar.sigma_bearing" = [0.01, 0.02]
+"Vehicle.current_speed" = { from = 0.0, to = 0.2, num = 3 }
+[random]
+draws = 2
+seed = 5
+"Sonar.sigma_range" = { uniform = [0.3, 0.8] }
+"Target.phase" = { choice = [0.0, 1.0] }
+[seeds]
+variables = ["Sonar.seed"]
+values = [3, 4]
+"""))
+    runs = c.runs("digest")
+    assert len(runs) == 2 * 3 * 2 * 2
+    assert [r.index for r in runs] == list(range(24))
+    assert runs[0].parameters["Vehicle.current_speed"] == 0.0
+    assert runs[5].parameters["Vehicle.current_speed"] == pytest.approx(0.1)
+    assert {r.seed for r in runs} == {3, 4} and runs[1].parameters["Sonar.seed"] == 4
+    assert all(0.3 <= r.parameters["Sonar.sigma_range"] <= 0.8 for r in runs)
+    assert len({r.run_id for r in runs}) == 24
+    assert [r.run_id for r in load_campaign(c.path).runs("digest")] == [r.run_id for r in runs]
+    assert runs[0].run_id not in {r.run_id for r in c.runs("other system")}
+    assert c.swept == ["Sonar.sigma_bearing", "Vehicle.current_speed", "Sonar.sigma_range",
+                       "Target.phase"]
+
+
+@pytest.mark.parametrize("text, message", [
+    ("[campaign]\nstop = 1\n", "unknown key(s) stop"),
+    ("[grids]\n", "unknown section(s) grids"),
+    ("[grid]\nsigma = [1]\n", "expected \"Component.variable\""),
+    ("[grid]\n\"A.b\" = []\n", "non-empty list"),
+    ("[grid]\n\"A.b\" = [1, \"x\"]\n", "mixed types"),
+    ("[random]\n\"A.b\" = { uniform = [0, 1] }\n", "draws = N"),
+    ("[random]\ndraws = 2\n\"A.b\" = { gauss = [0, 1] }\n", "expected one of"),
+    ("[seeds]\nvariables = [\"A.s\"]\nrange = [5, 1]\n", "first <= last"),
+    ("[grid]\n\"A.b\" = [1]\n[parameters]\n\"A.b\" = 2\n", "more than one section"),
+    ("[campaign]\nalgorithm = \"rk4\"\n", "algorithm 'rk4'"),
+    ("not toml = = \n", "not valid TOML"),
+])
+def test_bad_campaign_files(tmp_path, text, message):
+    with pytest.raises(CampaignError, match=None) as e:
+        load_campaign(write(tmp_path, text))
+    assert message in str(e.value) and "c.toml" in str(e.value)
+
+
+def test_the_example_campaign_loads():
+    c = load_campaign(ROOT / "ssp" / "campaigns" / "example.toml")
+    assert len(c.runs("x")) == 72 and c.ssp == "paper"
+
+
+def test_a_folder_is_packed_as_an_archive(build_dir, tmp_path):
+    import zipfile
+    data = pack_ssp(build_dir / "paper")
+    (tmp_path / "p.ssp").write_bytes(data)
+    names = zipfile.ZipFile(tmp_path / "p.ssp").namelist()
+    assert "SystemStructure.ssd" in names and any(n.endswith(".fmu") for n in names)
+
+
+# --- a campaign on a LocalCluster ----------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def small(paper_ssp, tmp_path_factory):
+    folder = tmp_path_factory.mktemp("sweep")
+    campaign = load_campaign(write(folder, SMALL.format(ssp=paper_ssp)))
+    out = folder / "out"
+    result = run_campaign(campaign, out, workers=2, progress=False, log=lambda *a: None)
+    return campaign, out, result
+
+
+def test_small_campaign_on_two_workers(small):
+    campaign, out, result = small
+    assert (result.total, result.ran, result.skipped, result.ok, result.failed) == (6, 6, 0, 6, 0)
+    assert result.workers == 2
+    rows = pq.read_table(out / "runs.parquet").to_pylist()
+    assert [r["index"] for r in rows] == list(range(6))
+    assert [r["seed"] for r in rows] == [1, 2] * 3
+    assert [r["Sonar.sigma_bearing"] for r in rows] == [0.017453] * 2 + [0.034907] * 2 + [0.069813] * 2
+    for r in rows:
+        assert r["status"] == "ok" and r["message"] == ""
+        assert 25.0 < r["distance_min"] <= r["distance_max"] < 60.0
+        assert r["ukf_rmse"] > 0 and r["energy_J"] > 0 and r["heading_error_p99_deg"] >= 0
+        assert r["claim_min_distance"] == "PASS" and r["claim_ukf_filters"] in ("PASS", "FAIL", "n/a")
+        assert isinstance(r["claims_passed"], bool) and r["wall_time_s"] > 0
+    assert len({r["worker"] for r in rows}) == 2       # both workers ran some
+    # the same seed and noise as `auvtrack run` give the same figures
+    journal = [json.loads(line) for line in (out / "runs.jsonl").read_text().splitlines()]
+    assert sum(j["session_runs"] == 0 for j in journal) == 2   # one session load per worker
+    aggregate = (out / "aggregate.csv").read_text().splitlines()
+    assert aggregate[0].startswith("Sonar.sigma_bearing,runs,ok,failed,")
+    assert len(aggregate) == 4 and "claims_pass_rate" in aggregate[0]
+    plots = sorted(p.name for p in (out / "plots").glob("*.png"))
+    assert "pass_rate.png" in plots and "ukf_rmse_vs_Sonar_sigma_bearing.png" in plots
+
+
+def test_session_metrics_equal_a_fresh_run(small, paper_ssp, tmp_path):
+    from auvtrack import claims
+    from master import simulate
+    _, out, _ = small
+    row = pq.read_table(out / "runs.parquet").to_pylist()[3]   # sigma_bearing 0.034907, seed 2
+    result = simulate(paper_ssp, tmp_path, stop_time=60.0,
+                      parameters={"Sonar.sigma_bearing": "0.034907", "Sonar.seed": "2"})
+    summary = claims.evaluate(claims.load_columns(result.results_path))
+    assert row["ukf_rmse"] == summary.ukf_rmse and row["distance_max"] == summary.distance_max
+
+
+def test_resume_skips_every_finished_run(small):
+    campaign, out, first = small
+    before = (out / "runs.parquet").read_bytes()
+    again = run_campaign(campaign, out, workers=2, progress=False, log=lambda *a: None)
+    assert (again.ran, again.skipped, again.ok) == (0, 6, 6)
+    assert again.workers == 0                   # no cluster was even started
+    assert (out / "runs.parquet").read_bytes() == before        # the same table
+
+
+def run_cli(*args, **kw):
+    return subprocess.run([sys.executable, "-m", "auvtrack.cli", "sweep", *map(str, args),
+                           "--no-progress"], capture_output=True, text=True, cwd=ROOT, **kw)
+
+
+def test_a_failing_run_is_recorded_and_the_rest_complete(paper_ssp, tmp_path):
+    campaign = write(tmp_path, f"""
+[campaign]
+ssp = "{paper_ssp}"
+stop_time = 10.0
+format = "csv"
+[grid]
+"Sonar.sigma_bearing" = [0.017453, -1.0, 0.034907]
+""")
+    proc = run_cli(campaign, "--workers", "2", "--out", tmp_path / "out")
+    assert proc.returncode == 0, proc.stderr
+    assert "2 ok, 1 failed" in proc.stdout and "1 run(s) failed" in proc.stderr
+    import csv
+    rows = list(csv.DictReader(open(tmp_path / "out" / "runs.csv")))
+    assert [r["status"] for r in rows] == ["ok", "failed", "ok"]
+    assert "component 'Sonar'" in rows[1]["message"] and "sigma_bearing must be >= 0" in rows[1]["message"]
+    assert rows[1]["distance_min"] == "" and float(rows[2]["distance_min"]) > 0
+    assert not (tmp_path / "out" / "runs.parquet").exists()
+
+
+def test_unknown_parameter_is_refused_before_any_run(paper_ssp, tmp_path):
+    campaign = write(tmp_path, f"""
+[campaign]
+ssp = "{paper_ssp}"
+stop_time = 10.0
+[grid]
+"Sonar.sigma_bering" = [0.01]
+""")
+    proc = run_cli(campaign, "--out", tmp_path / "out")
+    assert proc.returncode == 1
+    assert proc.stderr.strip() == ("auvtrack: error: parameter 'Sonar.sigma_bering': component "
+                                   "'Sonar' has no variable 'sigma_bering'")
+    assert not (tmp_path / "out" / "runs.jsonl").exists()
+
+
+def test_ctrl_c_keeps_what_finished(paper_ssp, tmp_path):
+    campaign = write(tmp_path, f"""
+[campaign]
+ssp = "{paper_ssp}"
+stop_time = 120.0
+[seeds]
+variables = ["Sonar.seed"]
+range = [1, 40]
+""")
+    out = tmp_path / "out"
+    proc = subprocess.Popen([sys.executable, "-m", "auvtrack.cli", "sweep", str(campaign),
+                             "--workers", "2", "--out", str(out), "--no-progress", "--no-plots"],
+                            cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    journal = out / "runs.jsonl"
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and not (journal.is_file() and journal.read_text().count("\n") >= 2):
+        time.sleep(0.1)
+    os.killpg(proc.pid, signal.SIGINT)       # as a terminal's Ctrl-C: every process of the group
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert err.strip() == "auvtrack: interrupted"    # the workers ignore it: no tracebacks
+    rows = pq.read_table(out / "runs.parquet").to_pylist()
+    assert 2 <= len(rows) < 40 and all(r["status"] == "ok" for r in rows)
+    assert [r["index"] for r in rows] == list(range(len(rows)))
+
+
+def test_worker_processes_exit_cleanly(paper_ssp):
+    """pythonfmu 0.7.0 can abort a process at exit (docs/known-issues.md): the workers end
+    with os._exit after closing their sessions, so every worker exits with status 0 and
+    leaves no extracted files."""
+    import hashlib
+    import logging
+    import tempfile
+
+    from dask.distributed import Client, LocalCluster
+
+    from auvtrack.sweep import metrics, worker
+
+    before = set(Path(tempfile.gettempdir()).glob("auvtrack-sweep-*"))
+    data = paper_ssp.read_bytes()
+    digest = hashlib.sha256(data).hexdigest()
+    record = tuple(metrics.recorded_variables(["distance_min"]))
+    spec = {"run_id": "x", "parameters": {}, "stop_time": 1.0, "step": 0.1,
+            "algorithm": "jacobi", "metrics": ["distance_min"]}
+    cluster = LocalCluster(n_workers=2, threads_per_worker=1, dashboard_address=None,
+                           silence_logs=logging.CRITICAL)
+    client = Client(cluster)
+    try:
+        f = client.scatter(data, broadcast=True)
+        rows = client.gather([client.submit(worker.run_task, f, digest, record, spec, pure=False)
+                              for _ in range(4)])
+        assert all(r["status"] == "ok" for r in rows)
+        processes = [n.process.process for n in cluster.workers.values()]
+    finally:
+        client.close()
+        cluster.close()
+    assert [p.exitcode for p in processes] == [0, 0]
+    assert set(Path(tempfile.gettempdir()).glob("auvtrack-sweep-*")) <= before
