@@ -1,0 +1,544 @@
+"""Performance benchmark of the master against its floors and other masters (issue 7).
+
+Run from the repository root (not a test; nothing here is asserted):
+
+    .venv/bin/python benchmarks/bench.py --quick      # smoke run, about a minute
+    .venv/bin/python benchmarks/bench.py              # the figures of docs/performance.md
+    .venv/bin/python benchmarks/bench.py --memory     # also the 24 h Parquet memory check
+
+Every measurement runs in a fresh process (``--worker``), the variants interleaved and
+repeated; medians with min and max are printed. The variants on the paper scenario:
+
+  a   our master, the ``auvtrack run`` path (``auvtrack.cli.main``), default recording (CSV)
+  a0  the same without recording (``--record-every`` beyond the run: first and last row only)
+  b   the same FMUs stepped by a bare hand-written fmpy Jacobi loop (the FMI floor)
+  c   the components called directly in Python, no FMI (the computation floor)
+  d   OSP libcosim (libcosimpy) on the same .ssp
+  e   FMPy's ``simulate_ssp`` on the same .ssp
+
+Loop time is the simulation loop only (after instantiation and initialization); start-up
+is process start to the first step; memory is the process's peak RSS.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import resource
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+import zipfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+HERE = Path(__file__).resolve().parent
+
+
+# ------------------------------------------------------------------------------------------
+# workers (each in its own process; print one JSON line, then os._exit)
+# ------------------------------------------------------------------------------------------
+
+def _peak_mb() -> float:
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
+class _Clock:
+    """A progress bar stand-in for master.simulate: notes when the loop starts and ends."""
+
+    def __init__(self):
+        self.loop_start = self.first_step = self.loop_end = None
+
+    def factory(self, total):
+        self.loop_start = time.perf_counter()
+        self.loop_start_wall = time.time()
+        return self
+
+    def update(self, n):
+        self.loop_end = time.perf_counter()
+
+    def close(self):
+        pass
+
+
+def worker_master(spec: dict) -> dict:
+    """(a) and (a0): ``auvtrack run SSP`` in this process, its progress bar replaced by a clock."""
+    clock = _Clock()
+    args = ["run", spec["ssp"], "--out", spec["out"], "--no-report", "--no-progress",
+            "--stop-time", repr(spec["stop"])]
+    if not spec.get("record", True):
+        args += ["--record-every", str(10 ** 9)]
+    if spec.get("format"):
+        args += ["--format", spec["format"]]
+    if spec.get("api"):  # master.simulate directly (no claims, no results reading afterwards)
+        from master import simulate
+        simulate(spec["ssp"], spec["out"], stop_time=spec["stop"], progress=clock.factory,
+                 record_every=1 if spec.get("record", True) else 10 ** 9,
+                 results_format=spec.get("format") or "csv", warn=lambda m: None)
+        peak = _peak_mb()
+    else:
+        import auvtrack.commands.run as run_command
+        run_command._progress_factory = lambda enabled: clock.factory
+        from auvtrack.cli import main
+        import contextlib
+        import io
+        with contextlib.redirect_stdout(io.StringIO()):
+            code = main(args)
+        if code != 0:
+            raise SystemExit(f"auvtrack run failed ({code})")
+        peak = _peak_mb()
+    last = _last_row(Path(spec["out"]), spec.get("format") or "csv")
+    return {"loop": clock.loop_end - clock.loop_start, "start_wall": clock.loop_start_wall,
+            "peak_mb": peak, "final": last}
+
+
+def _last_row(out: Path, fmt: str) -> dict | None:
+    if fmt != "csv":
+        return None
+    with open(out / "results.csv", "rb") as f:
+        header = f.readline().decode().strip().split(",")
+        f.seek(0, 2)
+        size = f.tell()
+        f.seek(max(0, size - 20000))
+        last = f.read().decode().strip().splitlines()[-1].split(",")
+    return dict(zip(header, last))
+
+
+def _master_setup(ssp: str, stop: float, work: Path):
+    """The paper system instantiated and initialized by the master's own code (set-up only)."""
+    from master.algorithm import make_algorithm
+    from master.coupling import couple
+    from master.execution import Execution
+    from master.experiment import resolve_experiment
+    from master.flatten import flatten
+    from master.model import ModelCache
+    from master.package import open_source
+    from master.parameters import binding_values
+    from master.ssd import load_ssd
+    from master.wiring import wire
+
+    source = open_source(ssp, work)
+    system = flatten(load_ssd(source))
+    experiment = resolve_experiment(system.experiment, None, stop, None)
+    cache = ModelCache(work / "fmus")
+    models = [cache.load(c.path, source.display(c.path)) for c in system.components]
+    links, _ = couple(system, models)
+    wiring = wire(system, models, links)
+    ex = Execution.create([c.name for c in system.components], models, wiring)
+    ex.instantiate(experiment.start_time, experiment.stop_time)
+    ex.set_start_values(binding_values(system, models))
+    algo = make_algorithm("jacobi")
+    algo.initialize(ex, experiment, models)
+    return ex, experiment
+
+
+def worker_bare(spec: dict) -> dict:
+    """(b): a bare Jacobi loop on fmpy's fmi2* calls with preallocated ctypes arrays."""
+    from fmpy.fmi2 import fmi2Boolean, fmi2Integer, fmi2Real, fmi2True, fmi2ValueReference
+
+    ctype = {"Real": fmi2Real, "Integer": fmi2Integer, "Boolean": fmi2Boolean}
+    work = Path(tempfile.mkdtemp(prefix="bench-bare-"))
+    ex, experiment = _master_setup(spec["ssp"], spec["stop"], work)
+    fmus = [s.fmu for s in ex.slaves]
+    where = {}  # slot -> (buffer, index)
+    gets, sets, copies = [], [], []
+    for g in ex.wiring.reads:
+        fmu, n = fmus[g.index], len(g.vrs)
+        buf = (ctype[g.type] * n)()
+        gets.append((getattr(fmu, f"fmi2Get{g.type}"), fmu.component,
+                     (fmi2ValueReference * n)(*g.vrs), n, buf))
+        for j in range(n):
+            where[g.first + j] = (buf, j)
+    for g in ex.wiring.writes:
+        fmu, n = fmus[g.index], len(g.vrs)
+        buf = (ctype[g.type] * n)()
+        for j, src in enumerate(g.sources):
+            sbuf, i = where[src]
+            copies.append((buf, j, sbuf, i))
+        sets.append((getattr(fmu, f"fmi2Set{g.type}"), fmu.component,
+                     (fmi2ValueReference * n)(*g.vrs), n, buf))
+    for get, c, vrs, n, buf in gets:  # the values after initialization
+        get(c, vrs, n, buf)
+    steps = [(fmu.fmi2DoStep, fmu.component) for fmu in fmus]
+    t0, h, n_steps = experiment.start_time, experiment.step_size, experiment.steps
+    began = time.perf_counter()
+    start_wall = time.time()
+    for k in range(n_steps):
+        t = t0 + k * h
+        for do_step, c in steps:
+            do_step(c, t, h, fmi2True)
+        for get, c, vrs, n, buf in gets:
+            get(c, vrs, n, buf)
+        for dst, j, src, i in copies:
+            dst[j] = src[i]
+        for put, c, vrs, n, buf in sets:
+            put(c, vrs, n, buf)
+    loop = time.perf_counter() - began
+    final = {}
+    for g in ex.wiring.reads:
+        buf, _ = where[g.first]
+        for j, vr in enumerate(g.vrs):
+            final[(g.index, vr)] = buf[j]
+    names = {i: s.name for i, s in enumerate(ex.slaves)}
+    by_name = {}
+    for col in ex.wiring.columns:
+        for g in ex.wiring.reads:
+            if g.first <= col.slot < g.first + len(g.vrs):
+                by_name[col.name] = repr(where[col.slot][0][where[col.slot][1]])
+    ex.close()
+    shutil.rmtree(work, ignore_errors=True)
+    del names
+    return {"loop": loop, "start_wall": start_wall, "peak_mb": _peak_mb(), "final": by_name}
+
+
+def worker_components(spec: dict) -> dict:
+    """(c): the paper loop on the components themselves, with the FMUs' Jacobi timing."""
+    sys.path.insert(0, str(ROOT))
+    from auvtrack import scenario
+    from components.controller import TrackingController
+    from components.estimator import TargetEstimator
+    from components.sonar import Sonar
+    from components.target import CircularTarget
+    from components.vehicle import Vehicle
+
+    p = scenario.INLINE_PARAMETERS
+    target = CircularTarget(**p["Target"])
+    sonar = Sonar(**p["Sonar"])
+    vehicle = Vehicle(**scenario.INITIAL_CONDITIONS)
+    estimator = TargetEstimator(**p["Estimator"])
+    controller = TrackingController(**p["Controller"])
+    t0, h = scenario.START_TIME, scenario.STEP_SIZE
+    n_steps = round((spec["stop"] - t0) / h)
+    # initialization: every output from the initial inputs; the first ping at t0
+    tgt, o = target.state(t0), vehicle.outputs()
+    sonar.reset(t0)
+    ping = sonar.ping(t0, o.x, o.y, o.psi, tgt.x, tgt.y)
+    estimator.observe(ping.count, ping.valid, ping.range, ping.bearing, ping.sensor_x,
+                      ping.sensor_y, ping.sensor_psi)
+    est = estimator.estimate()
+    cmd = controller.command(est.x, est.y, est.initialized, o.x, o.y, o.psi, o.r)
+    began = time.perf_counter()
+    start_wall = time.time()
+    for k in range(n_steps):  # Jacobi: every component from the values of t_k
+        t = t0 + k * h
+        new_tgt = target.state(t + h)
+        vehicle.step(h, cmd.force, cmd.torque)
+        new_o = vehicle.outputs()
+        new_ping = sonar.ping(t, o.x, o.y, o.psi, tgt.x, tgt.y) if sonar.due(t, h) else ping
+        estimator.observe(ping.count, ping.valid, ping.range, ping.bearing, ping.sensor_x,
+                          ping.sensor_y, ping.sensor_psi)
+        estimator.predict(h)
+        new_est = estimator.estimate()
+        cmd = controller.update(h, est.x, est.y, est.initialized, o.x, o.y, o.psi, o.r)
+        tgt, o, ping, est = new_tgt, new_o, new_ping, new_est
+    loop = time.perf_counter() - began
+    final = {"Vehicle.x": repr(o.x), "Vehicle.y": repr(o.y), "Estimator.x": repr(est.x),
+             "Controller.F": repr(cmd.force)}
+    return {"loop": loop, "start_wall": start_wall, "peak_mb": _peak_mb(), "final": final}
+
+
+def worker_libcosim(spec: dict) -> dict:
+    """(d): OSP libcosim on the .ssp; the loop is one ``step(n)`` call."""
+    from libcosimpy.CosimExecution import CosimExecution
+
+    ex = CosimExecution.from_ssp_file(spec["ssp"])
+    n_steps = round(spec["stop"] / spec["h"])
+    began = time.perf_counter()
+    start_wall = time.time()
+    ok = ex.step(n_steps) if n_steps > 0 else True
+    loop = time.perf_counter() - began
+    if not ok:
+        raise SystemExit("libcosim: step failed")
+    return {"loop": loop, "start_wall": start_wall, "peak_mb": _peak_mb(), "final": None}
+
+
+def worker_simulate_ssp(spec: dict) -> dict:
+    """(e): FMPy's simulate_ssp; the loop starts when the last FMU is instantiated."""
+    import fmpy.ssp.simulation as sim
+
+    marks = {}
+    instantiate = sim.instantiate_fmu
+
+    def timed_instantiate(*args, **kwargs):
+        result = instantiate(*args, **kwargs)
+        marks["start"], marks["start_wall"] = time.perf_counter(), time.time()
+        return result
+
+    sim.instantiate_fmu = timed_instantiate
+    sim.simulate_ssp(spec["ssp"], stop_time=spec["stop"], step_size=spec["h"])
+    loop = time.perf_counter() - marks["start"]
+    return {"loop": loop, "start_wall": marks["start_wall"], "peak_mb": _peak_mb(), "final": None}
+
+
+WORKERS = {"master": worker_master, "bare": worker_bare, "components": worker_components,
+           "libcosim": worker_libcosim, "simulate_ssp": worker_simulate_ssp}
+
+
+def run_worker(kind: str, spec: dict) -> None:
+    try:
+        result = WORKERS[kind](spec)
+        print("BENCH " + json.dumps(result), flush=True)
+    except BaseException as e:  # noqa: BLE001 - reported by the parent
+        print("BENCH " + json.dumps({"error": f"{type(e).__name__}: {e}"}), flush=True)
+    sys.stderr.flush()
+    os._exit(0)  # pythonfmu 0.7.0 may abort at exit (docs/known-issues.md)
+
+
+# ------------------------------------------------------------------------------------------
+# the parent
+# ------------------------------------------------------------------------------------------
+
+def launch(kind: str, spec: dict) -> dict:
+    """Run one worker process; add its start-up time (process start to first step)."""
+    started = time.time()
+    proc = subprocess.run([sys.executable, str(Path(__file__).resolve()), "--worker", kind,
+                           json.dumps(spec)], capture_output=True, text=True, cwd=ROOT)
+    lines = [ln for ln in proc.stdout.splitlines() if ln.startswith("BENCH ")]
+    if not lines:
+        return {"error": f"exit {proc.returncode}: {proc.stderr.strip()[-400:]}"}
+    result = json.loads(lines[-1][6:])
+    if "start_wall" in result:
+        result["startup"] = result["start_wall"] - started
+    return result
+
+
+def summary(values: list[float]) -> tuple[float, float, float]:
+    return statistics.median(values), min(values), max(values)
+
+
+def fmt(values, scale=1.0, digits=3) -> str:
+    if not values:
+        return "n/a"
+    med, lo, hi = summary([v * scale for v in values])
+    return f"{med:.{digits}f} [{lo:.{digits}f}, {hi:.{digits}f}]"
+
+
+def run_interleaved(cases: dict[str, tuple[str, dict]], repeats: int, label: str) -> dict:
+    """Each case ``repeats`` times, interleaved (round robin); results per case."""
+    results: dict[str, list[dict]] = {name: [] for name in cases}
+    for r in range(repeats):
+        for name, (kind, spec) in cases.items():
+            res = launch(kind, spec)
+            if "error" in res:
+                print(f"  {label} {name}: {res['error']}", flush=True)
+            results[name].append(res)
+        print(f"  {label}: round {r + 1}/{repeats} done", file=sys.stderr, flush=True)
+    return results
+
+
+def good(runs: list[dict], key: str) -> list[float]:
+    return [r[key] for r in runs if "error" not in r and r.get(key) is not None]
+
+
+def build_paper(build_dir: Path) -> Path:
+    ssp = build_dir / "paper.ssp"
+    subprocess.run([str(ROOT / ".venv/bin/auvtrack"), "build", "--build-dir", str(build_dir)],
+                   check=True, cwd=ROOT, stdout=subprocess.DEVNULL)
+    return ssp
+
+
+def paper_section(ssp: Path, work: Path, repeats: int, stop: float) -> dict:
+    h = 0.1
+    steps = round(stop / h)
+    base = {"ssp": str(ssp), "stop": stop, "h": h}
+    cases = {
+        "a": ("master", {**base, "out": str(work / "a")}),
+        "a0": ("master", {**base, "out": str(work / "a0"), "record": False}),
+        "b": ("bare", base),
+        "c": ("components", base),
+        "d": ("libcosim", base),
+        "e": ("simulate_ssp", base),
+    }
+    print(f"\n== paper scenario: 0..{stop:g} s at {h} s ({steps} macro steps), "
+          f"{repeats} interleaved runs each ==", flush=True)
+    runs = run_interleaved(cases, repeats, "paper")
+    what = {"a": "our master, auvtrack run, CSV recording", "a0": "our master, no recording",
+            "b": "bare fmpy Jacobi loop (FMI floor)", "c": "components in Python (floor)",
+            "d": "OSP libcosim", "e": "FMPy simulate_ssp"}
+    print(f"{'':3} {'variant':42} {'loop wall s  median [min, max]':34} {'us/step':>8} "
+          f"{'start-up s':>10} {'peak MB':>8}")
+    med = {}
+    for name, rs in runs.items():
+        loops = good(rs, "loop")
+        med[name] = statistics.median(loops) if loops else None
+        ups, peaks = good(rs, "startup"), good(rs, "peak_mb")
+        us = f"{med[name] / steps * 1e6:8.1f}" if loops else "     n/a"
+        print(f"{name:3} {what[name]:42} {fmt(loops):34} {us} "
+              f"{(statistics.median(ups) if ups else float('nan')):10.3f} "
+              f"{(statistics.median(peaks) if peaks else float('nan')):8.1f}")
+
+    def ratio(x, y):
+        return f"{med[x] / med[y]:.3f}" if med.get(x) and med.get(y) else "n/a"
+    print(f"ratios (medians): a/b {ratio('a', 'b')}  a0/b {ratio('a0', 'b')}  a/c {ratio('a', 'c')}  "
+          f"a0/c {ratio('a0', 'c')}  d/a {ratio('d', 'a')}  e/a {ratio('e', 'a')}")
+    finals = {n: rs[0].get("final") for n, rs in runs.items() if rs and "error" not in rs[0]}
+    a = finals.get("a") or {}
+    for n in ("a0", "b", "c"):
+        other = finals.get(n) or {}
+        shared = [k for k in other if k in a]
+        same = all(a[k] == other[k] for k in shared)
+        print(f"final values {n} vs a ({len(shared)} shared columns): "
+              f"{'identical' if shared and same else 'DIFFERENT' if shared else 'n/a'}")
+    return {"median": med, "runs": runs}
+
+
+def stage_fmu(work: Path) -> Path:
+    """The benchmark's tiny pythonfmu FMU, built once (a fresh process: pythonfmu imports it)."""
+    fmu = work / "BenchStage.fmu"
+    if not fmu.exists():
+        subprocess.run([sys.executable, "-c",
+                        "import sys; from pythonfmu.builder import FmuBuilder; "
+                        "FmuBuilder.build_FMU(sys.argv[1], dest=sys.argv[2])",
+                        str(HERE / "bench_stage.py"), str(work)], check=True,
+                       stdout=subprocess.DEVNULL)
+    return fmu
+
+
+SSD_NS = ('xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription" '
+          'xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon" '
+          'xmlns:osp="http://opensimulationplatform.com/SSP/OSPAnnotations"')
+
+
+def chain_ssp(fmu: Path, n: int, work: Path, stop: float, h: float) -> Path:
+    """An .ssp of n BenchStage FMUs in a chain S0.y -> S1.u -> ... (S0.u unconnected)."""
+    comps = "".join(
+        f'<ssd:Component name="S{i}" source="resources/BenchStage.fmu"><ssd:Connectors>'
+        '<ssd:Connector name="u" kind="input"><ssc:Real/></ssd:Connector>'
+        '<ssd:Connector name="y" kind="output"><ssc:Real/></ssd:Connector>'
+        "</ssd:Connectors></ssd:Component>" for i in range(n))
+    conns = "".join(f'<ssd:Connection startElement="S{i}" startConnector="y" '
+                    f'endElement="S{i + 1}" endConnector="u"/>' for i in range(n - 1))
+    text = (f'<?xml version="1.0" encoding="UTF-8"?>\n<ssd:SystemStructureDescription {SSD_NS} '
+            f'version="1.0" name="chain{n}"><ssd:System name="chain"><ssd:Elements>{comps}'
+            "</ssd:Elements>" + (f"<ssd:Connections>{conns}</ssd:Connections>" if conns else "")
+            + f'</ssd:System><ssd:DefaultExperiment startTime="0.0" stopTime="{stop!r}">'
+            '<ssd:Annotations><ssc:Annotation type="com.opensimulationplatform"><osp:Algorithm>'
+            f'<osp:FixedStepAlgorithm baseStepSize="{h!r}"/></osp:Algorithm></ssc:Annotation>'
+            "</ssd:Annotations></ssd:DefaultExperiment></ssd:SystemStructureDescription>\n")
+    ssp = work / f"chain{n}.ssp"
+    with zipfile.ZipFile(ssp, "w") as z:
+        z.writestr("SystemStructure.ssd", text)
+        z.write(fmu, "resources/BenchStage.fmu")
+    return ssp
+
+
+def scaling_section(work: Path, repeats: int, sizes: list[int], stop: float) -> None:
+    h = 0.1
+    steps = round(stop / h)
+    fmu = stage_fmu(work)
+    print(f"\n== scaling: chains of N BenchStage FMUs (pythonfmu, 1 input, 1 output), "
+          f"0..{stop:g} s at {h} s ({steps} steps), {repeats} runs each ==", flush=True)
+    cases = {}
+    for n in sizes:
+        ssp = chain_ssp(fmu, n, work, stop, h)
+        base = {"ssp": str(ssp), "stop": stop, "h": h}
+        cases[f"a0 N={n}"] = ("master", {**base, "out": str(work / f"chain{n}-a0"), "record": False,
+                                         "api": True})
+        cases[f"a N={n}"] = ("master", {**base, "out": str(work / f"chain{n}-a"), "api": True})
+        cases[f"b N={n}"] = ("bare", base)
+        cases[f"d N={n}"] = ("libcosim", base)
+    runs = run_interleaved(cases, repeats, "scaling")
+    per_step = {name: statistics.median(good(rs, "loop")) / steps * 1e6
+                for name, rs in runs.items() if good(rs, "loop")}
+    print(f"{'N':>3} " + " ".join(f"{v + ' us/step':>14}" for v in ("a0", "a", "b", "d")))
+    for n in sizes:
+        print(f"{n:3d} " + " ".join(f"{per_step.get(f'{v} N={n}', float('nan')):14.1f}"
+                                    for v in ("a0", "a", "b", "d")))
+
+    def slope(v):
+        xs = [n for n in sizes if f"{v} N={n}" in per_step]
+        ys = [per_step[f"{v} N={n}"] for n in xs]
+        if len(xs) < 2:
+            return float("nan"), float("nan")
+        mx, my = statistics.fmean(xs), statistics.fmean(ys)
+        s = sum((x - mx) * (y - my) for x, y in zip(xs, ys)) / sum((x - mx) ** 2 for x in xs)
+        return s, my - s * mx
+    fits = {v: slope(v) for v in ("a0", "a", "b", "d")}
+    for v, (s, c) in fits.items():
+        print(f"fit {v:2}: {s:6.2f} us per FMU per step + {c:6.1f} us per macro step")
+    bare = fits["b"][0]
+    ov = {v: fits[v][0] - bare for v in ("a0", "a", "d")}
+    print(f"overhead per FMU per step above the bare fmpy loop: master {ov['a0']:.2f} us "
+          f"(recording {ov['a']:.2f} us), libcosim {ov['d']:.2f} us; "
+          f"master/libcosim {ov['a0'] / ov['d']:.3f}" if ov["d"] else "")
+
+
+def length_section(ssp: Path, work: Path, repeats: int, stops: list[float]) -> None:
+    h = 0.1
+    print(f"\n== run length: the paper scenario, our master (auvtrack run, CSV), "
+          f"{repeats} runs each ==", flush=True)
+    cases = {f"{s:g}": ("master", {"ssp": str(ssp), "stop": s, "h": h, "out": str(work / f"len{s:g}")})
+             for s in stops}
+    runs = run_interleaved(cases, repeats, "length")
+    print(f"{'stop s':>8} {'steps':>7} {'loop wall s  median [min, max]':34} {'us/step':>8} {'peak MB':>8}")
+    for s in stops:
+        rs = runs[f"{s:g}"]
+        loops, steps = good(rs, "loop"), round(s / h)
+        if loops:
+            print(f"{s:8g} {steps:7d} {fmt(loops):34} {statistics.median(loops) / steps * 1e6:8.1f} "
+                  f"{statistics.median(good(rs, 'peak_mb')):8.1f}")
+
+
+def memory_section(ssp: Path, work: Path, long_stop: float) -> None:
+    print(f"\n== memory: master.simulate, Parquet, 1440 s vs {long_stop:g} s ==", flush=True)
+    rows = []
+    for stop in (1440.0, long_stop):
+        res = launch("master", {"ssp": str(ssp), "stop": stop, "h": 0.1, "out": str(work / f"mem{stop:g}"),
+                                "format": "parquet", "api": True})
+        if "error" in res:
+            print(f"  {stop:g} s: {res['error']}")
+            return
+        rows.append((stop, res))
+        size = (work / f"mem{stop:g}" / "results.parquet").stat().st_size / 2 ** 20
+        print(f"{stop:8g} s: loop {res['loop']:8.2f} s ({res['loop'] / round(stop / 0.1) * 1e6:.1f} us/step), "
+              f"peak RSS {res['peak_mb']:.1f} MB, results.parquet {size:.1f} MB", flush=True)
+    d = rows[1][1]["peak_mb"] - rows[0][1]["peak_mb"]
+    print(f"peak RSS difference: {d:+.1f} MB ({'within' if d <= 50 else 'NOT within'} 50 MB)")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--worker", nargs=2, metavar=("KIND", "SPEC"), help=argparse.SUPPRESS)
+    parser.add_argument("--quick", action="store_true",
+                        help="smoke run: 1 repeat, 144 s paper run, short scaling and length runs")
+    parser.add_argument("--repeats", type=int, help="runs per variant (default 5; --quick 1)")
+    parser.add_argument("--build-dir", type=Path, help="where to build the paper FMUs and SSP "
+                        "(default: a temporary folder)")
+    parser.add_argument("--ssp", type=Path, help="an already built paper.ssp (skips the build)")
+    parser.add_argument("--only", action="append", choices=["paper", "scaling", "length", "memory"],
+                        help="run only these sections (repeatable)")
+    parser.add_argument("--memory", action="store_true",
+                        help="also the 24 h (86400 s) Parquet memory check (several minutes)")
+    args = parser.parse_args()
+    if args.worker:
+        run_worker(args.worker[0], json.loads(args.worker[1]))
+    repeats = args.repeats or (1 if args.quick else 5)
+    sections = args.only or (["paper", "scaling", "length"] + (["memory"] if args.memory else []))
+    work = Path(tempfile.mkdtemp(prefix="auvtrack-bench-"))
+    try:
+        if args.ssp:
+            ssp = args.ssp.resolve()
+        else:
+            ssp = build_paper((args.build_dir or work / "build").resolve())
+        print(f"python {sys.version.split()[0]}, {os.cpu_count()} cores; {ssp}")
+        if "paper" in sections:
+            paper_section(ssp, work, repeats, 144.0 if args.quick else 1440.0)
+        if "scaling" in sections:
+            scaling_section(work, max(1, repeats if not args.quick else 1),
+                            [1, 2, 4, 8, 16], 30.0 if args.quick else 200.0)
+        if "length" in sections:
+            length_section(ssp, work, 1 if args.quick else max(1, min(repeats, 3)),
+                           [36.0, 144.0, 576.0] if args.quick else [360.0, 1440.0, 5760.0])
+        if "memory" in sections:
+            memory_section(ssp, work, 14400.0 if args.quick else 86400.0)
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+    sys.stdout.flush()
+    os._exit(0)
+
+
+if __name__ == "__main__":
+    main()
