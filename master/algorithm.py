@@ -113,8 +113,10 @@ class _FixedStep:
         raise NotImplementedError
 
     def _sub(self, k: int, n: int, m: int, j: int) -> tuple[float, float]:
-        h = n * self.exp.step_size / m
-        return self.exp.time(k) + j * h, h
+        """Sub-step j of m of the interval from t_k over n macro steps: (start, step) [s]."""
+        t0, span = self.exp.time_ns(k), n * self.exp.step_ns
+        a, b = (t0 + j * span / m) / 1e9, (t0 + (j + 1) * span / m) / 1e9
+        return a, b - a
 
 
 class Jacobi(_FixedStep):
@@ -125,7 +127,8 @@ class Jacobi(_FixedStep):
     def advance(self, k: int, m: int) -> None:
         ex = self.ex
         if self.uniform and m == 1:  # the common case, without bookkeeping
-            t, h = self.exp.time(k), self.exp.step_size
+            t = self.exp.time(k)
+            h = self.exp.time(k + 1) - t
             for i in range(len(ex.slaves)):
                 ex.step(i, t, h)
             ex.read()

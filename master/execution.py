@@ -159,7 +159,7 @@ class Execution:
         do_step, c, s = self._do_steps[index]
         status = do_step(c, t, h, fmi2True)
         if status > _WARNING:
-            error = s.failure("fmi2DoStep", status, f"at t={t!r} (step size {h!r})")
+            error = s.failure("fmi2DoStep", status, f"at t={t!r} (step size {h:.12g})")
             if status == DISCARD:
                 raise StepDiscarded(error, index)
             raise error

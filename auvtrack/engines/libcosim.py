@@ -9,8 +9,8 @@ master's recorder: the same ``results.csv`` / ``.parquet`` layout as ``simulate`
 
 Rows: libcosim initializes inside its first step and has no observation of the state after
 initialization, so there is no row at the start time. The row at t_k (k >= 1) holds the
-values after the step that ends at t_k, as ours does; times are libcosim's clock (integer
-nanoseconds, so 0.3 where ours says 0.30000000000000004).
+values after the step that ends at t_k, as ours does; times are libcosim's clock, integer
+nanoseconds, like ours.
 """
 from __future__ import annotations
 

@@ -1,5 +1,5 @@
-"""Helpers of the interop tests (``import interop_kit``): runs of the CLI and of our master
-on libcosim's clock in child processes, and the row alignment of libcosim's results."""
+"""Helpers of the interop tests (``import interop_kit``): runs of the CLI in child processes,
+and the row alignment of libcosim's results."""
 from __future__ import annotations
 
 import subprocess
@@ -17,11 +17,6 @@ ROOT = HERE.parent.parent
 
 def auvtrack(*args) -> list[str]:
     return [sys.executable, "-m", "auvtrack.cli", *map(str, args)]
-
-
-def clock_runner(ssp, out, stop_time=None, params=()) -> list[str]:
-    extra = [str(stop_time if stop_time is not None else "")] if stop_time or params else []
-    return [sys.executable, str(HERE / "clock_runner.py"), str(ssp), str(out), *extra, *params]
 
 
 def run_all(*commands) -> list[subprocess.CompletedProcess]:

@@ -9,7 +9,7 @@ import zipfile
 import pytest
 
 import fmu_kit
-from interop_kit import (ROOT, auvtrack, clock_runner, differences, input_columns, run_all)
+from interop_kit import ROOT, auvtrack, differences, input_columns, run_all
 from auvtrack.claims import load_columns
 
 LENGTHS = ("Vehicle.x", "Vehicle.y", "Target.x", "Target.y", "Estimator.x", "Estimator.y",
@@ -25,23 +25,18 @@ def one_line_error(proc, code=1):
     return lines[0]
 
 
-def test_short_run_matches_our_master_on_libcosims_clock_exactly(paper_ssp, tmp_path):
+def test_short_run_matches_our_master_exactly(paper_ssp, tmp_path):
     """20 s with another seed (a --param through libcosim's initial values): libcosim and our
-    master stepping on libcosim's clock agree in every bit of every shared value; our
-    master on its own clock within 1e-6 m and 1e-7 rad (see below)."""
-    lc, clock, ours = tmp_path / "lc", tmp_path / "clock", tmp_path / "ours"
+    master (both on a whole-nanosecond clock) agree in every bit of every shared value."""
+    lc, ours = tmp_path / "lc", tmp_path / "ours"
     procs = run_all(
         auvtrack("run", paper_ssp, "--engine", "libcosim", "--stop-time", 20,
                  "--param", "Sonar.seed=7", "--out", lc, "--no-progress", "--no-report"),
-        clock_runner(paper_ssp, clock, 20, ["Sonar.seed=7"]),
         auvtrack("run", paper_ssp, "--stop-time", 20, "--param", "Sonar.seed=7", "--out", ours,
                  "--no-progress", "--no-report"))
     assert "200 steps of 0.1 s" in procs[0].stdout
-    inputs = input_columns(paper_ssp)
-    exact = differences(clock / "results.csv", lc / "results.csv", inputs)
-    assert max(v for k, v in exact.items() if k != "time") == 0.0, exact
-    close = differences(ours / "results.csv", lc / "results.csv", inputs)
-    assert max(close[k] for k in LENGTHS) <= 1e-6 and max(close[k] for k in ANGLES) <= 1e-7
+    exact = differences(ours / "results.csv", lc / "results.csv", input_columns(paper_ssp))
+    assert max(exact.values()) == 0.0, exact
     # same layout: the header is ours, the rows are ours without the first
     head = lambda p: (p / "results.csv").read_text().splitlines()[0]
     assert head(lc) == head(ours)
@@ -55,27 +50,20 @@ def test_short_run_matches_our_master_on_libcosims_clock_exactly(paper_ssp, tmp_
 
 @pytest.mark.slow
 def test_full_paper_run_agrees_with_our_master(paper_ssp, tmp_path):
-    """The whole paper run (1440 s, 14400 steps): every column of every shared row.
-    On libcosim's clock: bit for bit. Our master on its own clock (start + k h, step h):
-    within 1e-6 m and 1e-7 rad (measured 3.4e-7 m, 1.2e-8 rad): libcosim passes doStep
-    the step t_{k+1} - t_k, which differs from h in the last bit, and the UKF amplifies it."""
-    lc, clock, ours = tmp_path / "lc", tmp_path / "clock", tmp_path / "ours"
+    """The whole paper run (1440 s, 14400 steps): every column of every shared row, bit for
+    bit (the issue asks for 1e-9 m and 1e-9 rad). Both masters keep time in whole
+    nanoseconds and pass doStep t_{k+1} - t_k; with a float clock (start + k h, step h) the
+    UKF amplified the last-bit step differences to 3.4e-7 m (docs/interop.md)."""
+    lc, ours = tmp_path / "lc", tmp_path / "ours"
     procs = run_all(
         auvtrack("run", paper_ssp, "--engine", "libcosim", "--out", lc, "--no-progress",
                  "--no-report", "--strict"),
-        clock_runner(paper_ssp, clock),
         auvtrack("run", paper_ssp, "--out", ours, "--no-progress", "--no-report"))
-    inputs = input_columns(paper_ssp)
-    exact = differences(clock / "results.csv", lc / "results.csv", inputs)
+    exact = differences(ours / "results.csv", lc / "results.csv", input_columns(paper_ssp))
+    print("max |ours - libcosim|:", json.dumps(exact))
     assert len(exact) == 57
-    assert max(v for k, v in exact.items() if k != "time") == 0.0, exact
-    assert exact["time"] < 1e-9
-    close = differences(ours / "results.csv", lc / "results.csv", inputs)
-    print("max |ours - libcosim|:", json.dumps(close))
-    assert max(close[k] for k in LENGTHS) <= 1e-6
-    assert max(close[k] for k in ANGLES) <= 1e-7
-    for name in ("Sonar.valid", "Sonar.ping_count", "Estimator.initialized", "Controller.mode"):
-        assert close[name] == 0.0
+    assert max(exact[k] for k in LENGTHS) <= 1e-9 and max(exact[k] for k in ANGLES) <= 1e-9
+    assert max(exact.values()) == 0.0, exact
     assert "PASS" in procs[0].stdout and "FAIL" not in procs[0].stdout
     summary = json.loads((lc / "summary.json").read_text())
     assert summary["all_passed"]

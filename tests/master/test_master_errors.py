@@ -189,15 +189,15 @@ def chain(fmus, tmp_path, **params):
 def test_discarded_step_without_fmu_state_stops_and_keeps_incomplete_results(fmus, tmp_path, fmi_calls):
     out = tmp_path / "out"
     expect_error(chain(fmus, tmp_path, discard_at="0.25"), out,
-                 r"^component 'I': fmi2DoStep failed \(discard\) at t=0\.30000000000000004 \(step size 0\.1\): "
-                 r"integrator refuses the step at t=0\.30000000000000004 "
+                 r"^component 'I': fmi2DoStep failed \(discard\) at t=0\.3 \(step size 0\.1\): "
+                 r"integrator refuses the step at t=0\.3 "
                  r"\(no rollback: Src, G, I cannot get and set FMU state\) "
-                 r"\(results up to t=0\.30000000000000004 kept in .*out/results\.incomplete\.csv\)$",
+                 r"\(results up to t=0\.3 kept in .*out/results\.incomplete\.csv\)$",
                  rollback=True)
     assert sorted(fmi_calls["free"]) == ["G", "I", "Src"]
     assert sorted(fmi_calls["terminate"]) == ["G", "I", "Src"]
     times = kit.column(out / "results.incomplete.csv", "time")
-    assert times == [0.0, 0.1, 0.2, 0.30000000000000004]  # up to the last good step
+    assert times == [0.0, 0.1, 0.2, 0.3]  # up to the last good step
 
 
 def test_crashing_step(fmus, tmp_path, fmi_calls):

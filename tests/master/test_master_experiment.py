@@ -9,8 +9,9 @@ from master.ssd import DefaultExperiment
 def test_ssd_defaults_and_grid_without_accumulation():
     e = resolve_experiment(DefaultExperiment(0.0, 0.3, 0.1), None, None, None)
     assert (e.start_time, e.stop_time, e.step_size, e.steps) == (0.0, 0.3, 0.1, 3)  # 0.3/0.1 = 2.9999999999999996
-    assert [e.time(k) for k in range(4)] == [0.0, 0.1, 0.2, 0.30000000000000004]
-    assert e.time(3) == 0.0 + 3 * 0.1
+    # whole nanoseconds, as libcosim: 3 * 100000000 ns / 1e9 is the double nearest 0.3
+    assert [e.time(k) for k in range(4)] == [0.0, 0.1, 0.2, 0.3]
+    assert (e.start_ns, e.step_ns) == (0, 100_000_000)
 
 
 def test_arguments_win_and_start_defaults_to_zero():

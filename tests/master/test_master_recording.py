@@ -21,7 +21,7 @@ def test_globs_select_connectors_and_other_variables(fmus, tmp_path):
     r = simulate(system(fmus, tmp_path), tmp_path / "out", record=["I.*", "Src.c"], warn=lambda w: None)
     assert r.columns == ["time", "Src.c", "I.u", "I.x", "I.x0", "I.fail_at", "I.discard_at"]
     header, rows = kit.read_csv(r.results_path)
-    assert header == r.columns and rows[-1][1:4] == ["2.0", "2.0", "1.9999999999999998"]
+    assert header == r.columns and rows[-1][1:4] == ["2.0", "2.0", "2.0"]
 
 
 def test_glob_matching_nothing_is_an_error(fmus, tmp_path):
@@ -32,7 +32,7 @@ def test_glob_matching_nothing_is_an_error(fmus, tmp_path):
 def test_record_every_n_steps_keeps_the_last_row(fmus, tmp_path):
     r = simulate(system(fmus, tmp_path), tmp_path / "out", record_every=3, warn=lambda w: None)
     times = kit.column(r.results_path, "time")
-    assert times == [0.0, 0.30000000000000004, 0.6000000000000001, 0.9, 1.0]
+    assert times == [0.0, 0.3, 0.6, 0.9, 1.0]
     assert r.rows == 5
 
 

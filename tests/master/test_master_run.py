@@ -17,12 +17,18 @@ def chain_ssd(**kw) -> str:
                    [kit.connection("Src.y", "I1.u"), kit.connection("I1.x", "I2.u")], **kw)
 
 
+def ns_steps(h: float, steps: int, start: float = 0.0) -> list[float]:
+    """The master's doStep sizes t_{k+1} - t_k on its nanosecond clock."""
+    t = [(round(start * 1e9) + k * round(h * 1e9)) / 1e9 for k in range(steps + 1)]
+    return [b - a for a, b in zip(t, t[1:])]
+
+
 def expected_chain(h: float, steps: int, c: float = 2.0):
     """The Jacobi sequence by hand: every FMU steps on the inputs of t_k."""
     x1, x2, u2 = [0.0], [0.0], 0.0
-    for _ in range(steps):
-        x1.append(x1[-1] + c * h)
-        x2.append(x2[-1] + u2 * h)
+    for dt in ns_steps(h, steps):
+        x1.append(x1[-1] + c * dt)
+        x2.append(x2[-1] + u2 * dt)
         u2 = x1[-1]
     return x1, x2
 
@@ -48,7 +54,7 @@ def test_csv_layout_and_first_row(fmus, tmp_path):
     header, rows = kit.read_csv(r.results_path)
     assert header == ["time", "Src.y", "Src.n", "Src.flag", "I1.u", "I1.x", "I2.u", "I2.x"]
     assert r.columns == header
-    assert [row[0] for row in rows] == [repr(1.0 + k * 0.1) for k in range(4)]
+    assert [row[0] for row in rows] == ["1.0", "1.1", "1.2", "1.3"]     # nanosecond clock
     assert rows[0] == ["1.0", "2.0", "3", "1", "2.0", "0.0", "0.0", "0.0"]
     assert rows[1][2] == "4"  # Integer as int; Src.n counts steps
     text = r.results_path.read_text()
@@ -72,7 +78,8 @@ def test_initialization_propagates_through_feedthrough(fmus, tmp_path):
     header, rows = kit.read_csv(r.results_path)
     first = dict(zip(header, rows[0]))
     assert (first["G.u"], first["G.y"], first["I.u"]) == ("3.0", "6.0", "6.0")
-    assert kit.column(r.results_path, "I.x") == [0.0, 0.6000000000000001, 1.2000000000000002]
+    h = ns_steps(0.1, 2)
+    assert kit.column(r.results_path, "I.x") == [0.0, 6.0 * h[0], 6.0 * h[0] + 6.0 * h[1]]
 
 
 def test_initialization_that_never_settles_is_an_error(fmus, tmp_path):
