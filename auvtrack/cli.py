@@ -55,9 +55,15 @@ def entry() -> None:
     flushed, the process ends with ``os._exit`` and skips the C exit handlers. See
     docs/known-issues.md.
     """
-    code = main()
-    sys.stdout.flush()
-    sys.stderr.flush()
+    try:
+        code = main()
+        sys.stdout.flush()
+    except BrokenPipeError:          # e.g. `auvtrack run | head`: the reader went away
+        code = EXIT_ERROR
+    try:
+        sys.stderr.flush()
+    except BrokenPipeError:
+        pass
     os._exit(code)
 
 
