@@ -163,11 +163,13 @@ def worker_bare(spec: dict) -> dict:
     for get, c, vrs, n, buf in gets:  # the values after initialization
         get(c, vrs, n, buf)
     steps = [(fmu.fmi2DoStep, fmu.component) for fmu in fmus]
-    t0, h, n_steps = experiment.start_time, experiment.step_size, experiment.steps
+    # the master's clock: whole nanoseconds, step t_{k+1} - t_k (master/experiment.py)
+    s_ns, h_ns, n_steps = experiment.start_ns, experiment.step_ns, experiment.steps
     began = time.perf_counter()
     start_wall = time.time()
     for k in range(n_steps):
-        t = t0 + k * h
+        t = (s_ns + k * h_ns) / 1e9
+        h = (s_ns + (k + 1) * h_ns) / 1e9 - t
         for do_step, c in steps:
             do_step(c, t, h, fmi2True)
         for get, c, vrs, n, buf in gets:
@@ -210,8 +212,9 @@ def worker_components(spec: dict) -> dict:
     vehicle = Vehicle(**scenario.INITIAL_CONDITIONS)
     estimator = TargetEstimator(**p["Estimator"])
     controller = TrackingController(**p["Controller"])
-    t0, h = scenario.START_TIME, scenario.STEP_SIZE
-    n_steps = round((spec["stop"] - t0) / h)
+    t0 = scenario.START_TIME
+    s_ns, h_ns = round(t0 * 1e9), round(scenario.STEP_SIZE * 1e9)   # the master's clock
+    n_steps = round((spec["stop"] - t0) / scenario.STEP_SIZE)
     # initialization: every output from the initial inputs; the first ping at t0
     tgt, o = target.state(t0), vehicle.outputs()
     sonar.reset(t0)
@@ -223,8 +226,10 @@ def worker_components(spec: dict) -> dict:
     began = time.perf_counter()
     start_wall = time.time()
     for k in range(n_steps):  # Jacobi: every component from the values of t_k
-        t = t0 + k * h
-        new_tgt = target.state(t + h)
+        t = (s_ns + k * h_ns) / 1e9
+        t1 = (s_ns + (k + 1) * h_ns) / 1e9
+        h = t1 - t
+        new_tgt = target.state(t1)
         vehicle.step(h, cmd.force, cmd.torque)
         new_o = vehicle.outputs()
         new_ping = sonar.ping(t, o.x, o.y, o.psi, tgt.x, tgt.y) if sonar.due(t, h) else ping
