@@ -61,7 +61,8 @@ def compile_c_fmu(source: Path, model_description: Path, model_identifier: str, 
     stage = dest / f"stage_{model_identifier}{suffix}"
     binaries = stage / "binaries" / "linux64"
     binaries.mkdir(parents=True)
-    proc = subprocess.run([cc(), "-std=c99", "-shared", "-fPIC", "-O2", "-Wall", *flags, "-o",
+    proc = subprocess.run([cc(), "-std=c99", "-shared", "-fPIC", "-O2", "-Wall", "-I", str(C_FMU),
+                           *flags, "-o",
                            str(binaries / f"{model_identifier}.so"), str(source), "-lm"],
                           capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr

@@ -8,6 +8,7 @@ from pathlib import Path
 
 from auvtrack.engines import DEFAULT_ENGINE, ENGINES
 from auvtrack.errors import EXIT_CLAIMS, EXIT_OK, UsageError
+from auvtrack.commands.argtypes import positive_int
 from auvtrack.provenance import write_run_record
 
 NAME = "run"
@@ -70,16 +71,6 @@ def parse_multiple(text: str) -> tuple[str, int]:
     return name.strip(), n
 
 
-def _positive_int(text: str) -> int:
-    try:
-        n = int(text)
-    except ValueError:
-        n = 0
-    if n < 1:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}")
-    return n
-
-
 def _factor(text: str) -> float:
     try:
         x = float(text)
@@ -127,7 +118,7 @@ def add_parser(sub):
     r.add_argument("--record", action="append", default=[], metavar="GLOB",
                    help="record the variables matching GLOB, e.g. 'Vehicle.*' (repeatable; "
                    "default: every SSD connector)")
-    r.add_argument("--record-every", type=_positive_int, default=1, metavar="N",
+    r.add_argument("--record-every", type=positive_int, default=1, metavar="N",
                    help="record every N-th step (and the last); default 1")
     r.add_argument("--format", choices=["csv", "parquet"], default="csv",
                    help="results format (default csv; parquet: typed, compressed, for long runs)")

@@ -6,6 +6,7 @@ import sys
 from pathlib import Path
 
 from auvtrack.errors import EXIT_ERROR, EXIT_OK
+from auvtrack.commands.argtypes import positive_int
 
 NAME = "sweep"
 
@@ -35,16 +36,6 @@ exit status: 0 done (failed runs are rows with status 'failed'), 1 a bad campaig
 system, 2 usage, 130 interrupted (the finished runs are kept)."""
 
 
-def _workers(text: str) -> int:
-    try:
-        n = int(text)
-    except ValueError:
-        n = 0
-    if n < 1:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}")
-    return n
-
-
 def add_parser(sub):
     p = sub.add_parser(NAME, help="run a campaign of many runs in parallel (Dask)",
                        description="Run every run of a campaign file on Dask workers and "
@@ -52,7 +43,7 @@ def add_parser(sub):
                        epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("campaign", type=Path, metavar="CAMPAIGN", help="campaign file (TOML)")
     where = p.add_mutually_exclusive_group()
-    where.add_argument("--workers", type=_workers, metavar="N",
+    where.add_argument("--workers", type=positive_int, metavar="N",
                        help="worker processes of the local cluster (default: one per core)")
     where.add_argument("--scheduler", metavar="ADDRESS",
                        help="an existing Dask scheduler, e.g. tcp://host:8786")

@@ -91,29 +91,7 @@ EXPORT S fmi2SetReal(C c, const VR vr[], size_t n, const double value[])
     }
     return OK;
 }
-#define UNSUPPORTED(NAME, ...) \
-    EXPORT S NAME(C c, __VA_ARGS__) { (void)c; return ERROR; }
-UNSUPPORTED(fmi2GetInteger, const VR *vr, size_t n, int *v)
-UNSUPPORTED(fmi2GetBoolean, const VR *vr, size_t n, int *v)
-UNSUPPORTED(fmi2GetString, const VR *vr, size_t n, const char **v)
-UNSUPPORTED(fmi2SetInteger, const VR *vr, size_t n, const int *v)
-UNSUPPORTED(fmi2SetBoolean, const VR *vr, size_t n, const int *v)
-UNSUPPORTED(fmi2SetString, const VR *vr, size_t n, const char *const *v)
-UNSUPPORTED(fmi2GetFMUstate, void **s)
-UNSUPPORTED(fmi2SetFMUstate, void *s)
-UNSUPPORTED(fmi2FreeFMUstate, void **s)
-UNSUPPORTED(fmi2SerializedFMUstateSize, void *s, size_t *n)
-UNSUPPORTED(fmi2SerializeFMUstate, void *s, char *b, size_t n)
-UNSUPPORTED(fmi2DeSerializeFMUstate, const char *b, size_t n, void **s)
-UNSUPPORTED(fmi2GetDirectionalDerivative, const VR *u, size_t nu, const VR *z, size_t nz,
-            const double *dv, double *dz)
-UNSUPPORTED(fmi2SetRealInputDerivatives, const VR *vr, size_t n, const int *o, const double *v)
-UNSUPPORTED(fmi2GetRealOutputDerivatives, const VR *vr, size_t n, const int *o, double *v)
-UNSUPPORTED(fmi2GetStatus, int k, int *v)
-UNSUPPORTED(fmi2GetRealStatus, int k, double *v)
-UNSUPPORTED(fmi2GetIntegerStatus, int k, int *v)
-UNSUPPORTED(fmi2GetBooleanStatus, int k, int *v)
-UNSUPPORTED(fmi2GetStringStatus, int k, const char **v)
+#include "fmi2_unsupported.h"
 EXPORT S fmi2CancelStep(C c) { (void)c; return ERROR; }
 EXPORT S fmi2DoStep(C c, double t, double h, int no_prior)
 {
