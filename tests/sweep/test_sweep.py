@@ -225,7 +225,15 @@ range = [1, 40]
     assert err.strip() == "auvtrack: interrupted"    # the workers ignore it: no tracebacks
     rows = pq.read_table(out / "runs.parquet").to_pylist()
     assert 2 <= len(rows) < 40 and all(r["status"] == "ok" for r in rows)
-    assert [r["index"] for r in rows] == list(range(len(rows)))
+    kept = [r["index"] for r in rows]       # whichever runs finished (2 workers: any order)
+    assert len(set(kept)) == len(kept) and set(kept) <= set(range(40))
+    # running the same command again does the rest, and only the rest
+    proc = subprocess.run([sys.executable, "-m", "auvtrack.cli", "sweep", str(campaign),
+                           "--workers", "2", "--out", str(out), "--no-progress", "--no-plots"],
+                          cwd=ROOT, capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    rows = pq.read_table(out / "runs.parquet").to_pylist()
+    assert sorted(r["index"] for r in rows) == list(range(40))
 
 
 def test_worker_processes_exit_cleanly(paper_ssp):
