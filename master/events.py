@@ -4,7 +4,7 @@ An events file is TOML::
 
     [[event]]
     time = 600.0
-    set = { "Vehicle.current_direction" = 1.2, "Target.angular_rate" = 0.0087 }
+    set = { "Plant.load" = 1.2, "Source.frequency" = 0.5 }
 
 or CSV with the header ``time,variable,value`` (one change per row). Each
 time must be a communication point t_k with 0 <= k < steps. At t_k the

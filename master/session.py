@@ -5,10 +5,10 @@ many short runs of the same system would spend most of its time on that start-up
 (extraction, loading the binaries, instantiation; a pythonfmu FMU imports its Python code).
 A ``Session`` pays it once::
 
-    with Session("paper.ssp", record=["Vehicle.*"]) as session:
+    with Session("system.ssp", record=["Plant.*"]) as session:
         for seed in range(1, 11):
-            result = session.run({"Sonar.seed": seed}, stop_time=60.0)
-            result.columns["Vehicle.x"]            # numpy arrays, "time" first
+            result = session.run({"Sensor.seed": seed}, stop_time=60.0)
+            result.columns["Plant.x"]              # numpy arrays, "time" first
 
 Between runs every FMU is reset with ``fmi2Reset`` (back to its instantiated state with
 its defaults) and set up again, so each run starts from the same state as a fresh
