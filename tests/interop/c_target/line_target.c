@@ -41,13 +41,7 @@ static void outputs(Model *m)
     m->v[5] = V;
 }
 
-EXPORT const char *fmi2GetTypesPlatform(void) { return "default"; }
-EXPORT const char *fmi2GetVersion(void) { return "2.0"; }
-EXPORT S fmi2SetDebugLogging(C c, int on, size_t n, const char *const cat[])
-{
-    (void)c; (void)on; (void)n; (void)cat;
-    return OK;
-}
+#include "fmi2_common.h"
 EXPORT C fmi2Instantiate(const char *name, int type, const char *guid, const char *res,
                          const void *cb, int visible, int logging)
 {
@@ -60,7 +54,6 @@ EXPORT C fmi2Instantiate(const char *name, int type, const char *guid, const cha
         defaults(m);
     return m;
 }
-EXPORT void fmi2FreeInstance(C c) { free(c); }
 EXPORT S fmi2SetupExperiment(C c, int td, double tol, double start, int sd, double stop)
 {
     (void)td; (void)tol; (void)sd; (void)stop;
@@ -91,7 +84,6 @@ EXPORT S fmi2SetReal(C c, const VR vr[], size_t n, const double value[])
     }
     return OK;
 }
-#include "fmi2_unsupported.h"
 EXPORT S fmi2CancelStep(C c) { (void)c; return ERROR; }
 EXPORT S fmi2DoStep(C c, double t, double h, int no_prior)
 {

@@ -1,7 +1,16 @@
-/* The FMI 2.0 co-simulation functions our one-file test FMUs do not support: each returns
- * fmi2Error. Include after defining EXPORT, the types C (fmi2Component), S (fmi2Status), VR
- * (fmi2ValueReference) and ERROR; compile_c_fmu (tests/fmu_kit.py) puts this folder on the
- * include path. */
+/* What our one-file test FMUs share: the trivial FMI 2.0 functions (platform, version,
+ * debug logging, freeing a calloc'ed instance) and those they do not support (each returns
+ * fmi2Error). Include after defining EXPORT, the types C (fmi2Component), S (fmi2Status),
+ * VR (fmi2ValueReference), OK and ERROR, and <stdlib.h>; compile_c_fmu (tests/fmu_kit.py)
+ * puts this folder on the include path. */
+EXPORT const char *fmi2GetTypesPlatform(void) { return "default"; }
+EXPORT const char *fmi2GetVersion(void) { return "2.0"; }
+EXPORT S fmi2SetDebugLogging(C c, int on, size_t n, const char *const cat[])
+{
+    (void)c; (void)on; (void)n; (void)cat;
+    return OK;
+}
+EXPORT void fmi2FreeInstance(C c) { free(c); }
 #define UNSUPPORTED(NAME, ...) \
     EXPORT S NAME(C c, __VA_ARGS__) { (void)c; return ERROR; }
 UNSUPPORTED(fmi2GetInteger, const VR *vr, size_t n, int *v)
