@@ -10,21 +10,19 @@ path uses preallocated ctypes buffers and fmpy's ``fmi2*`` calls directly.
 
 from __future__ import annotations
 
-from ctypes import CFUNCTYPE, byref, c_int, c_size_t, c_void_p, cast
 from operator import itemgetter
 
 from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import (fmi2Boolean, fmi2FMUstate, fmi2Integer, fmi2Real, fmi2String, fmi2True,
-                       fmi2ValueReference)
+from fmpy.fmi2 import fmi2True
 
 from master.errors import MasterError
+from master.fmicall import WARNING as _WARNING
+from master.fmicall import raw_function, value_references, values_of
 from master.parameters import StartValue
 from master.slave import FmuLog, Slave
 from master.wiring import Wiring, WriteGroup, access_type
 
-_CTYPE = {"Real": fmi2Real, "Integer": fmi2Integer, "Boolean": fmi2Boolean, "String": fmi2String}
 DISCARD = 2
-_WARNING = 1  # statuses above it are failures
 
 
 class StepDiscarded(Exception):
@@ -57,21 +55,32 @@ class Execution:
         self._states: list = [None] * len(slaves)
 
     @classmethod
-    def create(cls, names: list[str], models: list, wiring: Wiring) -> "Execution":
+    def create(cls, names: list[str], models: list, wiring: Wiring,
+               remote: frozenset[str] = frozenset(), spin: bool = True) -> "Execution":
+        """Slaves for ``names``; those in ``remote`` each in a worker process of its own
+        (``master.remote``), whose waits spin first when ``spin``."""
         log = FmuLog()
-        return cls([Slave(n, m, log) for n, m in zip(names, models)], wiring)
+        return cls([Slave(n, m, log, remote=n in remote, spin=spin)
+                    for n, m in zip(names, models)], wiring)
 
     # --- life cycle -------------------------------------------------------------
 
     def instantiate(self, start_time: float, stop_time: float) -> None:
-        """Instantiate and set up every slave, then bind the exchange buffers."""
+        """Instantiate and set up every slave, then bind the exchange buffers. Remote
+        slaves' workers start first and load their FMUs while the others load here."""
+        for s in self.slaves:
+            s.start()
         for s in self.slaves:
             s.instantiate(start_time, stop_time)
         for g, op in zip(self.wiring.reads, self.compile_reads(self.wiring.reads)):
             self._reads[g.index].append(op)
             self._all_reads.append(op)
         self._writes = self.compile_writes(self.wiring.writes)
-        self._do_steps = [(_raw(s.fmu, "fmi2DoStep"), s.fmu.component, s) for s in self.slaves]
+        self._do_steps = [(i, raw_function(s.fmu, "fmi2DoStep"), s.fmu.component)
+                          for i, s in enumerate(self.slaves) if not s.remote]
+        self._local_step = {i: (do_step, c) for i, do_step, c in self._do_steps}
+        self._posts = [s.fmu.post for s in self.slaves if s.remote]
+        self._joins = [(i, s.fmu.join) for i, s in enumerate(self.slaves) if s.remote]
 
     def compile_reads(self, groups) -> list[tuple]:
         """Bound get operations for ``groups`` (after ``instantiate``); slots past
@@ -82,10 +91,9 @@ class Execution:
             end = g.first + len(g.vrs)
             if end > len(self.values):
                 self.values.extend([None] * (end - len(self.values)))
-            get, c, n = _exchange_call(s.fmu, f"fmi2Get{g.type}", len(g.vrs))
-            buf = (_CTYPE[g.type] * len(g.vrs))()
-            ops.append((get, c, _vrs(g.vrs), n, buf, _values_of(buf, g.type), g.first, end,
-                        s, g.type))
+            get, c, n, buf = s.exchange("Get", g.type, g.vrs)
+            ops.append((get, c, value_references(g.vrs), n, buf, values_of(buf, g.type),
+                        g.first, end, s, g.type))
         return ops
 
     def compile_writes(self, groups: tuple[WriteGroup, ...]) -> list[tuple]:
@@ -93,9 +101,9 @@ class Execution:
         ops = []
         for g in groups:
             s = self.slaves[g.index]
-            put, c, n = _exchange_call(s.fmu, f"fmi2Set{g.type}", len(g.vrs))
-            ops.append((put, c, _vrs(g.vrs), n, (_CTYPE[g.type] * len(g.vrs))(),
-                        _tuple_getter(g.sources), g.converts, _slots(g.slots), s, g.type))
+            put, c, n, buf = s.exchange("Set", g.type, g.vrs)
+            ops.append((put, c, value_references(g.vrs), n, buf, _tuple_getter(g.sources),
+                        g.converts, _slots(g.slots), s, g.type))
         return ops
 
     def set_start_values(self, values: list[StartValue]) -> None:
@@ -162,17 +170,35 @@ class Execution:
 
     def step(self, index: int, t: float, h: float) -> None:
         """``fmi2DoStep(t, h)`` on one FMU; a discard raises ``StepDiscarded``."""
-        do_step, c, s = self._do_steps[index]
+        s = self.slaves[index]
+        if s.remote:
+            s.fmu.post(t, h)
+            self._joined(index, *s.fmu.join(), t, h)
+            return
+        do_step, c = self._local_step[index]
         status = do_step(c, t, h, fmi2True)
         if status > _WARNING:
             self._step_failed(index, status, t, h)
 
     def step_all(self, t: float, h: float) -> None:
-        """``step`` on every FMU in order."""
-        for index, (do_step, c, s) in enumerate(self._do_steps):
+        """``step`` on every FMU: the remote ones start, the others step in order, then
+        the remote ones are waited for."""
+        for post in self._posts:
+            post(t, h)
+        for index, do_step, c in self._do_steps:
             status = do_step(c, t, h, fmi2True)
             if status > _WARNING:
                 self._step_failed(index, status, t, h)
+        for index, join in self._joins:
+            self._joined(index, *join(), t, h)
+
+    def _joined(self, index: int, status: int, function: str, t: float, h: float) -> None:
+        """Check a remote step's outcome (its pending sets, doStep, gets)."""
+        if status <= _WARNING:
+            return
+        if function == "fmi2DoStep":
+            self._step_failed(index, status, t, h)
+        raise self.slaves[index].failure(function, status, f"at t={t!r}")
 
     def _step_failed(self, index: int, status: int, t: float, h: float):
         error = self.slaves[index].failure("fmi2DoStep", status,
@@ -199,71 +225,24 @@ class Execution:
         """fmi2GetFMUstate of every FMU (the previous states are freed)."""
         self.free_states()
         for i, s in enumerate(self.slaves):
-            state = fmi2FMUstate()
-            s.call("fmi2GetFMUstate", s.fmu.fmi2GetFMUstate, s.fmu.component, byref(state),
-                   when=self._when())
-            self._states[i] = state
+            self._states[i] = s.call("fmi2GetFMUstate", s.fmu.getFMUstate, when=self._when())
 
     def restore_states(self) -> None:
         for s, state in zip(self.slaves, self._states):
             s.status = "ok" if s.status == "discard" else s.status
-            s.call("fmi2SetFMUstate", s.fmu.fmi2SetFMUstate, s.fmu.component, state, when=self._when())
+            s.call("fmi2SetFMUstate", s.fmu.setFMUstate, state, when=self._when())
 
     def free_states(self) -> None:
         for i, (s, state) in enumerate(zip(self.slaves, self._states)):
             if state is not None and s.fmu is not None and s.status != "fatal":
                 try:
-                    s.fmu.fmi2FreeFMUstate(s.fmu.component, byref(state))
+                    s.fmu.freeFMUstate(state)
                 except Exception:
                     pass
             self._states[i] = None
 
     def _when(self) -> str:
         return "during initialization" if self.time is None else f"at t={self.time!r}"
-
-
-def _raw(fmu, name: str):
-    """The FMU's C function ``name`` as fmpy bound it (argument types set), returning the
-    fmi2Status; fmpy's Python wrapper (call logging, raising) is skipped on the hot path,
-    unless an FMI call logger is set."""
-    functions = getattr(fmu, "_functions", None)
-    if functions is None or name not in functions or getattr(fmu, "fmiCallLogger", None) is not None:
-        wrapped = getattr(fmu, name)
-
-        def call(*args):
-            try:
-                wrapped(*args)
-                return 0
-            except FMICallException as e:
-                return e.status
-        return call
-    return functions[name]
-
-
-_MEMORY_FORMAT = {"Real": "d", "Integer": "i", "Boolean": "i"}
-
-
-def _values_of(buf, kind: str):
-    """A function returning ``buf``'s values as a list (through a memoryview, which
-    converts them in one C loop; Strings element by element)."""
-    if kind not in _MEMORY_FORMAT:
-        return lambda: buf[:]
-    return memoryview(buf).cast("B").cast(_MEMORY_FORMAT[kind]).tolist
-
-
-_STATUS_OF_POINTER = CFUNCTYPE(c_int)  # no declared arguments: the caller converts them
-
-
-def _exchange_call(fmu, name: str, n: int):
-    """(function, component, n) for calling the get/set ``name`` as ``function(component,
-    vrs, n, buffer)`` on the hot path: fmpy's C function without its declared argument
-    types, with the component pointer and count already converted (as ``c_void_p`` and
-    ``c_size_t``), which saves ctypes a conversion per argument and call; ``_raw``'s
-    function and plain values when fmpy's wrapper is in use."""
-    function = _raw(fmu, name)
-    if getattr(function, "argtypes", None) is None:
-        return function, fmu.component, n
-    return _STATUS_OF_POINTER(cast(function, c_void_p).value), c_void_p(fmu.component), c_size_t(n)
 
 
 def _slots(slots: tuple[int, ...]):
@@ -279,7 +258,3 @@ def _tuple_getter(slots: tuple[int, ...]):
         i = slots[0]
         return lambda values: (values[i],)
     return itemgetter(*slots)
-
-
-def _vrs(vrs: tuple[int, ...]):
-    return (fmi2ValueReference * len(vrs))(*vrs)

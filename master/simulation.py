@@ -8,7 +8,7 @@ import tempfile
 import time as _time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable
+from typing import Callable, Sequence
 
 from master import events as _events
 from master.algorithm import make_algorithm
@@ -21,6 +21,8 @@ from master.model import ModelCache
 from master.package import open_source
 from master.parameters import binding_values, effective_parameters, named_set_values, override_values
 from master.recorder import Observer, Recorder
+from master.remote import available as remote_available
+from master.remote import usable_cores
 from master.selection import select_columns
 from master.ssd import load_ssd
 from master.wiring import wire
@@ -46,6 +48,7 @@ class SimulationResult:
     warnings: list[str] = field(default_factory=list)
     retried_steps: int = 0  # macro steps redone in sub-steps after a discard
     rows: int = 0
+    parallel: list[str] = field(default_factory=list)  # components run in worker processes
 
 
 def simulate(ssp_path: str | Path, out_dir: str | Path, *,
@@ -55,6 +58,7 @@ def simulate(ssp_path: str | Path, out_dir: str | Path, *,
              step_multiples: dict[str, int] | None = None, events: str | Path | None = None,
              record: list[str] = (), record_every: int = 1, results_format: str = "csv",
              real_time: float | None = None, rollback: bool = False,
+             parallel: Sequence[str] | None = None,
              progress: Callable[[int], object] | None = None,
              warn: Callable[[str], object] | None = None) -> SimulationResult:
     """Simulate the system of ``ssp_path`` (a .ssp, a .ssd or a folder holding
@@ -69,6 +73,10 @@ def simulate(ssp_path: str | Path, out_dir: str | Path, *,
     ``record`` holds globs of ``Component.variable`` names (default: the SSD's
     connectors), recorded every ``record_every`` steps and at the end.
     ``real_time`` paces the run at that many times the wall clock.
+    ``parallel`` names components whose FMUs run each in a worker process of its own,
+    stepping in parallel with the others (``master.remote``; the results are the same);
+    None (default): those the SSD annotates so (``OwnProcess``), when this machine has a
+    core for the master and each of them, else none; ``()``: none.
     ``progress(total_steps)`` may return a bar with ``update(n)`` and ``close()``;
     ``warn(message)`` receives warnings (default: the ``master`` logger).
 
@@ -101,7 +109,9 @@ def simulate(ssp_path: str | Path, out_dir: str | Path, *,
         columns, extra = select_columns(list(record), system, models, wiring)
         for w in warnings:
             warn(w)
-        execution = Execution.create(names, models, wiring)
+        remote = remote_components(parallel, system.components)
+        execution = Execution.create(names, models, wiring, remote=remote,
+                                     spin=usable_cores() > len(remote))
         recorder = None
         done = False
         try:
@@ -137,7 +147,8 @@ def simulate(ssp_path: str | Path, out_dir: str | Path, *,
         wall_time_s=_time.perf_counter() - began, components=names,
         columns=["time", *(c.name for c in columns)],
         parameters=effective_parameters(names, models, start_values), algorithm=algo.name, order=order,
-        warnings=warnings, retried_steps=algo.retries, rows=rows)
+        warnings=warnings, retried_steps=algo.retries, rows=rows,
+        parallel=[n for n in names if n in remote])
 
 
 def run_steps(execution: Execution, algo, experiment: Experiment, models: list, recorder: Observer,
@@ -183,6 +194,26 @@ def _at(execution: Execution, timed: dict, k: int) -> None:
         _events.apply(execution, timed[k])
         execution.read()
         execution.write()
+
+
+def remote_components(given: Sequence[str] | None, components) -> frozenset[str]:
+    """The components to run in worker processes (``simulate``'s ``parallel``): ``given``,
+    checked against ``components``, or when None the annotated ones if the cores suffice."""
+    names = [c.name for c in components]
+    if given is None:
+        wanted = frozenset(c.name for c in components if c.own_process)
+        if wanted and (usable_cores() <= len(wanted) or remote_available() is not None):
+            _LOG.info("running %s in the master's process: %s", ", ".join(sorted(wanted)),
+                      remote_available() or f"{usable_cores()} usable CPU cores")
+            return frozenset()
+        return wanted
+    for name in given:
+        if name not in names:
+            raise MasterError(f"--parallel '{name}': no component '{name}' (components: "
+                              f"{', '.join(names)})")
+    if given and remote_available() is not None:
+        raise MasterError(f"--parallel: {remote_available()}")
+    return frozenset(given)
 
 
 def _multiples(given: dict[str, int], names: list[str]) -> dict[int, int]:

@@ -16,6 +16,7 @@ from fmpy.fmi2 import FMU2Slave
 
 from master.callbacks import callbacks_for
 from master.errors import MasterError
+from master.fmicall import buffer_of, exchange_call
 from master.model import FmuModel
 
 _LOG = logging.getLogger("master.fmu")
@@ -49,23 +50,47 @@ class FmuLog:
 
 
 class Slave:
-    """An FMU instance named after its component."""
+    """An FMU instance named after its component; ``remote``: in a worker process of its
+    own (``master.remote``; ``spin``: its waits spin first)."""
 
-    def __init__(self, name: str, model: FmuModel, log: FmuLog):
+    def __init__(self, name: str, model: FmuModel, log: FmuLog, remote: bool = False,
+                 spin: bool = True):
         self.name = name
         self.model = model
         self.log = log
-        self.fmu: FMU2Slave | None = None
+        self.remote = remote
+        self.spin = spin
+        self.fmu = None  # fmpy's FMU2Slave, or a master.remote.RemoteFmu
         self.state = "new"  # new, instantiated, initializing, initialized, terminated
         self.status = "ok"  # ok, or the worst failure seen: discard, error, fatal
+
+    def start(self) -> None:
+        """A remote slave's worker process starts loading the FMU (the others: nothing)."""
+        if self.remote and self.fmu is None:
+            from master.remote import RemoteFmu
+
+            md = self.model.description
+            self.fmu = RemoteFmu(guid=md.guid, unzipDirectory=str(self.model.unzipdir),
+                                 modelIdentifier=self.model.model_identifier,
+                                 instanceName=self.name, description=md, sink=self.log,
+                                 spin=self.spin)
 
     def instantiate(self, start_time: float, stop_time: float) -> None:
         """Load the binary, instantiate (logging on) and set up the experiment."""
         md = self.model.description
         try:
-            self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=str(self.model.unzipdir),
-                                 modelIdentifier=self.model.model_identifier, instanceName=self.name)
+            if self.remote:
+                self.start()
+                self.fmu.wait_loaded()
+            else:
+                self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=str(self.model.unzipdir),
+                                     modelIdentifier=self.model.model_identifier,
+                                     instanceName=self.name)
+        except MasterError:
+            self.close()
+            raise
         except Exception as e:
+            self.close()
             raise MasterError(f"component '{self.name}': cannot load {self.model.display}: {e}") from None
         try:
             self.fmu.instantiate(callbacks=self.log.callbacks, loggingOn=True)
@@ -83,8 +108,21 @@ class Slave:
         except FMICallException as e:
             raise self.failure(function, e.status, when) from None
 
+    def exchange(self, direction: str, kind: str, vrs):
+        """(function, component, n, buffer) to call fmi2``direction````kind`` (Get or Set
+        of Real, ...) of ``vrs`` as ``function(component, vrs, n, buffer)`` every step."""
+        if self.remote:
+            return self.fmu.exchange(direction, kind, vrs)
+        function, component, n = exchange_call(self.fmu, f"fmi2{direction}{kind}", len(vrs))
+        return function, component, n, buffer_of(kind, len(vrs))
+
     def failure(self, function: str, status: int | None, when: str) -> MasterError:
         """Note a failed FMI call and describe it for the user."""
+        if self.remote and self.fmu is not None:
+            try:
+                self.fmu.fetch_logs()
+            except MasterError:
+                pass
         label = STATUS[status] if status is not None and 0 <= status < len(STATUS) else "failure"
         if label in ("discard", "error", "fatal") and STATUS.index(label) > STATUS.index(self.status):
             self.status = label
@@ -103,7 +141,10 @@ class Slave:
         if fmu is None:
             return
         if corrupted or self.status == "fatal":
-            _ABANDONED.append((fmu, self.log))
+            if self.remote:  # its process ends with it
+                fmu.close()
+            else:
+                _ABANDONED.append((fmu, self.log))
             return
         if self.state == "initialized" and self.status in ("ok", "discard"):
             try:
@@ -115,3 +156,5 @@ class Slave:
             fmu.freeInstance()
         except Exception:
             pass
+        if self.remote:
+            fmu.close()

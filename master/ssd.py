@@ -22,7 +22,8 @@ from master.errors import MasterError
 from master.package import SspSource
 from master.ssv import ParameterValue, load_ssv, read_parameter_set
 from master.units import BaseUnit, UnitDef
-from master.xmlio import OSP_NS, SSC_NS, SSD_NS, SSV_NS, qname, read_xml
+from master.xmlio import (MASTER_ANNOTATION, MASTER_NS, OSP_NS, SSC_NS, SSD_NS, SSV_NS, qname,
+                          read_xml)
 
 FMU_TYPE = "application/x-fmu-sharedlibrary"
 SSP_TYPES = ("application/x-ssp-definition", "application/x-ssp-package")
@@ -64,7 +65,9 @@ class Binding:
 class Component:
     """An FMU component; ``name`` is hierarchical (``Sub.Comp``) once flattened,
     ``path`` the resolved FMU file, ``parameters`` the values of its own
-    parameter bindings in binding order (later ones win)."""
+    parameter bindings in binding order (later ones win). ``own_process``: the SSD asks
+    (annotation ``org.auvtrack.master``, element ``OwnProcess``) that the FMU run in a
+    worker process of its own, in parallel with the others."""
 
     name: str
     source: str
@@ -72,6 +75,7 @@ class Component:
     connectors: tuple[Connector, ...]
     parameters: tuple[ParameterValue, ...]
     line: int
+    own_process: bool = False
 
     def connector(self, name: str) -> Connector | None:
         return next((c for c in self.connectors if c.name == name), None)
@@ -194,8 +198,11 @@ def _component(e, source: SspSource, display: str) -> Component:
     if not path.is_file():
         raise MasterError(f"{where}: component '{name}': no such FMU: {source.display(path)}")
     bindings = _bindings(e, f"component '{name}'", source, display)
+    own_process = any(a.get("type") == MASTER_ANNOTATION
+                      and a.find(qname(MASTER_NS, "OwnProcess")) is not None
+                      for a in e.iterfind(f"{_d('Annotations')}/{_c('Annotation')}"))
     return Component(name, e.get("source"), path, _connectors(e, f"component '{name}'", display),
-                     tuple(v for b in bindings for v in b.values), e.sourceline)
+                     tuple(v for b in bindings for v in b.values), e.sourceline, own_process)
 
 
 def _connectors(owner, owner_label: str, display: str) -> tuple[Connector, ...]:

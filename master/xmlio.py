@@ -23,6 +23,9 @@ SSV_NS = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
 SSM_NS = "http://ssp-standard.org/SSP1/SystemStructureParameterMapping"
 SSB_NS = "http://ssp-standard.org/SSP1/SystemStructureSignalDictionary"
 OSP_NS = "http://opensimulationplatform.com/SSP/OSPAnnotations"
+# our master's own annotations (ssc:Annotation type MASTER_ANNOTATION); other tools skip them
+MASTER_NS = "urn:auvtrack:ssp:master"
+MASTER_ANNOTATION = "org.auvtrack.master"
 
 SCHEMA_DIR = Path(fmpy.__file__).parent / "ssp" / "schema"
 _SCHEMA_FILES = {

@@ -1,0 +1,564 @@
+"""FMU instances in worker processes, stepped in parallel with the master's own.
+
+FMUs in one process step one after the other: pythonfmu FMUs even share one Python
+interpreter and its lock. An FMU in a worker process of its own steps while the master
+steps the others (Jacobi), so a macro step costs about the slowest of the two sides
+instead of their sum. A worker also contains its FMU's crashes: the run stops with an
+error naming the component instead of the master dying.
+
+``RemoteFmu`` stands in for ``fmpy.fmi2.FMU2Slave`` (the methods the master calls) and
+talks to one worker (``serve``), which holds the real FMU2Slave:
+
+* The exchange of every macro step goes through shared memory, without pickling or a
+  system call: the master writes the connected inputs into the worker's buffers and
+  marks them pending (``exchange``'s set function), posts ``(t, h)`` (``post``), steps its
+  own FMUs, then waits (``join``). The worker sets the pending inputs, calls fmi2DoStep,
+  gets every bound output group into its buffers and signals back; the master reads the
+  outputs straight from those buffers. Both sides wait on process-shared semaphores
+  (which also order the memory accesses), spinning first: a hand-over then costs well
+  under a microsecond when each side has a core of its own.
+* Every other call (instantiation, initialization, single gets and sets, FMU states,
+  terminate, free) is a request over a pipe: method name and arguments pickled, answered
+  with the result or the FMI status, plus the FMU's log messages since the last answer.
+
+The worker is started with the ``spawn`` method (a fresh interpreter: no state copied from
+the master) and loads and instantiates its FMU at once, while the master loads the
+others. It ignores Ctrl-C (the master handles it and stops the worker) and ends when the
+master's process does.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import ctypes.util
+import mmap
+import os
+import pickle
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+from ctypes import c_double, c_int32, c_int8, c_long, c_ubyte
+from multiprocessing.connection import Connection
+from pathlib import Path
+
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import FMU2Slave, fmi2True
+
+from master.callbacks import callbacks_for
+from master.errors import MasterError
+from master.fmicall import WARNING, buffer_of, exchange_call, raw_function, value_references
+
+# Shared memory: a header, then the value buffers of the bound groups.
+_TIME = 0            # c_double[2]: t, h of the posted step
+_CONTROL = 16        # c_int32[4]: command, status, failed stage, failed group
+_PENDING = 32        # c_int8[_MAX_SETS]: set group g has new values
+_MAX_SETS = 96
+_GO = 128            # sem_t: the master posted a step or a request
+_DONE = 192          # sem_t: the worker finished a step
+_DATA = 256
+STEP, REQUEST = 1, 2
+_STAGE_SET, _STAGE_STEP, _STAGE_GET = 1, 2, 3
+
+_SPIN = 20000        # non-blocking tries before a blocking wait (a few milliseconds)
+_POLL_S = 0.05       # blocking waits check that the other side is alive this often
+
+# the FMU2Slave methods a worker answers over the pipe (besides its own requests)
+_METHODS = frozenset({
+    "setupExperiment", "enterInitializationMode", "exitInitializationMode", "terminate",
+    "reset", "freeInstance", "doStep", "getReal", "getInteger", "getBoolean", "getString",
+    "setReal", "setInteger", "setBoolean", "setString",
+})
+
+
+def usable_cores() -> int:
+    """CPU cores this process may run on."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        return os.cpu_count() or 1
+
+
+def available() -> str | None:
+    """None when worker processes can run here, else why not."""
+    if _LIBC is None or not hasattr(_LIBC, "sem_timedwait"):
+        return "worker processes need POSIX process-shared semaphores (Linux)"
+    return None
+
+
+def _libc():
+    try:
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
+        for name in ("sem_init", "sem_post", "sem_trywait", "sem_timedwait"):
+            getattr(libc, name).argtypes = [ctypes.c_void_p] + (
+                [ctypes.c_int, ctypes.c_uint] if name == "sem_init" else
+                [ctypes.c_void_p] if name == "sem_timedwait" else [])
+            getattr(libc, name).restype = ctypes.c_int
+        return libc
+    except (OSError, AttributeError):  # pragma: no cover - no POSIX semaphores
+        return None
+
+
+_LIBC = _libc()
+
+
+class _Timespec(ctypes.Structure):
+    _fields_ = [("tv_sec", c_long), ("tv_nsec", c_long)]
+
+
+class _Semaphore:
+    """A POSIX semaphore in shared memory (``sem_init`` with pshared), both processes
+    using the same bytes; posting and waiting order the memory accesses around them."""
+
+    def __init__(self, memory, offset: int, create: bool):
+        self._address = ctypes.c_void_p(ctypes.addressof(c_ubyte.from_buffer(memory, offset)))
+        if create and _LIBC.sem_init(self._address, 1, 0) != 0:
+            raise OSError(ctypes.get_errno(), "sem_init failed")
+        self._trywait, self._post = _LIBC.sem_trywait, _LIBC.sem_post
+        self._timespec = _Timespec()
+
+    def release(self) -> None:
+        self._post(self._address)
+
+    def wait(self, spin: int, alive) -> bool:
+        """Acquire: ``spin`` non-blocking tries, then blocking waits of ``_POLL_S``; False
+        as soon as ``alive()`` is False."""
+        trywait, address = self._trywait, self._address
+        for _ in range(spin):
+            if not trywait(address):
+                return True
+        ts = self._timespec
+        while True:
+            deadline = time.time() + _POLL_S
+            ts.tv_sec = int(deadline)
+            ts.tv_nsec = int((deadline - ts.tv_sec) * 1e9)
+            if not _LIBC.sem_timedwait(address, ctypes.byref(ts)):
+                return True
+            if not alive():
+                return False
+
+
+class _Shared:
+    """The views of one worker's shared memory (both sides build the same)."""
+
+    def __init__(self, memory, create: bool):
+        self.memory = memory
+        self.time = (c_double * 2).from_buffer(memory, _TIME)
+        self.control = (c_int32 * 4).from_buffer(memory, _CONTROL)
+        self.pending = (c_int8 * _MAX_SETS).from_buffer(memory, _PENDING)
+        self.go = _Semaphore(memory, _GO, create)
+        self.done = _Semaphore(memory, _DONE, create)
+
+
+def _capacity(description) -> int:
+    """Bytes of shared memory for an FMU: room for each variable in four groups."""
+    return _DATA + 4 * 8 * len(description.modelVariables) + 4096
+
+
+def _shared_file(size: int) -> int:
+    """A file descriptor of ``size`` zero bytes in memory, to map in both processes."""
+    if hasattr(os, "memfd_create"):
+        fd = os.memfd_create("master-fmu-worker")
+    else:  # pragma: no cover - not Linux
+        handle = tempfile.TemporaryFile()
+        fd = os.dup(handle.fileno())
+        handle.close()
+    os.ftruncate(fd, size)
+    return fd
+
+
+class RemoteFmu:
+    """An FMU2Slave in a worker process (see the module docstring).
+
+    ``sink`` receives the FMU's log messages (``add(instance, status, message)``, bytes as
+    fmpy's callback gives them). ``spin``: whether waits spin before blocking (only
+    sensible when the master and its workers each have a core)."""
+
+    def __init__(self, *, guid: str, unzipDirectory: str, modelIdentifier: str,
+                 instanceName: str, description, sink, spin: bool = True):
+        self.name = instanceName
+        self._sink = sink
+        self._spin = _SPIN if spin else 0
+        self._size = _capacity(description)
+        fd = _shared_file(self._size)
+        self._memory = mmap.mmap(fd, self._size)
+        self._shared = _Shared(self._memory, create=True)
+        self._used = _DATA
+        ours, theirs = socket.socketpair()
+        spec = {"guid": guid, "unzipDirectory": unzipDirectory,
+                "modelIdentifier": modelIdentifier, "instanceName": instanceName,
+                "spin": self._spin, "memory": fd, "size": self._size,
+                "conn": theirs.fileno()}
+        package_root = str(Path(__file__).resolve().parent.parent)
+        env = dict(os.environ)
+        env["PYTHONPATH"] = os.pathsep.join(
+            p for p in (package_root, env.get("PYTHONPATH")) if p)
+        try:
+            self._process = subprocess.Popen(
+                [sys.executable, "-m", "master.remote", repr(spec)], env=env,
+                pass_fds=(fd, theirs.fileno()), stdin=subprocess.DEVNULL)
+        except OSError as e:
+            ours.close()
+            raise MasterError(f"component '{instanceName}': cannot start a worker process "
+                              f"({sys.executable}): {e}") from None
+        finally:
+            os.close(fd)
+            theirs.close()
+        self._conn = Connection(ours.detach())
+        self._sets = 0
+        self._labels: dict[tuple[int, int], str] = {}  # (stage, group) -> FMI function
+        self._in_flight = False
+        self._fresh = False  # the output buffers hold the values after the last step
+        self._broken = False  # a request was interrupted: the pipe is out of step
+        self._loaded = None
+
+    # --- requests over the pipe ---------------------------------------------------------
+
+    def _request(self, method: str, *args):
+        """Ask the worker to run ``method``; its result, or FMICallException / MasterError."""
+        if self._broken:
+            raise MasterError(f"component '{self.name}': its worker process no longer answers")
+        if self._in_flight:
+            self.join()
+        self._fresh = False
+        try:
+            self._conn.send((method, args))
+            self._shared.control[0] = REQUEST
+            self._shared.go.release()
+            reply = self._conn.recv()
+        except (EOFError, OSError):
+            self._broken = True
+            raise self._gone(f"during {method}") from None
+        except BaseException:
+            self._broken = True
+            raise
+        kind, payload, logs = reply
+        self._deliver(logs)
+        if kind == "fmi":
+            function, status = payload
+            raise FMICallException(function=function, status=status)
+        if kind == "error":
+            raise MasterError(f"component '{self.name}': {payload}")
+        return payload
+
+    def _deliver(self, logs) -> None:
+        for instance, status, message in logs:
+            self._sink.add(instance, status, message)
+
+    def _alive(self) -> bool:
+        return self._process.poll() is None
+
+    def _gone(self, when: str) -> MasterError:
+        try:
+            code = self._process.wait(1.0)
+        except subprocess.TimeoutExpired:
+            code = None
+        how = f"exit code {code}" if code is not None and code >= 0 else (
+            f"signal {-code}" if code is not None else "no exit code")
+        return MasterError(f"component '{self.name}': its worker process ended ({how}) {when}")
+
+    def __getattr__(self, method: str):
+        if method not in _METHODS:
+            raise AttributeError(method)
+        return lambda *args: self._request(method, *args)
+
+    def wait_loaded(self) -> None:
+        """Wait until the worker has loaded the FMU; an Exception with the reason if not."""
+        if self._loaded is None:
+            self._loaded = self._request("loaded")
+        if self._loaded is not True:
+            raise Exception(self._loaded)
+
+    def instantiate(self, callbacks=None, loggingOn: bool = True) -> None:
+        """The worker instantiated the FMU when it started (logging on, its own callbacks,
+        whose messages come to ``sink``); this reports how that went."""
+        self.wait_loaded()
+        self._request("instantiated")
+
+    def getFMUstate(self) -> int:
+        """A handle of an FMU state held by the worker."""
+        return self._request("getFMUstate")
+
+    def setFMUstate(self, state: int) -> None:
+        self._request("setFMUstate", state)
+
+    def freeFMUstate(self, state: int) -> None:
+        self._request("freeFMUstate", state)
+
+    def fetch_logs(self) -> None:
+        """Deliver the log messages the worker holds (after a failed step)."""
+        if not self._broken and self._alive():
+            self._request("logs")
+
+    def freeLibrary(self) -> None:
+        self.close()
+
+    # --- the exchange through shared memory ---------------------------------------------
+
+    def exchange(self, direction: str, kind: str, vrs):
+        """(function, component, n, buffer) for ``function(component, vrs, n, buffer)``
+        as ``master.execution`` calls fmpy's fmi2Get/Set ``kind`` of ``vrs``; the buffer
+        lies in shared memory. Strings, and groups beyond the shared memory, go over the
+        pipe instead."""
+        n = len(vrs)
+        label = f"fmi2{direction}{kind}"
+        room = direction == "Get" or self._sets < _MAX_SETS
+        if kind == "String" or self._used + 8 * n > self._size or not room:
+            return self._requested(direction, kind, list(vrs), n), None, n, buffer_of(kind, n)
+        offset = self._used
+        self._used += 8 * n
+        buffer = buffer_of(kind, n, self._memory, offset)
+        group = self._request("bind", direction, kind, list(vrs), offset)
+        if direction == "Get":
+            self._labels[(_STAGE_GET, group)] = label
+            return self._get_function(group), None, n, buffer
+        self._sets += 1
+        self._labels[(_STAGE_SET, group)] = label
+        return self._set_function(group), None, n, buffer
+
+    def _set_function(self, group: int):
+        pending = self._shared.pending
+
+        def put(component, vrs, n, buffer):
+            pending[group] = 1  # the worker sets them before its next call
+            self._fresh = False
+            return 0
+        return put
+
+    def _get_function(self, group: int):
+        def get(component, vrs, n, buffer):
+            if self._fresh:
+                return 0
+            return self._request("get", group)
+        return get
+
+    def _requested(self, direction: str, kind: str, vrs: list, n: int):
+        """Get/set function for a group without shared buffers: one request per call."""
+        def call(component, _vrs, _n, buffer):
+            try:
+                if direction == "Get":
+                    buffer[:] = self._request(f"get{kind}", vrs)
+                else:
+                    values = buffer[:]
+                    if kind == "String":
+                        values = [v.decode("utf-8") if v is not None else v for v in values]
+                    self._request(f"set{kind}", vrs, values)
+                return 0
+            except FMICallException as e:
+                return e.status
+        return call
+
+    def post(self, t: float, h: float) -> None:
+        """Start fmi2DoStep(t, h) in the worker (after its pending sets)."""
+        shared = self._shared
+        shared.time[0] = t
+        shared.time[1] = h
+        shared.control[0] = STEP
+        self._in_flight = True
+        shared.go.release()
+
+    def join(self) -> tuple[int, str]:
+        """Wait for the posted step: (worst status, the FMI function that had it)."""
+        self._in_flight = False
+        if not self._shared.done.wait(self._spin, self._alive):
+            self._broken = True
+            raise self._gone("during fmi2DoStep")
+        control = self._shared.control
+        status = control[1]
+        if status <= WARNING:
+            self._fresh = True
+            return status, "fmi2DoStep"
+        return status, self._labels.get((control[2], control[3]), "fmi2DoStep")
+
+    # --- end ------------------------------------------------------------------------------
+
+    def close(self) -> None:
+        """Stop the worker (it frees nothing more: free the instance before); never raises."""
+        process = self._process
+        if self._alive() and not self._broken:
+            try:
+                if self._in_flight:
+                    self._in_flight = False
+                    self._shared.done.wait(0, lambda: False)
+                self._conn.send(("exit", ()))
+                self._shared.control[0] = REQUEST
+                self._shared.go.release()
+                process.wait(2.0)
+            except Exception:  # noqa: BLE001
+                pass
+        if self._alive():
+            process.kill()
+            process.wait()
+        self._conn.close()
+
+
+# --- the worker ---------------------------------------------------------------------------
+
+class _LogBuffer:
+    """The worker's log sink: messages kept until the next answer carries them."""
+
+    def __init__(self):
+        self.messages: list[tuple[bytes, int, bytes]] = []
+
+    def add(self, instance_name, status, message) -> None:
+        self.messages.append((instance_name, status, message))
+
+    def take(self) -> list:
+        messages, self.messages = self.messages, []
+        return messages
+
+
+class _Worker:
+    """One FMU2Slave and the groups bound to its shared memory."""
+
+    def __init__(self, memory, spec: dict):
+        self.shared = _Shared(memory, create=False)
+        self.memory = memory
+        self.log = _LogBuffer()
+        self.callbacks = callbacks_for(self.log)
+        self.sets: list[tuple] = []
+        self.gets: list[tuple] = []
+        self.states: dict[int, object] = {}
+        self.fmu = None
+        self.instantiated: tuple | None = None
+        try:
+            self.fmu = FMU2Slave(guid=spec["guid"], unzipDirectory=spec["unzipDirectory"],
+                                 modelIdentifier=spec["modelIdentifier"],
+                                 instanceName=spec["instanceName"])
+            self.loaded = True
+        except Exception as e:  # noqa: BLE001 - reported to the master
+            self.loaded = str(e) or type(e).__name__
+            return
+        try:
+            self.fmu.instantiate(callbacks=self.callbacks, loggingOn=True)
+        except Exception:  # noqa: BLE001
+            self.instantiated = ("fmi2Instantiate", 3)
+            return
+        self.do_step = raw_function(self.fmu, "fmi2DoStep")
+        self.component = self.fmu.component
+
+    def bind(self, direction: str, kind: str, vrs: list, offset: int) -> int:
+        function, component, n = exchange_call(self.fmu, f"fmi2{direction}{kind}", len(vrs))
+        group = (function, component, value_references(vrs), n,
+                 buffer_of(kind, len(vrs), self.memory, offset))
+        groups = self.gets if direction == "Get" else self.sets
+        groups.append(group)
+        return len(groups) - 1
+
+    def apply_pending(self) -> tuple[int, int]:
+        """Set the pending input groups: (worst status, group of a failure or -1)."""
+        pending = self.shared.pending
+        for g, (function, component, vrs, n, buffer) in enumerate(self.sets):
+            if pending[g]:
+                pending[g] = 0
+                status = function(component, vrs, n, buffer)
+                if status > WARNING:
+                    return status, g
+        return 0, -1
+
+    def step(self) -> None:
+        control = self.shared.control
+        status, group = self.apply_pending()
+        stage = _STAGE_SET
+        if status <= WARNING:
+            t, h = self.shared.time
+            status, stage, group = self.do_step(self.component, t, h, fmi2True), _STAGE_STEP, 0
+            if status <= WARNING:
+                worst = status
+                for g, (function, component, vrs, n, buffer) in enumerate(self.gets):
+                    status = function(component, vrs, n, buffer)
+                    if status > WARNING:
+                        stage, group = _STAGE_GET, g
+                        break
+                else:
+                    status = worst
+        control[1], control[2], control[3] = status, stage, group
+
+    def answer(self, method: str, args: tuple):
+        """The reply to one request: (kind, payload, log messages)."""
+        try:
+            result = self.handle(method, args)
+            kind = "ok"
+        except FMICallException as e:
+            kind, result = "fmi", (e.function if isinstance(e.function, str) else method, e.status)
+        except _Failed as e:
+            kind, result = "fmi", e.args
+        except Exception as e:  # noqa: BLE001 - a bug or bad request: reported, not fatal
+            kind, result = "error", f"{method} failed in the worker: {type(e).__name__}: {e}"
+        return kind, result, self.log.take()
+
+    def handle(self, method: str, args: tuple):
+        if method == "loaded":
+            return self.loaded
+        if method == "instantiated":
+            if self.instantiated is not None:
+                raise _Failed(*self.instantiated)
+            return None
+        if method == "logs":
+            return None
+        status, group = self.apply_pending()
+        if status > WARNING:
+            raise _Failed(f"fmi2Set (pending values of group {group})", status)
+        if method == "bind":
+            return self.bind(*args)
+        if method == "get":
+            function, component, vrs, n, buffer = self.gets[args[0]]
+            return function(component, vrs, n, buffer)
+        if method == "getFMUstate":
+            handle = len(self.states) + 1
+            while handle in self.states:
+                handle += 1
+            self.states[handle] = self.fmu.getFMUstate()
+            return handle
+        if method == "setFMUstate":
+            return self.fmu.setFMUstate(self.states[args[0]])
+        if method == "freeFMUstate":
+            return self.fmu.freeFMUstate(self.states.pop(args[0]))
+        if method in _METHODS:
+            return getattr(self.fmu, method)(*args)
+        raise ValueError(f"unknown request {method!r}")
+
+
+class _Failed(Exception):
+    """An FMI failure found by the worker itself: (function, status)."""
+
+
+def serve(spec: dict) -> None:
+    """A worker process's main loop (``python -m master.remote SPEC``, started by
+    ``RemoteFmu``)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    parent = os.getppid()
+    memory = mmap.mmap(spec["memory"], spec["size"])
+    conn = Connection(spec["conn"])
+    worker = _Worker(memory, spec)
+    shared = worker.shared
+    control, spin = shared.control, spec["spin"]
+
+    def alive() -> bool:
+        return os.getppid() == parent
+
+    while shared.go.wait(spin, alive):
+        if control[0] == STEP:
+            worker.step()
+            shared.done.release()
+            continue
+        try:
+            method, args = conn.recv()
+        except (EOFError, OSError):
+            break
+        if method == "exit":
+            break
+        try:
+            conn.send(worker.answer(method, args))
+        except (OSError, pickle.PicklingError):
+            break
+    # pythonfmu's unload finalizer may abort at interpreter exit (docs/known-issues.md)
+    os._exit(0)
+
+
+if __name__ == "__main__":
+    import ast
+
+    serve(ast.literal_eval(sys.argv[1]))
