@@ -21,6 +21,11 @@ VARIANTS = {
     "paper_ekf": {"Estimator": "EkfEstimator"},     # the EKF in the Estimator's place
 }
 
+# components whose FMU our master runs in a worker process of its own, in parallel with
+# the others, when the machine has a core for each (an SSD annotation; docs/performance.md):
+# the UKF costs about 55 of the 75 us per step that the components compute
+OWN_PROCESS = {"paper": ("Estimator",)}
+
 # (start element, start connector, end element, end connector)
 CONNECTIONS = (
     ("Target", "x", "Sonar", "target_x"),

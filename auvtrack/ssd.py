@@ -14,12 +14,14 @@ from xml.etree import ElementTree as ET
 from auvtrack import scenario
 from fmus.contract import REAL, ROLES
 from fmus.units import BASE_UNITS
+from master.xmlio import MASTER_ANNOTATION, MASTER_NS
 
 NS = {
     "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
     "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
     "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
     "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations",
+    "mst": MASTER_NS,
 }
 for _prefix, _uri in NS.items():
     ET.register_namespace(_prefix, _uri)
@@ -93,6 +95,10 @@ def system_structure(variant: str = "paper") -> ET.Element:
                     values.append(parameter_set("paper", scenario.INLINE_PARAMETERS[name]))
                 else:
                     _sub(pbs, "ssd:ParameterBinding", source=source)
+        if name in scenario.OWN_PROCESS.get(variant, ()):
+            annotation = _sub(_sub(comp, "ssd:Annotations"), "ssc:Annotation",
+                              type=MASTER_ANNOTATION)
+            _sub(annotation, "mst:OwnProcess")
     connections = _sub(system, "ssd:Connections")
     for a, ac, b, bc in scenario.CONNECTIONS:
         _sub(connections, "ssd:Connection", startElement=a, startConnector=ac,

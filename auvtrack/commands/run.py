@@ -21,6 +21,11 @@ values after the step that ends at t), OUT/run.json (what produced them) and, fo
 tracking runs, OUT/summary.json, the paper's Figs. 4-9 (OUT/fig4_trajectory.png ...
 fig9_distance.png) and OUT/report.html.
 
+Parallel FMUs: by default the components the SSD marks (the paper's Estimator) run each
+in a worker process of its own, stepping in parallel with the others, when the machine has
+a CPU core for each process; --parallel COMP chooses them, --serial runs all in this
+process. The results are the same either way (docs/master.md, "Parallel FMUs").
+
 A run that fails after it started recording (an FMU error, Ctrl-C) keeps the rows so far as
 OUT/results.incomplete.csv (.parquet); OUT/results.csv is only ever a complete run.
 Events file (--events): TOML, e.g.
@@ -47,7 +52,8 @@ its first step), times on libcosim's nanosecond clock; it takes --stop-time, --s
 MASTER_ONLY = (("algorithm", "--algorithm gauss-seidel", "jacobi"),
                ("step_multiple", "--step-multiple", []), ("rollback", "--rollback", False),
                ("parameter_set", "--parameter-set", []), ("events", "--events", None),
-               ("record", "--record", []), ("real_time", "--real-time", None))
+               ("record", "--record", []), ("real_time", "--real-time", None),
+               ("parallel", "--parallel", None), ("serial", "--serial", False))
 
 
 def parse_param(text: str) -> tuple[str, str]:
@@ -106,6 +112,13 @@ def add_parser(sub):
                    help="save every FMU's state before each step, so that a discarded step "
                    "is retried in 2, 4, 8 sub-steps (needs FMU state support; costs time "
                    "each step: +60%% on the paper run)")
+    r.add_argument("--parallel", action="append", default=None, metavar="COMP",
+                   help="run component COMP's FMU in a worker process of its own, stepping "
+                   "in parallel with the others; same results (repeatable; default: the "
+                   "components the SSD annotates so, e.g. the paper's Estimator, when the "
+                   "machine has a CPU core for each process)")
+    r.add_argument("--serial", action="store_true",
+                   help="run every FMU in this process, one after the other")
     r.add_argument("--parameter-set", action="append", default=[], metavar="NAME",
                    help="apply the SSP's parameter set NAME (an .ssv file in the SSP whose "
                    "ssv:ParameterSet name is NAME; names Component.variable), after the SSD's "
@@ -172,6 +185,8 @@ def execute(args) -> int:
             if getattr(args, attr) != unset:
                 raise UsageError(f"--engine libcosim does not support {flag} (only the "
                                  "default engine, master, does)")
+    if args.serial and args.parallel:
+        raise UsageError("--serial and --parallel exclude each other")
     multiples = dict(parse_multiple(m) for m in args.step_multiple)
     ssp = args.ssp
     if ssp is None:
@@ -185,7 +200,7 @@ def execute(args) -> int:
                           algorithm=args.algorithm, step_multiples=multiples, events=args.events,
                           record=args.record, record_every=args.record_every,
                           results_format=args.format, real_time=args.real_time,
-                          rollback=args.rollback,
+                          rollback=args.rollback, parallel=() if args.serial else args.parallel,
                           progress=_progress_factory(not args.no_progress),
                           warn=lambda message: print(f"auvtrack: warning: {message}", file=sys.stderr))
     speed = (result.stop_time - result.start_time) / max(result.wall_time_s, 1e-9)
