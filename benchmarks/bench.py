@@ -9,8 +9,12 @@ Run from the repository root (not a test; nothing here is asserted):
 Every measurement runs in a fresh process (``--worker``), the variants interleaved and
 repeated; medians with min and max are printed. The variants on the paper scenario:
 
-  a   our master, the ``auvtrack run`` path (``auvtrack.cli.main``), default recording (CSV)
+  a   our master, the ``auvtrack run`` path (``auvtrack.cli.main``), default recording (CSV);
+      by default the paper's Estimator FMU runs in a worker process of its own (its SSD
+      annotation, on a machine with 2 or more cores), stepping in parallel with the others
   a0  the same without recording (``--record-every`` beyond the run: first and last row only)
+  as  a with ``--serial``: every FMU in the master's process, one after the other
+  a0s a0 with ``--serial``
   b   the same FMUs stepped by a bare hand-written fmpy Jacobi loop (the FMI floor)
   c   the components called directly in Python, no FMI (the computation floor)
   d   OSP libcosim (libcosimpy) on the same .ssp
@@ -73,11 +77,14 @@ def worker_master(spec: dict) -> dict:
         args += ["--record-every", str(10 ** 9)]
     if spec.get("format"):
         args += ["--format", spec["format"]]
+    if spec.get("serial"):
+        args += ["--serial"]
     if spec.get("api"):  # master.simulate directly (no claims, no results reading afterwards)
         from master import simulate
         simulate(spec["ssp"], spec["out"], stop_time=spec["stop"], progress=clock.factory,
                  record_every=1 if spec.get("record", True) else 10 ** 9,
-                 results_format=spec.get("format") or "csv", warn=lambda m: None)
+                 results_format=spec.get("format") or "csv", warn=lambda m: None,
+                 parallel=() if spec.get("serial") else None)
         peak = _peak_mb()
     else:
         import auvtrack.commands.run as run_command
@@ -352,6 +359,8 @@ def paper_section(ssp: Path, work: Path, repeats: int, stop: float) -> dict:
     cases = {
         "a": ("master", {**base, "out": str(work / "a")}),
         "a0": ("master", {**base, "out": str(work / "a0"), "record": False}),
+        "as": ("master", {**base, "out": str(work / "as"), "serial": True}),
+        "a0s": ("master", {**base, "out": str(work / "a0s"), "record": False, "serial": True}),
         "b": ("bare", base),
         "c": ("components", base),
         "d": ("libcosim", base),
@@ -361,6 +370,7 @@ def paper_section(ssp: Path, work: Path, repeats: int, stop: float) -> dict:
           f"{repeats} interleaved runs each ==", flush=True)
     runs = run_interleaved(cases, repeats, "paper")
     what = {"a": "our master, auvtrack run, CSV recording", "a0": "our master, no recording",
+            "as": "our master --serial, CSV recording", "a0s": "our master --serial, no recording",
             "b": "bare fmpy Jacobi loop (FMI floor)", "c": "components in Python (floor)",
             "d": "OSP libcosim", "e": "FMPy simulate_ssp"}
     print(f"{'':3} {'variant':42} {'loop wall s  median [min, max]':34} {'us/step':>8} "
@@ -379,10 +389,15 @@ def paper_section(ssp: Path, work: Path, repeats: int, stop: float) -> dict:
         return f"{med[x] / med[y]:.3f}" if med.get(x) and med.get(y) else "n/a"
     print(f"ratios (medians): a/b {ratio('a', 'b')}  a0/b {ratio('a0', 'b')}  a/c {ratio('a', 'c')}  "
           f"a0/c {ratio('a0', 'c')}  d/a {ratio('d', 'a')}  e/a {ratio('e', 'a')}")
+    print(f"  serial: as/b {ratio('as', 'b')}  a0s/b {ratio('a0s', 'b')}  as/a {ratio('as', 'a')}  "
+          f"a0s/a0 {ratio('a0s', 'a0')}  d/as {ratio('d', 'as')}")
     startup = statistics.median(good(runs["a"], "startup") or [float("nan")])
     lap = 1440.0 / stop  # the targets are for the 1440 s paper lap; scale a shorter run
     print_targets([("a0/b <= 1.10 (no recording)", med.get("a0"), med.get("b"), 1.10, "max"),
                    ("a/b <= 1.20 (default recording)", med.get("a"), med.get("b"), 1.20, "max"),
+                   ("a0s/b <= 1.10 (serial, no recording)", med.get("a0s"), med.get("b"), 1.10,
+                    "max"),
+                   ("as/b <= 1.20 (serial, recording)", med.get("as"), med.get("b"), 1.20, "max"),
                    ("d/a >= 1.5", med.get("d"), med.get("a"), 1.5, "min"),
                    ("paper lap a <= 1.44 s", (med.get("a") or 0) * lap or None, 1.0, 1.44, "max"),
                    ("paper lap a0 <= 1.44 s", (med.get("a0") or 0) * lap or None, 1.0, 1.44,
@@ -390,7 +405,7 @@ def paper_section(ssp: Path, work: Path, repeats: int, stop: float) -> dict:
                    ("start-up a < 1.5 s", startup, 1.0, 1.5, "max")])
     finals = {n: rs[0].get("final") for n, rs in runs.items() if rs and "error" not in rs[0]}
     a = finals.get("a") or {}
-    for n in ("a0", "b", "c"):
+    for n in ("a0", "as", "a0s", "b", "c"):
         other = finals.get(n) or {}
         shared = [k for k in other if k in a]
         same = all(a[k] == other[k] for k in shared)
@@ -403,11 +418,11 @@ def print_targets(rows) -> None:
     """One line per target: (label, x, y, bound, 'max' or 'min') with x/y the figure."""
     for label, x, y, bound, kind in rows:
         if not x or not y or x != x:
-            print(f"target {label:34} n/a")
+            print(f"target {label:40} n/a")
             continue
         value = x / y
         met = value <= bound if kind == "max" else value >= bound
-        print(f"target {label:34} {value:7.3f}  {'met' if met else 'NOT met'}")
+        print(f"target {label:40} {value:7.3f}  {'met' if met else 'NOT met'}")
 
 
 def stage_fmu(work: Path) -> Path:
