@@ -112,6 +112,11 @@ class _FixedStep:
         """Macro step k in ``m`` equal sub-steps."""
         raise NotImplementedError
 
+    def start_next(self, k: int) -> None:
+        """Called when macro step k's inputs are set and only the master's own work (the
+        recording, the progress bar) comes before ``step(k)``: an algorithm may let FMUs in
+        worker processes begin step k now."""
+
     def _sub(self, k: int, n: int, m: int, j: int) -> tuple[float, float]:
         """Sub-step j of m of the interval from t_k over n macro steps: (start, step) [s]."""
         t0, span = self.exp.time_ns(k), n * self.exp.step_ns
@@ -123,6 +128,12 @@ class Jacobi(_FixedStep):
     """Fixed-step Jacobi: every FMU steps on the inputs of t_k, then all exchange."""
 
     name = "jacobi"
+
+    def start_next(self, k: int) -> None:
+        # only a plain step begins with every FMU stepping on the inputs already set
+        if self.uniform and not self.rollback and k < self.exp.steps:
+            t = self.exp.time(k)
+            self.ex.post_remote(t, self.exp.time(k + 1) - t)
 
     def advance(self, k: int, m: int) -> None:
         ex = self.ex

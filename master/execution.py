@@ -80,6 +80,7 @@ class Execution:
                           for i, s in enumerate(self.slaves) if not s.remote]
         self._local_step = {i: (do_step, c) for i, do_step, c in self._do_steps}
         self._posts = [s.fmu.post for s in self.slaves if s.remote]
+        self._posted = False  # the remote slaves' next step is already running
         self._joins = [(i, s.fmu.join) for i, s in enumerate(self.slaves) if s.remote]
 
     def compile_reads(self, groups) -> list[tuple]:
@@ -180,11 +181,22 @@ class Execution:
         if status > _WARNING:
             self._step_failed(index, status, t, h)
 
-    def step_all(self, t: float, h: float) -> None:
-        """``step`` on every FMU: the remote ones start, the others step in order, then
-        the remote ones are waited for."""
+    def post_remote(self, t: float, h: float) -> None:
+        """Start the remote slaves' ``fmi2DoStep(t, h)`` now, with the inputs set so far;
+        the next call touching them must be ``step_all(t, h)``, which then only waits for
+        them. (So the master's own work between two steps overlaps theirs.)"""
         for post in self._posts:
             post(t, h)
+        self._posted = bool(self._posts)
+
+    def step_all(self, t: float, h: float) -> None:
+        """``step`` on every FMU: the remote ones start (unless ``post_remote`` started
+        them), the others step in order, then the remote ones are waited for."""
+        if self._posted:
+            self._posted = False
+        else:
+            for post in self._posts:
+                post(t, h)
         for index, do_step, c in self._do_steps:
             status = do_step(c, t, h, fmi2True)
             if status > _WARNING:

@@ -40,6 +40,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections import deque
 from ctypes import c_double, c_int32, c_int8, c_long, c_ubyte
 from multiprocessing.connection import Connection
 from pathlib import Path
@@ -62,6 +63,7 @@ _DATA = 256
 STEP, REQUEST = 1, 2
 _STAGE_SET, _STAGE_STEP, _STAGE_GET = 1, 2, 3
 
+_KEPT_MESSAGES = 1000  # log messages a worker holds between two requests
 _SPIN = 20000        # non-blocking tries before a blocking wait (a few milliseconds)
 _POLL_S = 0.05       # blocking waits check that the other side is alive this often
 
@@ -397,16 +399,18 @@ class RemoteFmu:
 # --- the worker ---------------------------------------------------------------------------
 
 class _LogBuffer:
-    """The worker's log sink: messages kept until the next answer carries them."""
+    """The worker's log sink: messages kept until the next answer carries them; the last
+    ``_KEPT_MESSAGES`` when an FMU logs more between two requests (e.g. every step)."""
 
     def __init__(self):
-        self.messages: list[tuple[bytes, int, bytes]] = []
+        self.messages: deque[tuple[bytes, int, bytes]] = deque(maxlen=_KEPT_MESSAGES)
 
     def add(self, instance_name, status, message) -> None:
         self.messages.append((instance_name, status, message))
 
     def take(self) -> list:
-        messages, self.messages = self.messages, []
+        messages = list(self.messages)
+        self.messages.clear()
         return messages
 
 

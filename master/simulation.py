@@ -171,14 +171,17 @@ def run_steps(execution: Execution, algo, experiment: Experiment, models: list, 
     bar = progress(experiment.steps) if progress is not None else None
     try:
         pace = _Pacer(real_time, experiment.start_time) if real_time is not None else None
-        every, steps, step = record_every, experiment.steps, algo.step
+        every, steps, step, start_next = record_every, experiment.steps, algo.step, algo.start_next
         for k in range(steps):
             step(k)
             if timed:
                 _at(execution, timed, k + 1)
             if (k + 1) % every == 0 or k + 1 == steps:
                 execution.read(extra_ops)
+                start_next(k + 1)
                 recorder.observe(experiment.time(k + 1), values)
+            else:
+                start_next(k + 1)
             if bar is not None:
                 bar.update(1)
             if pace is not None:

@@ -9,6 +9,7 @@ does), so such instances are deliberately left allocated.
 from __future__ import annotations
 
 import logging
+import os
 from collections import deque
 
 from fmpy.fmi1 import FMICallException
@@ -83,9 +84,13 @@ class Slave:
                 self.start()
                 self.fmu.wait_loaded()
             else:
-                self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=str(self.model.unzipdir),
-                                     modelIdentifier=self.model.model_identifier,
-                                     instanceName=self.name)
+                cwd = os.getcwd()
+                try:
+                    self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=str(self.model.unzipdir),
+                                         modelIdentifier=self.model.model_identifier,
+                                         instanceName=self.name)
+                finally:  # fmpy stays in the FMU's binaries folder when the library fails to load
+                    os.chdir(cwd)
         except MasterError:
             self.close()
             raise
