@@ -50,6 +50,11 @@ def _peak_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
+def _children_peak_mb() -> float:
+    """Peak RSS of the largest finished child process (the master's FMU workers)."""
+    return resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024.0
+
+
 class _Clock:
     """A progress bar stand-in for master.simulate: notes when the loop starts and ends."""
 
@@ -99,7 +104,7 @@ def worker_master(spec: dict) -> dict:
         peak = _peak_mb()
     last = _last_row(Path(spec["out"]), spec.get("format") or "csv")
     return {"loop": clock.loop_end - clock.loop_start, "start_wall": clock.loop_start_wall,
-            "peak_mb": peak, "final": last}
+            "peak_mb": peak, "workers_mb": _children_peak_mb(), "final": last}
 
 
 def _last_row(out: Path, fmt: str) -> dict | None:
@@ -538,9 +543,12 @@ def memory_section(ssp: Path, work: Path, long_stop: float) -> None:
         rows.append((stop, res))
         size = (work / f"mem{stop:g}" / "results.parquet").stat().st_size / 2 ** 20
         print(f"{stop:8g} s: loop {res['loop']:8.2f} s ({res['loop'] / round(stop / 0.1) * 1e6:.1f} us/step), "
-              f"peak RSS {res['peak_mb']:.1f} MB, results.parquet {size:.1f} MB", flush=True)
-    d = rows[1][1]["peak_mb"] - rows[0][1]["peak_mb"]
-    print(f"peak RSS difference: {d:+.1f} MB ({'within' if d <= 50 else 'NOT within'} 50 MB)")
+              f"peak RSS {res['peak_mb']:.1f} MB (worker processes {res['workers_mb']:.1f} MB), "
+              f"results.parquet {size:.1f} MB", flush=True)
+    for key, what in (("peak_mb", "master process"), ("workers_mb", "worker processes")):
+        d = rows[1][1][key] - rows[0][1][key]
+        print(f"peak RSS difference, {what}: {d:+.1f} MB "
+              f"({'within' if d <= 50 else 'NOT within'} 50 MB)")
 
 
 def main() -> None:

@@ -186,6 +186,17 @@ def test_parallel_events_and_recorded_variables_equal_serial(fmus, tmp_path, mar
     assert kit.column(remote.results_path, "G.y") == [2.0, 2.0, 3.0, 3.0, 3.0]
 
 
+def test_recorded_string_of_a_worker_fmu_equals_serial(fmus, tmp_path, marker):
+    # Strings have no shared buffers: each get is a request to the worker
+    comps = [kit.component("Src", "source", inline=[("label", "String", "sonar-1")]),
+             kit.component("I", "integrator")]
+    path = system(fmus, tmp_path / "sys", comps, [kit.connection("Src.y", "I.u")])
+    _, remote = same_run(path, tmp_path, ["Src"], marker, record=["Src.label", "I.x"])
+    header, rows = kit.read_csv(remote.results_path)
+    assert header[:2] == ["time", "Src.label"]
+    assert {row[1] for row in rows} == {"sonar-1"}
+
+
 @pytest.mark.parametrize("algorithm", ["jacobi", "gauss-seidel"])
 @pytest.mark.parametrize("parallel", [["S", "C"], ["C", "S2"]])  # S discards in a worker, here
 def test_parallel_rollback_equal_serial(fmus, tmp_path, marker, algorithm, parallel):
