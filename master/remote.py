@@ -341,10 +341,7 @@ class RemoteFmu:
         def call(component, _vrs, _n, buffer):
             try:
                 if direction == "Get":
-                    values = self._request(f"get{kind}", vrs)
-                    if kind == "String":  # as fmpy's fmi2GetString leaves them in a buffer
-                        values = [v.encode("utf-8") if v is not None else v for v in values]
-                    buffer[:] = values
+                    buffer[:] = self._request(f"get{kind}", vrs)
                 else:
                     values = buffer[:]
                     if kind == "String":
