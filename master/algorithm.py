@@ -66,6 +66,11 @@ class _FixedStep:
         self.max_init_iterations = max_init_iterations
         self.retries = 0  # macro steps that needed sub-steps
 
+    @property
+    def uniform_schedule(self) -> bool:
+        """Whether every component steps every macro step (no step multiples)."""
+        return all(m == 1 for m in self._multiples.values())
+
     def initialize(self, execution: Execution, experiment: Experiment, models: list[FmuModel]) -> None:
         self.ex, self.exp = execution, experiment
         n = len(execution.slaves)

@@ -75,8 +75,9 @@ def simulate(ssp_path: str | Path, out_dir: str | Path, *,
     ``real_time`` paces the run at that many times the wall clock.
     ``parallel`` names components whose FMUs run each in a worker process of its own,
     stepping in parallel with the others (``master.remote``; the results are the same);
-    None (default): those the SSD annotates so (``OwnProcess``), when this machine has a
-    core for the master and each of them, else none; ``()``: none.
+    None (default): those the SSD annotates so (``OwnProcess``), when their steps overlap
+    the master's (Jacobi without rollback or step multiples) and this machine has a core
+    for the master and each of them, else none; ``()``: none.
     ``progress(total_steps)`` may return a bar with ``update(n)`` and ``close()``;
     ``warn(message)`` receives warnings (default: the ``master`` logger).
 
@@ -109,7 +110,8 @@ def simulate(ssp_path: str | Path, out_dir: str | Path, *,
         columns, extra = select_columns(list(record), system, models, wiring)
         for w in warnings:
             warn(w)
-        remote = remote_components(parallel, system.components)
+        remote = remote_components(parallel, system.components,
+                                   overlap=algo.name == "jacobi" and not rollback and algo.uniform_schedule)
         execution = Execution.create(names, models, wiring, remote=remote,
                                      spin=usable_cores() > len(remote))
         recorder = None
@@ -199,15 +201,21 @@ def _at(execution: Execution, timed: dict, k: int) -> None:
         execution.write()
 
 
-def remote_components(given: Sequence[str] | None, components) -> frozenset[str]:
+def remote_components(given: Sequence[str] | None, components, overlap: bool = True
+                      ) -> frozenset[str]:
     """The components to run in worker processes (``simulate``'s ``parallel``): ``given``,
-    checked against ``components``, or when None the annotated ones if the cores suffice."""
+    checked against ``components``; when None the annotated ones, if their steps can
+    overlap the master's (``overlap``: Jacobi without rollback or step multiples) and the
+    cores suffice."""
     names = [c.name for c in components]
     if given is None:
         wanted = frozenset(c.name for c in components if c.own_process)
-        if wanted and (usable_cores() <= len(wanted) or remote_available() is not None):
-            _LOG.info("running %s in the master's process: %s", ", ".join(sorted(wanted)),
-                      remote_available() or f"{usable_cores()} usable CPU cores")
+        why = (remote_available() or
+               ("the steps would not overlap (Gauss-Seidel, rollback or step multiples)"
+                if not overlap else None) or
+               (f"{usable_cores()} usable CPU cores" if usable_cores() <= len(wanted) else None))
+        if wanted and why:
+            _LOG.info("running %s in the master's process: %s", ", ".join(sorted(wanted)), why)
             return frozenset()
         return wanted
     for name in given:

@@ -267,6 +267,19 @@ def test_own_process_annotation_chooses_the_workers(fmus, tmp_path, marker, monk
     assert r.results_path.read_bytes() == serial.results_path.read_bytes()
 
 
+@pytest.mark.parametrize("options", [{"algorithm": "gauss-seidel"}, {"rollback": True},
+                                     {"step_multiples": {"I": 2}}])
+def test_own_process_annotation_is_ignored_where_steps_cannot_overlap(
+        fmus, tmp_path, marker, monkeypatch, options):
+    # Gauss-Seidel waits for each FMU in turn; rollback saves states by request; a step
+    # multiple steps FMUs one by one: a worker would only add its hand-overs
+    monkeypatch.setattr("master.simulation.usable_cores", lambda: 3)
+    path = system(fmus, tmp_path / "sys", *ANNOTATED)
+    assert simulate(path, tmp_path / "default", **options).parallel == []
+    named = simulate(path, tmp_path / "named", parallel=["I"], **options)
+    assert named.parallel == ["I"]
+
+
 # --- errors -----------------------------------------------------------------------------------
 
 def test_unknown_parallel_component(fmus, tmp_path, marker):
