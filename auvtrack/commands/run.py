@@ -22,9 +22,9 @@ tracking runs, OUT/summary.json, the paper's Figs. 4-9 (OUT/fig4_trajectory.png 
 fig9_distance.png) and OUT/report.html.
 
 Parallel FMUs: by default the components the SSD marks (the paper's Estimator) run each
-in a worker process of its own, stepping in parallel with the others, when the machine has
-a CPU core for each process; --parallel COMP chooses them, --serial runs all in this
-process. The results are the same either way (docs/master.md, "Parallel FMUs").
+in a worker process of its own, stepping in parallel with the others, under jacobi
+without --rollback or --step-multiple and when the machine has a CPU core for each
+process; --parallel COMP chooses them, --serial runs all in this process. The results are the same either way (docs/master.md, "Parallel FMUs").
 
 A run that fails after it started recording (an FMU error, Ctrl-C) keeps the rows so far as
 OUT/results.incomplete.csv (.parquet); OUT/results.csv is only ever a complete run.
@@ -115,8 +115,9 @@ def add_parser(sub):
     r.add_argument("--parallel", action="append", default=None, metavar="COMP",
                    help="run component COMP's FMU in a worker process of its own, stepping "
                    "in parallel with the others; same results (repeatable; default: the "
-                   "components the SSD annotates so, e.g. the paper's Estimator, when the "
-                   "machine has a CPU core for each process)")
+                   "components the SSD annotates so, e.g. the paper's Estimator, under "
+                   "jacobi without --rollback or --step-multiple, when the machine has a CPU "
+                   "core for each process)")
     r.add_argument("--serial", action="store_true",
                    help="run every FMU in this process, one after the other")
     r.add_argument("--parameter-set", action="append", default=[], metavar="NAME",
