@@ -9,22 +9,25 @@ error naming the component instead of the master dying.
 ``RemoteFmu`` stands in for ``fmpy.fmi2.FMU2Slave`` (the methods the master calls) and
 talks to one worker (``serve``), which holds the real FMU2Slave:
 
-* The exchange of every macro step goes through shared memory, without pickling or a
-  system call: the master writes the connected inputs into the worker's buffers and
-  marks them pending (``exchange``'s set function), posts ``(t, h)`` (``post``), steps its
-  own FMUs, then waits (``join``). The worker sets the pending inputs, calls fmi2DoStep,
-  gets every bound output group into its buffers and signals back; the master reads the
-  outputs straight from those buffers. Both sides wait on process-shared semaphores
-  (which also order the memory accesses), spinning first: a hand-over then costs well
-  under a microsecond when each side has a core of its own.
+* The exchange of every macro step goes through shared memory (a memfd both map), without
+  pickling: the master writes the connected inputs into the worker's buffers and marks
+  them pending (``exchange``'s set function), posts ``(t, h)`` (``post``), steps its own
+  FMUs, then waits (``join``). The worker sets the pending inputs, calls fmi2DoStep, gets
+  every bound output group into its buffers and signals back; the master reads the
+  outputs straight from those buffers. Both sides wait on POSIX process-shared
+  semaphores in that memory (``sem_post``/``sem_trywait``/``sem_timedwait`` through
+  ctypes; they also order the memory accesses), spinning first: a hand-over then costs
+  well under a microsecond, and no system call, when each side has a core of its own.
 * Every other call (instantiation, initialization, single gets and sets, FMU states,
-  terminate, free) is a request over a pipe: method name and arguments pickled, answered
-  with the result or the FMI status, plus the FMU's log messages since the last answer.
+  terminate, free) is a request over a socket pair: method name and arguments pickled,
+  answered with the result or the FMI status, plus the FMU's log messages since the last
+  answer.
 
-The worker is started with the ``spawn`` method (a fresh interpreter: no state copied from
-the master) and loads and instantiates its FMU at once, while the master loads the
-others. It ignores Ctrl-C (the master handles it and stops the worker) and ends when the
-master's process does.
+The worker is ``python -m master.remote SPEC``, started with ``subprocess`` (a fresh
+interpreter that does not import the master's main module, unlike multiprocessing's
+spawn), and loads and instantiates its FMU at once, while the master loads the others. It
+ignores Ctrl-C (the master handles it and stops the worker) and ends when the master's
+process does (checked whenever it blocks, at least every ``_POLL_S``).
 """
 
 from __future__ import annotations
@@ -67,7 +70,7 @@ _KEPT_MESSAGES = 1000  # log messages a worker holds between two requests
 _SPIN = 20000        # non-blocking tries before a blocking wait (a few milliseconds)
 _POLL_S = 0.05       # blocking waits check that the other side is alive this often
 
-# the FMU2Slave methods a worker answers over the pipe (besides its own requests)
+# the FMU2Slave methods a worker answers as requests (besides its own requests)
 _METHODS = frozenset({
     "setupExperiment", "enterInitializationMode", "exitInitializationMode", "terminate",
     "reset", "freeInstance", "doStep", "getReal", "getInteger", "getBoolean", "getString",
@@ -213,10 +216,10 @@ class RemoteFmu:
         self._labels: dict[tuple[int, int], str] = {}  # (stage, group) -> FMI function
         self._in_flight = False
         self._fresh = False  # the output buffers hold the values after the last step
-        self._broken = False  # a request was interrupted: the pipe is out of step
+        self._broken = False  # a request was interrupted: the connection is out of step
         self._loaded = None
 
-    # --- requests over the pipe ---------------------------------------------------------
+    # --- requests over the socket pair ---------------------------------------------------------
 
     def _request(self, method: str, *args):
         """Ask the worker to run ``method``; its result, or FMICallException / MasterError."""
@@ -302,8 +305,8 @@ class RemoteFmu:
     def exchange(self, direction: str, kind: str, vrs):
         """(function, component, n, buffer) for ``function(component, vrs, n, buffer)``
         as ``master.execution`` calls fmpy's fmi2Get/Set ``kind`` of ``vrs``; the buffer
-        lies in shared memory. Strings, and groups beyond the shared memory, go over the
-        pipe instead."""
+        lies in shared memory. Strings, and groups beyond the shared memory, are requests
+        instead."""
         n = len(vrs)
         label = f"fmi2{direction}{kind}"
         room = direction == "Get" or self._sets < _MAX_SETS
@@ -423,6 +426,7 @@ class _Worker:
         self.log = _LogBuffer()
         self.callbacks = callbacks_for(self.log)
         self.sets: list[tuple] = []
+        self.set_functions: list[str] = []  # the FMI function of each set group
         self.gets: list[tuple] = []
         self.states: dict[int, object] = {}
         self.fmu = None
@@ -447,6 +451,8 @@ class _Worker:
         function, component, n = exchange_call(self.fmu, f"fmi2{direction}{kind}", len(vrs))
         group = (function, component, value_references(vrs), n,
                  buffer_of(kind, len(vrs), self.memory, offset))
+        if direction == "Set":
+            self.set_functions.append(f"fmi2Set{kind}")
         groups = self.gets if direction == "Get" else self.sets
         groups.append(group)
         return len(groups) - 1
@@ -504,7 +510,7 @@ class _Worker:
             return None
         status, group = self.apply_pending()
         if status > WARNING:
-            raise _Failed(f"fmi2Set (pending values of group {group})", status)
+            raise _Failed(self.set_functions[group], status)
         if method == "bind":
             return self.bind(*args)
         if method == "get":
