@@ -65,6 +65,7 @@ class _FixedStep:
         self.max_halvings = max_halvings
         self.max_init_iterations = max_init_iterations
         self.retries = 0  # macro steps that needed sub-steps
+        self._quiet = lambda k: False
 
     @property
     def uniform_schedule(self) -> bool:
@@ -79,6 +80,7 @@ class _FixedStep:
         self.stateless = [s.name for s, m in zip(execution.slaves, models)
                           if not m.description.coSimulation.canGetAndSetFMUstate]
         self.rollback = self.rollback_requested and not self.stateless
+        self.workers = any(s.remote for s in execution.slaves)
         self.prepare(models)
         initialize(execution, models, self.max_init_iterations)
         execution.time = experiment.start_time
@@ -122,6 +124,12 @@ class _FixedStep:
         recording, the progress bar) comes before ``step(k)``: an algorithm may let FMUs in
         worker processes begin step k now."""
 
+    def start_early(self, quiet) -> None:
+        """``quiet(k)``: True when nothing but the exchange touches the FMUs between macro
+        steps k - 1 and k (no event, no extra read of a worker's FMU), so that workers may
+        begin step k inside the exchange."""
+        self._quiet = quiet
+
     def _sub(self, k: int, n: int, m: int, j: int) -> tuple[float, float]:
         """Sub-step j of m of the interval from t_k over n macro steps: (start, step) [s]."""
         t0, span = self.exp.time_ns(k), n * self.exp.step_ns
@@ -146,8 +154,12 @@ class Jacobi(_FixedStep):
             t = self.exp.time(k)
             h = self.exp.time(k + 1) - t
             ex.step_all(t, h)
-            ex.read()
-            ex.write()
+            if self.workers and not self.rollback and k + 1 < self.exp.steps and self._quiet(k + 1):
+                t1 = self.exp.time(k + 1)
+                ex.exchange_and_post(t1, self.exp.time(k + 2) - t1)
+            else:
+                ex.read()
+                ex.write()
             return
         due = self.schedule.due(k)
         for j in range(m):

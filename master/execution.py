@@ -76,6 +76,15 @@ class Execution:
             self._reads[g.index].append(op)
             self._all_reads.append(op)
         self._writes = self.compile_writes(self.wiring.writes)
+        # for exchange_and_post: what the remote slaves' next step needs first
+        self._remote_writes = [op for op in self._writes if op[8].remote]
+        self._local_writes = [op for op in self._writes if not op[8].remote]
+        feeds = {slot for g in self.wiring.writes if self.slaves[g.index].remote
+                 for slot in g.sources}
+        first = [op[8].remote or any(op[6] <= slot < op[7] for slot in feeds)
+                 for op in self._all_reads]
+        self._reads_before_post = [op for op, f in zip(self._all_reads, first) if f]
+        self._reads_after_post = [op for op, f in zip(self._all_reads, first) if not f]
         self._do_steps = [(i, raw_function(s.fmu, "fmi2DoStep"), s.fmu.component)
                           for i, s in enumerate(self.slaves) if not s.remote]
         self._local_step = {i: (do_step, c) for i, do_step, c in self._do_steps}
@@ -182,12 +191,24 @@ class Execution:
             self._step_failed(index, status, t, h)
 
     def post_remote(self, t: float, h: float) -> None:
-        """Start the remote slaves' ``fmi2DoStep(t, h)`` now, with the inputs set so far;
-        the next call touching them must be ``step_all(t, h)``, which then only waits for
-        them. (So the master's own work between two steps overlaps theirs.)"""
-        for post in self._posts:
-            post(t, h)
-        self._posted = bool(self._posts)
+        """Start the remote slaves' ``fmi2DoStep(t, h)`` now (if not yet started), with the
+        inputs set so far; the next call touching them must be ``step_all(t, h)``, which
+        then only waits for them. (So the master's own work between two steps overlaps
+        theirs.)"""
+        if not self._posted:
+            for post in self._posts:
+                post(t, h)
+            self._posted = bool(self._posts)
+
+    def exchange_and_post(self, t: float, h: float) -> None:
+        """``read`` and ``write``, starting the remote slaves' step (t, h) as soon as their
+        own inputs are set (``post_remote``): first the reads of the remote slaves and of
+        the outputs that feed them, their sets, the start; then the other reads and sets."""
+        self.read(self._reads_before_post)
+        self.write(self._remote_writes)
+        self.post_remote(t, h)
+        self.read(self._reads_after_post)
+        self.write(self._local_writes)
 
     def step_all(self, t: float, h: float) -> None:
         """``step`` on every FMU: the remote ones start (unless ``post_remote`` started
