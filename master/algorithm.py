@@ -26,6 +26,7 @@ FMU's interval divided equally, exchanging after each sub-step), at most
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import networkx as nx
 
@@ -67,8 +68,8 @@ class _FixedStep:
         self.retries = 0  # macro steps that needed sub-steps
         self._quiet = lambda k: False
 
-    @property
-    def uniform_schedule(self) -> bool:
+    @cached_property
+    def uniform(self) -> bool:
         """Whether every component steps every macro step (no step multiples)."""
         return all(m == 1 for m in self._multiples.values())
 
@@ -76,7 +77,6 @@ class _FixedStep:
         self.ex, self.exp = execution, experiment
         n = len(execution.slaves)
         self.schedule = Schedule(tuple(self._multiples.get(i, 1) for i in range(n)), experiment.steps)
-        self.uniform = all(m == 1 for m in self.schedule.multiples)
         self.stateless = [s.name for s, m in zip(execution.slaves, models)
                           if not m.description.coSimulation.canGetAndSetFMUstate]
         self.rollback = self.rollback_requested and not self.stateless

@@ -56,11 +56,13 @@ class Execution:
 
     @classmethod
     def create(cls, names: list[str], models: list, wiring: Wiring,
-               remote: frozenset[str] = frozenset(), spin: bool = True) -> "Execution":
+               remote: frozenset[str] = frozenset(), spin: bool = True,
+               workers: dict | None = None) -> "Execution":
         """Slaves for ``names``; those in ``remote`` each in a worker process of its own
-        (``master.remote``), whose waits spin first when ``spin``."""
-        log = FmuLog()
-        return cls([Slave(n, m, log, remote=n in remote, spin=spin)
+        (``master.remote``), whose waits spin first when ``spin``; ``workers``: such
+        processes already started (``RemoteFmu`` by name), which the slaves take over."""
+        log, workers = FmuLog(), workers or {}
+        return cls([Slave(n, m, log, remote=n in remote, spin=spin, worker=workers.get(n))
                     for n, m in zip(names, models)], wiring)
 
     # --- life cycle -------------------------------------------------------------
@@ -70,7 +72,7 @@ class Execution:
         slaves' workers start first and load their FMUs while the others load here."""
         for s in self.slaves:
             s.start()
-        for s in self.slaves:
+        for s in sorted(self.slaves, key=lambda s: s.remote):  # the remote ones load meanwhile
             s.instantiate(start_time, stop_time)
         for g, op in zip(self.wiring.reads, self.compile_reads(self.wiring.reads)):
             self._reads[g.index].append(op)

@@ -157,9 +157,9 @@ class _Shared:
         self.done = _Semaphore(memory, _DONE, create)
 
 
-def _capacity(description) -> int:
-    """Bytes of shared memory for an FMU: room for each variable in four groups."""
-    return _DATA + 4 * 8 * len(description.modelVariables) + 4096
+# Bytes of shared memory per worker (pages are only allocated when used): room for
+# 131000 values; groups beyond it are requests.
+_SIZE = 1 << 20
 
 
 def _shared_file(size: int) -> int:
@@ -181,21 +181,21 @@ class RemoteFmu:
     fmpy's callback gives them). ``spin``: whether waits spin before blocking (only
     sensible when the master and its workers each have a core)."""
 
-    def __init__(self, *, guid: str, unzipDirectory: str, modelIdentifier: str,
-                 instanceName: str, description, sink, spin: bool = True):
+    def __init__(self, instanceName: str, sink=None, spin: bool = True, label: str = ""):
+        """Start the worker process; it imports what it needs meanwhile and loads the FMU
+        that ``load`` names. ``label`` (e.g. the run's folder) goes into the worker's
+        command line, to tell workers apart in ``ps``."""
         self.name = instanceName
-        self._sink = sink
+        self.sink = sink
         self._spin = _SPIN if spin else 0
-        self._size = _capacity(description)
+        self._size = _SIZE
         fd = _shared_file(self._size)
         self._memory = mmap.mmap(fd, self._size)
         self._shared = _Shared(self._memory, create=True)
         self._used = _DATA
         ours, theirs = socket.socketpair()
-        spec = {"guid": guid, "unzipDirectory": unzipDirectory,
-                "modelIdentifier": modelIdentifier, "instanceName": instanceName,
-                "spin": self._spin, "memory": fd, "size": self._size,
-                "conn": theirs.fileno()}
+        spec = {"instanceName": instanceName, "label": label, "spin": self._spin,
+                "memory": fd, "size": self._size, "conn": theirs.fileno()}
         package_root = str(Path(__file__).resolve().parent.parent)
         env = dict(os.environ)
         env["PYTHONPATH"] = os.pathsep.join(
@@ -217,12 +217,27 @@ class RemoteFmu:
         self._in_flight = False
         self._fresh = False  # the output buffers hold the values after the last step
         self._broken = False  # a request was interrupted: the connection is out of step
+        self._loading = False  # a load was sent; its answer is not read yet
         self._loaded = None
+        self._closed = False
+
+    def load(self, *, guid: str, unzipDirectory: str, modelIdentifier: str) -> None:
+        """Let the worker load and instantiate the FMU (FMU2Slave's arguments) while the
+        master goes on; ``wait_loaded`` reports the outcome."""
+        if self._loaded is None and not self._loading:
+            self._send("load", ({"guid": guid, "unzipDirectory": unzipDirectory,
+                                 "modelIdentifier": modelIdentifier},))
+            self._loading = True
 
     # --- requests over the socket pair ---------------------------------------------------------
 
-    def _request(self, method: str, *args):
-        """Ask the worker to run ``method``; its result, or FMICallException / MasterError."""
+    def _finish_load(self) -> None:
+        """Read the answer to ``load`` if it is still due."""
+        if self._loading:
+            self._loading = False
+            self._loaded = self._answer(self._receive("load"))
+
+    def _send(self, method: str, args: tuple) -> None:
         if self._broken:
             raise MasterError(f"component '{self.name}': its worker process no longer answers")
         if self._in_flight:
@@ -232,13 +247,27 @@ class RemoteFmu:
             self._conn.send((method, args))
             self._shared.control[0] = REQUEST
             self._shared.go.release()
-            reply = self._conn.recv()
+        except OSError:
+            self._broken = True
+            raise self._gone(f"during {method}") from None
+
+    def _receive(self, method: str):
+        try:
+            return self._conn.recv()
         except (EOFError, OSError):
             self._broken = True
             raise self._gone(f"during {method}") from None
         except BaseException:
             self._broken = True
             raise
+
+    def _request(self, method: str, *args):
+        """Ask the worker to run ``method``; its result, or FMICallException / MasterError."""
+        self._finish_load()  # its answer comes first
+        self._send(method, args)
+        return self._answer(self._receive(method))
+
+    def _answer(self, reply):
         kind, payload, logs = reply
         self._deliver(logs)
         if kind == "fmi":
@@ -250,7 +279,7 @@ class RemoteFmu:
 
     def _deliver(self, logs) -> None:
         for instance, status, message in logs:
-            self._sink.add(instance, status, message)
+            self.sink.add(instance, status, message)
 
     def _alive(self) -> bool:
         return self._process.poll() is None
@@ -270,11 +299,11 @@ class RemoteFmu:
         return lambda *args: self._request(method, *args)
 
     def wait_loaded(self) -> None:
-        """Wait until the worker has loaded the FMU; an Exception with the reason if not."""
-        if self._loaded is None:
-            self._loaded = self._request("loaded")
+        """Wait until the worker has loaded the FMU (after ``load``); an Exception with the
+        reason if not."""
+        self._finish_load()
         if self._loaded is not True:
-            raise Exception(self._loaded)
+            raise Exception(self._loaded or "the FMU was not loaded")
 
     def instantiate(self, callbacks=None, loggingOn: bool = True) -> None:
         """The worker instantiated the FMU when it started (logging on, its own callbacks,
@@ -380,7 +409,11 @@ class RemoteFmu:
     # --- end ------------------------------------------------------------------------------
 
     def close(self) -> None:
-        """Stop the worker (it frees nothing more: free the instance before); never raises."""
+        """Stop the worker (it frees nothing more: free the instance before); never raises;
+        again: nothing."""
+        if self._closed:
+            return
+        self._closed = True
         process = self._process
         if self._alive() and not self._broken:
             try:
@@ -420,9 +453,10 @@ class _LogBuffer:
 class _Worker:
     """One FMU2Slave and the groups bound to its shared memory."""
 
-    def __init__(self, memory, spec: dict):
+    def __init__(self, memory, instance_name: str):
         self.shared = _Shared(memory, create=False)
         self.memory = memory
+        self.instance_name = instance_name
         self.log = _LogBuffer()
         self.callbacks = callbacks_for(self.log)
         self.sets: list[tuple] = []
@@ -431,21 +465,21 @@ class _Worker:
         self.states: dict[int, object] = {}
         self.fmu = None
         self.instantiated: tuple | None = None
+
+    def load(self, fmu: dict):
+        """Load and instantiate the FMU (FMU2Slave's arguments): True, or why not."""
         try:
-            self.fmu = FMU2Slave(guid=spec["guid"], unzipDirectory=spec["unzipDirectory"],
-                                 modelIdentifier=spec["modelIdentifier"],
-                                 instanceName=spec["instanceName"])
-            self.loaded = True
+            self.fmu = FMU2Slave(instanceName=self.instance_name, **fmu)
         except Exception as e:  # noqa: BLE001 - reported to the master
-            self.loaded = str(e) or type(e).__name__
-            return
+            return str(e) or type(e).__name__
         try:
             self.fmu.instantiate(callbacks=self.callbacks, loggingOn=True)
         except Exception:  # noqa: BLE001
             self.instantiated = ("fmi2Instantiate", 3)
-            return
+            return True
         self.do_step = raw_function(self.fmu, "fmi2DoStep")
         self.component = self.fmu.component
+        return True
 
     def bind(self, direction: str, kind: str, vrs: list, offset: int) -> int:
         function, component, n = exchange_call(self.fmu, f"fmi2{direction}{kind}", len(vrs))
@@ -500,8 +534,8 @@ class _Worker:
         return kind, result, self.log.take()
 
     def handle(self, method: str, args: tuple):
-        if method == "loaded":
-            return self.loaded
+        if method == "load":
+            return self.load(*args)
         if method == "instantiated":
             if self.instantiated is not None:
                 raise _Failed(*self.instantiated)
@@ -542,7 +576,7 @@ def serve(spec: dict) -> None:
     parent = os.getppid()
     memory = mmap.mmap(spec["memory"], spec["size"])
     conn = Connection(spec["conn"])
-    worker = _Worker(memory, spec)
+    worker = _Worker(memory, spec["instanceName"])
     shared = worker.shared
     control, spin = shared.control, spec["spin"]
 

@@ -21,8 +21,8 @@ from master.model import ModelCache
 from master.package import open_source
 from master.parameters import binding_values, effective_parameters, named_set_values, override_values
 from master.recorder import Observer, Recorder
+from master.remote import RemoteFmu, usable_cores
 from master.remote import available as remote_available
-from master.remote import usable_cores
 from master.selection import select_columns
 from master.ssd import load_ssd
 from master.wiring import wire
@@ -94,26 +94,34 @@ def simulate(ssp_path: str | Path, out_dir: str | Path, *,
         source = open_source(ssp_path, work)
         system = flatten(load_ssd(source))
         experiment = resolve_experiment(system.experiment, start_time, stop_time, step_size)
-        cache = ModelCache(work / "fmus")
-        models = [cache.load(c.path, source.display(c.path)) for c in system.components]
-        links, warnings = couple(system, models)
-        wiring = wire(system, models, links)
-        start_values = (binding_values(system, models)
-                        + named_set_values(list(parameter_sets), source, system, models)
-                        + override_values(parameters or {}, system, models))
         names = [c.name for c in system.components]
         algo = make_algorithm(algorithm, multiples=_multiples(step_multiples or {}, names),
                               rollback=rollback)
-        connected = {(link.target, link.target_var.name) for link in links}
-        timed = (_events.load_events(events, system, models, experiment, connected)
-                 if events is not None else {})
-        columns, extra = select_columns(list(record), system, models, wiring)
+        remote = remote_components(parallel, system.components,
+                                   overlap=algo.name == "jacobi" and not rollback and algo.uniform)
+        spin = usable_cores() > len(remote)
+        # worker processes start now: they import fmpy while the FMUs are extracted here
+        workers = {name: RemoteFmu(name, spin=spin, label=str(work)) for name in sorted(remote)}
+        try:
+            cache = ModelCache(work / "fmus")
+            models = [cache.load(c.path, source.display(c.path)) for c in system.components]
+            links, warnings = couple(system, models)
+            wiring = wire(system, models, links)
+            start_values = (binding_values(system, models)
+                            + named_set_values(list(parameter_sets), source, system, models)
+                            + override_values(parameters or {}, system, models))
+            connected = {(link.target, link.target_var.name) for link in links}
+            timed = (_events.load_events(events, system, models, experiment, connected)
+                     if events is not None else {})
+            columns, extra = select_columns(list(record), system, models, wiring)
+            execution = Execution.create(names, models, wiring, remote=remote, spin=spin,
+                                         workers=workers)
+        except BaseException:
+            for worker in workers.values():
+                worker.close()
+            raise
         for w in warnings:
             warn(w)
-        remote = remote_components(parallel, system.components,
-                                   overlap=algo.name == "jacobi" and not rollback and algo.uniform_schedule)
-        execution = Execution.create(names, models, wiring, remote=remote,
-                                     spin=usable_cores() > len(remote))
         recorder = None
         done = False
         try:

@@ -55,26 +55,31 @@ class Slave:
     own (``master.remote``; ``spin``: its waits spin first)."""
 
     def __init__(self, name: str, model: FmuModel, log: FmuLog, remote: bool = False,
-                 spin: bool = True):
+                 spin: bool = True, worker=None):
         self.name = name
         self.model = model
         self.log = log
-        self.remote = remote
+        self.remote = remote or worker is not None
         self.spin = spin
-        self.fmu = None  # fmpy's FMU2Slave, or a master.remote.RemoteFmu
+        self.fmu = worker  # fmpy's FMU2Slave, or a master.remote.RemoteFmu (``worker``)
+        if worker is not None:
+            worker.sink = log
         self.state = "new"  # new, instantiated, initializing, initialized, terminated
         self.status = "ok"  # ok, or the worst failure seen: discard, error, fatal
 
     def start(self) -> None:
-        """A remote slave's worker process starts loading the FMU (the others: nothing)."""
-        if self.remote and self.fmu is None:
+        """A remote slave's worker process (started here unless given) starts loading the
+        FMU; the others: nothing."""
+        if not self.remote:
+            return
+        if self.fmu is None:
             from master.remote import RemoteFmu
 
-            md = self.model.description
-            self.fmu = RemoteFmu(guid=md.guid, unzipDirectory=str(self.model.unzipdir),
-                                 modelIdentifier=self.model.model_identifier,
-                                 instanceName=self.name, description=md, sink=self.log,
-                                 spin=self.spin)
+            self.fmu = RemoteFmu(self.name, self.log, spin=self.spin,
+                                 label=str(self.model.unzipdir))
+        md = self.model.description
+        self.fmu.load(guid=md.guid, unzipDirectory=str(self.model.unzipdir),
+                      modelIdentifier=self.model.model_identifier)
 
     def instantiate(self, start_time: float, stop_time: float) -> None:
         """Load the binary, instantiate (logging on) and set up the experiment."""
