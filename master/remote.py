@@ -25,7 +25,8 @@ talks to one worker (``serve``), which holds the real FMU2Slave:
 
 The worker is ``python -m master.remote SPEC``, started with ``subprocess`` (a fresh
 interpreter that does not import the master's main module, unlike multiprocessing's
-spawn), and loads and instantiates its FMU at once, while the master loads the others. It
+spawn), as soon as the master knows it is wanted; it imports fmpy meanwhile and loads and
+instantiates the FMU ``load`` names while the master instantiates the others. It
 ignores Ctrl-C (the master handles it and stops the worker) and ends when the master's
 process does (checked whenever it blocks, at least every ``_POLL_S``).
 """
