@@ -78,13 +78,16 @@ class Execution:
             self._reads[g.index].append(op)
             self._all_reads.append(op)
         self._writes = self.compile_writes(self.wiring.writes)
-        # for exchange_and_post: what the remote slaves' next step needs first
-        self._remote_writes = [op for op in self._writes if op[8].remote]
-        self._local_writes = [op for op in self._writes if not op[8].remote]
-        feeds = {slot for g in self.wiring.writes if self.slaves[g.index].remote
-                 for slot in g.sources}
-        first = [op[8].remote or any(op[6] <= slot < op[7] for slot in feeds)
-                 for op in self._all_reads]
+        # for exchange_and_post: the reads and writes the remote slaves' next step needs
+        def remote(group) -> bool:
+            return self.slaves[group.index].remote
+
+        writes = list(zip(self.wiring.writes, self._writes))
+        self._remote_writes = [op for g, op in writes if remote(g)]
+        self._local_writes = [op for g, op in writes if not remote(g)]
+        feeds = {slot for g, _ in writes if remote(g) for slot in g.sources}
+        first = [remote(g) or any(g.first <= slot < g.first + len(g.vrs) for slot in feeds)
+                 for g in self.wiring.reads]
         self._reads_before_post = [op for op, f in zip(self._all_reads, first) if f]
         self._reads_after_post = [op for op, f in zip(self._all_reads, first) if not f]
         self._do_steps = [(i, raw_function(s.fmu, "fmi2DoStep"), s.fmu.component)

@@ -182,7 +182,7 @@ def run_steps(execution: Execution, algo, experiment: Experiment, models: list, 
     try:
         pace = _Pacer(real_time, experiment.start_time) if real_time is not None else None
         every, steps, step, start_next = record_every, experiment.steps, algo.step, algo.start_next
-        remote_extras = any(op[8].remote for op in extra_ops)
+        remote_extras = any(slave.remote for *_, slave, _kind in extra_ops)
         algo.start_early(lambda k: k not in timed and not (
             remote_extras and (k % every == 0 or k == steps)))
         for k in range(steps):
