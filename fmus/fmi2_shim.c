@@ -434,6 +434,8 @@ static struct {
     void (*dec_ref)(void *);
     void (*err_clear)(void);
     void (*set_interrupt)(void);
+    int (*exception_matches)(void *);
+    void **keyboard_interrupt; /* &PyExc_KeyboardInterrupt */
     int resolved; /* 1 all found, -1 not */
 } py;
 
@@ -447,8 +449,11 @@ static void resolve_python(void)
     py.dec_ref = (void (*)(void *))dlsym(RTLD_DEFAULT, "Py_DecRef");
     py.err_clear = (void (*)(void))dlsym(RTLD_DEFAULT, "PyErr_Clear");
     py.set_interrupt = (void (*)(void))dlsym(RTLD_DEFAULT, "PyErr_SetInterrupt");
+    py.exception_matches = (int (*)(void *))dlsym(RTLD_DEFAULT, "PyErr_ExceptionMatches");
+    py.keyboard_interrupt = (void **)dlsym(RTLD_DEFAULT, "PyExc_KeyboardInterrupt");
     py.resolved = py.gil_ensure && py.gil_release && py.call && py.as_long && py.dec_ref
-                  && py.err_clear && py.set_interrupt ? 1 : -1;
+                  && py.err_clear && py.set_interrupt && py.exception_matches
+                  && py.keyboard_interrupt ? 1 : -1;
 }
 
 static pthread_once_t python_once = PTHREAD_ONCE_INIT;
@@ -456,7 +461,8 @@ static pthread_once_t python_once = PTHREAD_ONCE_INIT;
 /* The slave's direct step: 0 it stepped and logged nothing; 1 let pythonfmu's doStep
  * finish (Python not found, or the slave holds the outcome and its messages); 2 as 1, then
  * raise the Ctrl-C that interrupted the step again; -1 the call raised (the slave catches
- * its own exceptions, so only e.g. MemoryError). */
+ * its own exceptions, so only e.g. MemoryError); -2 a Ctrl-C came while Python entered or
+ * left the slave's step, outside the slave's own handling. */
 static long direct_step(const AuvtrackStore *s, fmi2Real t, fmi2Real h)
 {
     int gil;
@@ -470,8 +476,11 @@ static long direct_step(const AuvtrackStore *s, fmi2Real t, fmi2Real h)
     code = result ? py.as_long(result) : -1;
     if (result)
         py.dec_ref(result);
-    if (code == -1)
+    if (code == -1) {
+        if (py.exception_matches(*py.keyboard_interrupt))
+            code = -2;
         py.err_clear();
+    }
     py.gil_release(gil);
     return code;
 }
@@ -485,6 +494,11 @@ EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolea
         return fmi2OK;
     if (code == -1) {
         host_log(&in->host, in->name, fmi2Error, "fmi2DoStep: the slave's step raised");
+        return fmi2Error;
+    }
+    if (code == -2) { /* hand the Ctrl-C back to the host's Python, as for code 2 */
+        host_log(&in->host, in->name, fmi2Error, "fmi2DoStep interrupted (Ctrl-C)");
+        py.set_interrupt();
         return fmi2Error;
     }
     if (code == 2) {

@@ -191,3 +191,21 @@ def test_ctrl_c_in_a_direct_step_reaches_the_host(unzipped):
             pass
     assert "interrupted" in slave._error
     assert inst.call("doStep", 0.0, 0.1).status == ERROR     # the step is lost
+
+
+def test_ctrl_c_outside_the_slaves_own_handling_reaches_the_host(unzipped):
+    # a Ctrl-C can arrive while Python enters or leaves the slave's direct step, outside the
+    # slave's try: our binary fails the step and hands the interrupt back all the same
+    model = WITH_INPUTS[0]
+    name = f"store-interrupt-outside-{model}"
+    inst = started(unzipped, model, name)
+    slave = slave_of(name)
+
+    def raising(t, h):
+        raise KeyboardInterrupt
+    slave._values.set_step(raising)
+    with pytest.raises(KeyboardInterrupt):
+        inst.call("doStep", 0.0, 0.1)
+        for _ in range(10 ** 6):  # the interrupt is raised at the next check of this thread
+            pass
+    assert inst.messages[-1][1] == "fmi2DoStep interrupted (Ctrl-C)"
