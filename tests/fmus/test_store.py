@@ -176,19 +176,25 @@ def test_a_failing_direct_step_reports_the_error(unzipped):
     assert inst.call("doStep", 0.0, 0.1).status == ERROR      # the error state holds
 
 
+def _raise_keyboard_interrupt(t, h):
+    raise KeyboardInterrupt
+
+
+def _step_interrupted(inst) -> None:
+    """doStep, which must hand a KeyboardInterrupt back to this thread."""
+    with pytest.raises(KeyboardInterrupt):
+        inst.call("doStep", 0.0, 0.1)
+        for _ in range(10 ** 6):  # the interrupt is raised at the next check of this thread
+            pass
+
+
 def test_ctrl_c_in_a_direct_step_reaches_the_host(unzipped):
     model = WITH_INPUTS[0]
     name = f"store-interrupt-{model}"
     inst = started(unzipped, model, name)
     slave = slave_of(name)
-
-    def interrupted(t, h):
-        raise KeyboardInterrupt
-    slave.step = interrupted
-    with pytest.raises(KeyboardInterrupt):
-        inst.call("doStep", 0.0, 0.1)
-        for _ in range(10 ** 6):  # the interrupt is raised at the next check of this thread
-            pass
+    slave.step = _raise_keyboard_interrupt
+    _step_interrupted(inst)
     assert "interrupted" in slave._error
     assert inst.call("doStep", 0.0, 0.1).status == ERROR     # the step is lost
 
@@ -199,13 +205,6 @@ def test_ctrl_c_outside_the_slaves_own_handling_reaches_the_host(unzipped):
     model = WITH_INPUTS[0]
     name = f"store-interrupt-outside-{model}"
     inst = started(unzipped, model, name)
-    slave = slave_of(name)
-
-    def raising(t, h):
-        raise KeyboardInterrupt
-    slave._values.set_step(raising)
-    with pytest.raises(KeyboardInterrupt):
-        inst.call("doStep", 0.0, 0.1)
-        for _ in range(10 ** 6):  # the interrupt is raised at the next check of this thread
-            pass
+    slave_of(name)._values.set_step(_raise_keyboard_interrupt)
+    _step_interrupted(inst)
     assert inst.messages[-1][1] == "fmi2DoStep interrupted (Ctrl-C)"

@@ -113,6 +113,18 @@ def system(fmus, folder: Path, components, connections=(), **kw) -> Path:
     return kit.system_folder(folder, fmus, kit.ssd(components, connections, **kw))
 
 
+def failures(path, tmp_path, parallel, **kw) -> list[str]:
+    """The MasterError messages of a serial and a ``parallel`` run of ``path`` (into
+    tmp_path/serial and tmp_path/parallel, each folder written as OUT)."""
+    messages = []
+    for name, remote in (("serial", ()), ("parallel", parallel)):
+        out = tmp_path / name
+        with pytest.raises(MasterError) as e:
+            simulate(path, out, parallel=remote, **kw)
+        messages.append(str(e.value).replace(str(out), "OUT"))
+    return messages
+
+
 def same_run(path, tmp_path, parallel, marker, **kw):
     """Run ``path`` serially and with ``parallel``; assert the workers were those and the
     results are byte for byte the same; both results."""
@@ -301,12 +313,9 @@ def test_fmu_failure_in_a_worker_reads_as_in_serial(fmus, tmp_path, marker, kind
     path = system(fmus, tmp_path / "sys",
                   CHAIN + [kit.component("I", kind, inline=params, connectors=connectors)],
                   CHAIN_LINKS)
-    messages = []
-    for name, parallel in (("serial", ()), ("parallel", ["I"])):
+    messages = failures(path, tmp_path, ["I"], rollback=False)
+    for name in ("serial", "parallel"):
         out = tmp_path / name
-        with pytest.raises(MasterError) as e:
-            simulate(path, out, parallel=parallel, rollback=False)
-        messages.append(str(e.value).replace(str(out), "OUT"))
         assert not (out / "results.csv").exists() and (out / "results.incomplete.csv").exists()
     assert messages[0] == messages[1]
     assert messages[1].startswith("component 'I': fmi2DoStep failed (")
@@ -356,12 +365,7 @@ def test_fmu_crashing_its_worker_stops_the_run(fmus, faulty, tmp_path, marker, p
 def test_input_refused_in_a_worker_reads_as_in_serial(fmus, faulty, tmp_path, marker, algorithm):
     # K refuses u = I.x = 0.3 (after the step from t=0.2), in fmi2SetReal
     path = faulty_system(fmus, faulty, tmp_path / "sys", [("refuse_above", "Real", "0.25")])
-    messages = []
-    for name, parallel in (("serial", ()), ("parallel", ["K"])):
-        out = tmp_path / name
-        with pytest.raises(MasterError) as e:
-            simulate(path, out, parallel=parallel, algorithm=algorithm)
-        messages.append(str(e.value).replace(str(out), "OUT"))
+    messages = failures(path, tmp_path, ["K"], algorithm=algorithm)
     assert re.match(r"^component 'K': fmi2SetReal failed \(fatal\) at t=0\.2: .*"
                     r"is above 0\.25.* \(results up to t=0\.2 kept in ", messages[0]), messages[0]
     assert messages[1] == messages[0]
