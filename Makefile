@@ -5,7 +5,7 @@ PYTHON ?= python3
 PY      = $(VENV)/bin/python
 STAMP   = $(VENV)/.installed-stamp
 
-.PHONY: install browser build run test clean distclean
+.PHONY: install browser tbb build run test clean distclean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -21,13 +21,20 @@ browser:
 	  echo "installing Debian's chromium for the report tests"; \
 	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null; }
 
+# Ecos (PyPI ecospy, in the dev extra) runs the paper SSP in the interop tests; its binaries
+# link Debian's libtbb12 (oneTBB), which the wheel does not ship (as root)
+tbb:
+	@dpkg -s libtbb12 >/dev/null 2>&1 || { \
+	  echo "installing Debian's libtbb12 for Ecos"; \
+	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq libtbb12 >/dev/null; }
+
 build: $(STAMP)
 	$(VENV)/bin/auvtrack build
 
 run: $(STAMP)
 	$(VENV)/bin/auvtrack run
 
-test: $(STAMP) browser
+test: $(STAMP) browser tbb
 	$(PY) -m pytest
 
 clean:
