@@ -1,0 +1,101 @@
+"""Ecos (PyPI ecospy) runs our paper .ssp with its own program, ``ecos simulate``, in a
+process that ends normally, and agrees with our master (docs/interop.md)."""
+from __future__ import annotations
+
+import shutil
+import subprocess
+
+import numpy as np
+import pytest
+from lxml import etree
+
+from interop_kit import ROOT, auvtrack
+from auvtrack.claims import load_columns
+from auvtrack.engines import ecos
+
+try:
+    ecos.check()
+    UNAVAILABLE = None
+except ecos.EcosUnavailable as e:
+    UNAVAILABLE = str(e)
+pytestmark = pytest.mark.skipif(UNAVAILABLE is not None, reason=f"Ecos cannot run: {UNAVAILABLE}")
+
+TRAJECTORIES = ("Vehicle.x", "Vehicle.y", "Vehicle.psi", "Target.x", "Target.y")
+# Ecos prints Reals with six decimals (up to 5e-7 off), passes doStep h = 0.1 itself where
+# our master passes t_{k+1} - t_k of its nanosecond clock (last-bit differences that the UKF
+# carries to the pose: 3.4e-7 m measured the same way against libcosim, docs/interop.md).
+# Measured: Vehicle x, y 7.8e-7, 7.5e-7 m, psi 5.1e-7 rad; Target 5e-7 m (rounding only).
+TOLERANCE = 1e-6
+SSD_NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
+          "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues"}
+
+
+def run_ecos(ssp, folder, **options) -> subprocess.CompletedProcess:
+    """``ecos simulate`` in ``folder``, in a process of its own; it must end normally."""
+    folder.mkdir(parents=True, exist_ok=True)
+    proc = subprocess.run(ecos.command(ssp, **options), cwd=folder, capture_output=True,
+                          text=True, timeout=600)
+    assert proc.returncode == 0, (f"ecos exit status {proc.returncode}: "
+                                  f"{(proc.stderr or proc.stdout)[-2000:]}")
+    return proc
+
+
+def test_paper_run_agrees_with_our_master(paper_ssp, tmp_path):
+    """The whole paper run (1440 s, 14400 steps of 0.1 s) in Ecos, beside ours; the vehicle
+    and target trajectories agree within 1e-6 m (and rad) on every one of the 14401 rows."""
+    folder = tmp_path / "ecos"
+    folder.mkdir()
+    config = ecos.write_csv_config(folder / "log.xml", TRAJECTORIES)
+    ours = subprocess.Popen(auvtrack("run", paper_ssp, "--out", tmp_path / "ours",
+                                     "--no-progress", "--no-report"),
+                            cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        run_ecos(paper_ssp, folder, stop_time=1440, step_size=0.1,
+                 parameter_set="initial_conditions", csv_config=config, log_level="warn")
+    finally:
+        out, err = ours.communicate(timeout=600)
+    assert ours.returncode == 0, err[-2000:]
+    theirs = ecos.read_results(ecos.result_file(folder, paper_ssp))
+    mine = load_columns(tmp_path / "ours" / "results.csv")
+    assert len(theirs["time"]) == len(mine["time"]) == 14401
+    assert np.max(np.abs(theirs["time"] - mine["time"])) < 1e-9
+    assert (theirs["Vehicle.x"][0], theirs["Vehicle.y"][0]) == (270.0, 310.0)
+    diff = {name: float(np.max(np.abs(theirs[name] - mine[name]))) for name in TRAJECTORIES}
+    print("max |ours - Ecos|:", diff)
+    assert max(diff.values()) <= TOLERANCE, diff
+    # the target moves on time alone: there, only the rounding to six decimals differs
+    assert max(diff["Target.x"], diff["Target.y"]) <= 5e-7 + 1e-9, diff
+    assert abs(theirs["Vehicle.x"][-1] - 270.0) > 1.0   # it did move
+
+
+def test_ecos_applies_the_one_named_parameter_set(build_dir, tmp_path):
+    """Ecos gathers the SSD's parameter sets by name, inline or .ssv, and applies only the
+    one --parameterSet names: our inline sets are named "paper", the Vehicle's .ssv
+    "initial_conditions". A copy of our SSP with an inline Target radius of 50 m shows it."""
+    ssp = tmp_path / "radius50"
+    shutil.copytree(build_dir / "paper", ssp)
+    tree = etree.parse(str(ssp / "SystemStructure.ssd"))
+    (radius,) = tree.xpath("//ssd:Component[@name='Target']//ssv:Parameter[@name='radius']"
+                           "/ssv:Real", namespaces=SSD_NS)
+    radius.set("value", "50.0")
+    tree.write(str(ssp / "SystemStructure.ssd"), xml_declaration=True, encoding="UTF-8")
+    seen = {}
+    for name in (None, "paper", "initial_conditions", "no_such_set"):
+        folder = tmp_path / f"run_{name}"
+        run_ecos(ssp, folder, stop_time=1.0, step_size=0.1, parameter_set=name, log_level="warn")
+        c = ecos.read_results(ecos.result_file(folder, ssp))
+        seen[name] = (c["Target.radius"][0], c["Vehicle.x"][0])
+    assert seen == {None: (100.0, 0.0), "paper": (50.0, 0.0),
+                    "initial_conditions": (100.0, 270.0), "no_such_set": (100.0, 0.0)}
+
+
+def test_result_file_and_usage_errors(paper_ssp, tmp_path):
+    """Ecos names its CSV after the SSP file, in its working folder; a second
+    --parameterSet is a usage error (exit status 114)."""
+    assert ecos.result_file(tmp_path, paper_ssp) == tmp_path / "paper.csv"
+    argv = ecos.command(paper_ssp, stop_time=1, step_size=0.1, parameter_set="a") + [
+        "--parameterSet", "b"]
+    proc = subprocess.run(argv, cwd=tmp_path, capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 114 and "--parameterSet" in proc.stderr
+    with pytest.raises(ValueError, match="not a Component.variable"):
+        ecos.write_csv_config(tmp_path / "bad.xml", ["Vehicle"])
