@@ -30,6 +30,7 @@ from master.describe import describe_ssp
 from master.recorder import FORMATS
 
 ROOT = Path(__file__).resolve().parent.parent.parent
+WORKER = (sys.executable, "-m", "auvtrack.engines.libcosim_worker")   # run in ROOT
 
 
 def available() -> bool:
@@ -51,32 +52,16 @@ def simulate_libcosim(ssp_path: str | Path, out_dir: str | Path, *,
     if not available():
         raise EngineError("--engine libcosim needs the package libcosimpy "
                           "(pip install 'auvtrack[libcosim]')")
-    if results_format not in FORMATS:
-        raise EngineError(f"unknown results format {results_format!r}; supported: {', '.join(FORMATS)}")
-    if isinstance(record_every, bool) or not isinstance(record_every, int) or record_every < 1:
-        raise EngineError(f"--record-every must be an integer >= 1 (got {record_every!r})")
-    description = describe_ssp(ssp_path, stop_time=stop_time, step_size=step_size)
-    exp = description.experiment
-    step_ns = round(exp.step_size * 1e9)
-    if step_ns < 1 or abs(step_ns - exp.step_size * 1e9) > 1e-6 * step_ns:
-        raise EngineError(f"libcosim steps in whole nanoseconds; step size {exp.step_size!r} s "
-                          "is not one")
-    request = {
-        "ssp": str(Path(ssp_path).resolve()), "out_dir": str(Path(out_dir).resolve()),
-        "columns": description.columns, "steps": exp.steps, "step_ns": step_ns,
-        "step_given": step_size is not None, "record_every": record_every,
-        "format": results_format, "log_level": log_level,
-        "parameters": [[_check_name(k, v, description.components), v]
-                       for k, v in (parameters or {}).items()],
-    }
+    request = worker_request(ssp_path, out_dir, stop_time=stop_time, step_size=step_size,
+                             parameters=parameters, record_every=record_every,
+                             results_format=results_format, log_level=log_level)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     before = set(out.glob(".results-*.tmp"))
-    bar = progress(exp.steps) if progress is not None else None
+    bar = progress(request["steps"]) if progress is not None else None
     with tempfile.TemporaryFile(mode="w+", prefix="libcosim-log-") as log:
-        proc = subprocess.Popen([sys.executable, "-m", "auvtrack.engines.libcosim_worker"],
-                                stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=log,
-                                text=True, cwd=ROOT, env=_environment())
+        proc = subprocess.Popen(WORKER, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                                stderr=log, text=True, cwd=ROOT, env=worker_environment())
         reports, done = [], 0
         try:
             proc.stdin.write(json.dumps(request))
@@ -105,6 +90,31 @@ def simulate_libcosim(ssp_path: str | Path, out_dir: str | Path, *,
     return _result(code, reports, log_text)
 
 
+def worker_request(ssp_path: str | Path, out_dir: str | Path, *, stop_time: float | None = None,
+                   step_size: float | None = None, parameters: dict[str, str] | None = None,
+                   record_every: int = 1, results_format: str = "csv",
+                   log_level: str = "WARNING") -> dict:
+    """The JSON request that ``WORKER`` reads on stdin (arguments as ``simulate_libcosim``)."""
+    if results_format not in FORMATS:
+        raise EngineError(f"unknown results format {results_format!r}; supported: {', '.join(FORMATS)}")
+    if isinstance(record_every, bool) or not isinstance(record_every, int) or record_every < 1:
+        raise EngineError(f"--record-every must be an integer >= 1 (got {record_every!r})")
+    description = describe_ssp(ssp_path, stop_time=stop_time, step_size=step_size)
+    exp = description.experiment
+    step_ns = round(exp.step_size * 1e9)
+    if step_ns < 1 or abs(step_ns - exp.step_size * 1e9) > 1e-6 * step_ns:
+        raise EngineError(f"libcosim steps in whole nanoseconds; step size {exp.step_size!r} s "
+                          "is not one")
+    return {
+        "ssp": str(Path(ssp_path).resolve()), "out_dir": str(Path(out_dir).resolve()),
+        "columns": description.columns, "steps": exp.steps, "step_ns": step_ns,
+        "step_given": step_size is not None, "record_every": record_every,
+        "format": results_format, "log_level": log_level,
+        "parameters": [[_check_name(k, v, description.components), v]
+                       for k, v in (parameters or {}).items()],
+    }
+
+
 def _check_name(key: str, text: str, components: tuple[str, ...]) -> str:
     comp = next((c for c in sorted(components, key=len, reverse=True)
                  if key.startswith(c + ".")), None)
@@ -114,7 +124,8 @@ def _check_name(key: str, text: str, components: tuple[str, ...]) -> str:
     return key
 
 
-def _environment() -> dict:
+def worker_environment() -> dict:
+    """The worker's environment: ours, with the checkout on PYTHONPATH."""
     env = dict(os.environ)
     env["PYTHONPATH"] = os.pathsep.join(p for p in (str(ROOT), env.get("PYTHONPATH")) if p)
     return env
@@ -148,6 +159,9 @@ def _result(code: int, reports: list[str], log_text: str) -> SimulationResult:
         raise KeyboardInterrupt
     if code < 0:
         name = signal.Signals(-code).name
+        if any(line.startswith("result ") for line in reports):
+            raise EngineError(f"libcosim's process crashed at exit ({name}), after it reported "
+                              f"its results{_last_log_line(log_text)}")
         raise EngineError(f"libcosim crashed its process ({name}){_last_log_line(log_text)}")
     raise EngineError(f"the libcosim process failed (exit status {code}){_last_log_line(log_text)}")
 

@@ -9,7 +9,9 @@ Protocol: the request is one JSON object on stdin (see ``libcosim.simulate_libco
 This process moves its own stdout (libcosim and the FMUs print there) to stderr and writes
 its reports, one per line, to the original stdout: ``progress K`` (K steps done), then one
 ``result {json}`` or ``error {json message}``. Exit status 0 (result), 1 (error), 130
-(interrupted); a crash is a signal. It ends with ``os._exit`` after flushing.
+(interrupted); a crash is a signal. The process ends normally (``SystemExit``: Python's
+finalization, the C exit handlers, the FMUs' unload-time finalizers), so a crash of an FMU
+at exit shows in the exit status (docs/known-issues.md) and the caller reports it.
 """
 from __future__ import annotations
 
@@ -186,7 +188,4 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    _code = main()
-    sys.stdout.flush()
-    sys.stderr.flush()
-    os._exit(_code)  # pythonfmu 0.7.0's exit-time finalizer can abort (docs/known-issues.md)
+    sys.exit(main())

@@ -3,6 +3,7 @@ process) and agrees with our master, row by row (docs/interop.md)."""
 from __future__ import annotations
 
 import json
+import signal
 import subprocess
 import zipfile
 
@@ -11,6 +12,7 @@ import pytest
 import fmu_kit
 from interop_kit import ROOT, auvtrack, differences, input_columns, run_all
 from auvtrack.claims import load_columns
+from auvtrack.engines import libcosim
 
 LENGTHS = ("Vehicle.x", "Vehicle.y", "Target.x", "Target.y", "Estimator.x", "Estimator.y",
            "Sonar.range", "Controller.distance")
@@ -67,6 +69,24 @@ def test_full_paper_run_agrees_with_our_master(paper_ssp, tmp_path):
     assert "PASS" in procs[0].stdout and "FAIL" not in procs[0].stdout
     summary = json.loads((lc / "summary.json").read_text())
     assert summary["all_passed"]
+
+
+def test_the_libcosim_process_exits_normally(paper_ssp, tmp_path):
+    """The child process that runs libcosim (the worker) ends normally, with Python's own
+    finalization and the FMUs' unload-time finalizers, not ``os._exit``: its exit status is
+    0 after its result. (``auvtrack run --engine libcosim`` fails on any other status, so the
+    other tests here need it too.) Until our FMI binary no longer frees pythonfmu's state
+    twice, this can fail with SIGABRT or SIGSEGV at exit (docs/known-issues.md)."""
+    request = libcosim.worker_request(paper_ssp, tmp_path / "o", stop_time=5)
+    proc = subprocess.run(libcosim.WORKER, input=json.dumps(request), capture_output=True,
+                          text=True, cwd=libcosim.ROOT, env=libcosim.worker_environment(),
+                          timeout=300)
+    status = (signal.Signals(-proc.returncode).name if proc.returncode < 0
+              else f"exit status {proc.returncode}")
+    assert proc.returncode == 0, f"the libcosim process ended with {status}: {proc.stderr[-2000:]}"
+    reports = proc.stdout.splitlines()
+    assert reports[-1].startswith("result ") and reports[-2] == "progress 50", reports[-3:]
+    assert json.loads(reports[-1].partition(" ")[2])["rows"] == 50
 
 
 def test_master_only_options_are_refused(paper_ssp, tmp_path):
