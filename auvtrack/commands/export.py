@@ -25,7 +25,7 @@ def add_parser(sub):
                        description="Build (if needed) and copy our FMUs (DIR/fmus/*.fmu), "
                        "the paper scenario's .ssp files (DIR/paper.ssp, DIR/paper_ekf.ssp) "
                        "and DIR/README.md: how to load them in FMPy, OSP libcosim, "
-                       "OMSimulator or a C host, and what Python the FMUs need.")
+                       "Ecos, OMSimulator or a C host, and what Python the FMUs need.")
     e.add_argument("dir", type=Path, metavar="DIR", help="folder to write (new or empty)")
     e.add_argument("--build-dir", type=Path, default=Path("build"),
                    help="build folder (default: ./build; built when out of date)")
@@ -109,9 +109,9 @@ Each FMU runs Python inside the host process. These were built with:
 
 On another machine rebuild from the source checkout there (`make build`, or
 `pip install -e . && auvtrack build`; Python 3.10+ with a shared libpython and a C
-compiler). A Python host must be that same Python build. pythonfmu 0.7.0 can abort a host
-process **at exit** (a use-after-free in its unload-time finalizer, after all results are
-written): end a Python host with `os._exit(0)` after flushing, a C host with `_exit(0)`.
+compiler). A Python host must be that same Python build. Hosts may exit normally (a
+Python script ends or calls `sys.exit`, a C host returns from `main`): free the instances
+and unload the FMUs as usual, or leave them to the process's end.
 
 ## FMPy
 
@@ -119,10 +119,9 @@ GUI: `python -m fmpy.gui`, then File > Open an FMU (`fmus/Target.fmu` runs alone
 others have inputs). Script:
 
 ```python
-import os, fmpy
+import fmpy
 result = fmpy.simulate_fmu("fmus/Target.fmu", stop_time=100, output_interval=0.1)
 print(result["x"][-1])
-os._exit(0)            # see above
 ```
 
 `fmpy.ssp.simulation.simulate_ssp("paper.ssp", stop_time=60, step_size=0.1)` runs the
@@ -134,7 +133,6 @@ target at (0, 0)), and its row at time t holds the values after the step from t.
 ## OSP libcosim
 
 ```python
-import os
 from libcosimpy.CosimExecution import CosimExecution
 from libcosimpy.CosimObserver import CosimObserver
 ex = CosimExecution.from_ssp_file("paper.ssp")        # the step size from the SSD
@@ -142,12 +140,20 @@ obs = CosimObserver.create_last_value(); ex.add_observer(obs)
 ex.step(14400)                                        # libcosim ignores stopTime
 i = ex.slave_index_from_instance_name("Vehicle")
 print(obs.last_real_values(i, [v.reference for v in ex.slave_variables(i) if v.name == b"x"]))
-os._exit(0)
 ```
 
 Results agree with auvtrack's master step for step (auvtrack's `run --engine libcosim`
 does this in a child process and writes results.csv). libcosim has no observation of the
 state after initialization: its first values are those after the first step.
+
+## Ecos
+
+`ecos simulate --path paper.ssp --stepSize 0.1 --stopTime 1440 --parameterSet
+initial_conditions` (PyPI `ecospy`; its program is `ecospy/binaries/ecos` in site-packages
+and needs Debian's `libtbb12`) writes `paper.csv` into the working folder. Ecos applies one
+parameter set, the one named: `initial_conditions` is the Vehicle's start (the inline sets,
+named `paper`, hold the FMUs' defaults). Its Reals are printed with six decimals; they agree
+with auvtrack's master to within 1e-6.
 
 ## OMSimulator (unverified)
 
@@ -161,7 +167,8 @@ connectors is untested.
 `dlopen("binaries/linux64/<modelIdentifier>.so")` of the extracted FMU, then the FMI 2.0
 co-simulation calls: `fmi2Instantiate` (with the `resources` URI of the extraction folder),
 `fmi2SetupExperiment`, `fmi2EnterInitializationMode`, `fmi2ExitInitializationMode`,
-`fmi2DoStep`..., `fmi2Terminate`, `fmi2FreeInstance`. No `LD_PRELOAD` or environment
-variable is needed (our binary loads libpython itself); end the process with `_exit(0)`.
-The project's tests do exactly this in `tests/fmus/c_host/fmi2_host.c`.
+`fmi2DoStep`..., `fmi2Terminate`, `fmi2FreeInstance`, `dlclose`. No `LD_PRELOAD` or
+environment variable is needed (our binary loads libpython itself); the host may exit
+normally, returning from `main`. The project's C host, `auvtrack/hosts/fmi2_host.c`, does
+exactly this.
 """

@@ -4,10 +4,9 @@
 
 Writes the structured array simulate_ssp returns. ``--bindings`` passes the SSD's own
 parameter bindings (read by master.describe) as simulate_ssp's ``parameter_set``: FMPy
-applies no ParameterBinding of the SSD itself. Ends with os._exit after flushing
-(pythonfmu 0.7.0, docs/known-issues.md).
+applies no ParameterBinding of the SSD itself. The process ends normally (exit status 0);
+an FMU that crashes it at exit shows as a signal (docs/known-issues.md).
 """
-import os
 import sys
 from types import SimpleNamespace
 
@@ -25,6 +24,3 @@ if __name__ == "__main__":
             for name, value in describe_ssp(ssp).parameters.items()])
     rows = simulate_ssp(ssp, stop_time=stop, step_size=step, parameter_set=parameter_set)
     np.save(out, rows)
-    sys.stdout.flush()
-    sys.stderr.flush()
-    os._exit(0)

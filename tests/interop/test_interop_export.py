@@ -8,11 +8,10 @@ import zipfile
 from interop_kit import ROOT, auvtrack
 
 RUN_EXPORTED = """
-import os, sys
+import sys
 import fmpy
 r = fmpy.simulate_fmu(sys.argv[1], stop_time=1.0, output_interval=0.1)
 print(repr(float(r["x"][-1])))
-sys.stdout.flush(); os._exit(0)
 """
 
 
@@ -41,9 +40,11 @@ def test_export_writes_fmus_ssps_and_a_readme(build_dir, tmp_path):
             assert "SystemStructure.ssd" in zf.namelist()
     readme = (dest / "README.md").read_text()
     for topic in ("FMPy", "simulate_fmu", "python -m fmpy.gui", "simulate_ssp", "libcosim",
-                  "OMSimulator", "C host", "os._exit", sys.base_prefix, "numpy", "filterpy"):
+                  "ecos simulate", "OMSimulator", "C host", "exit normally", sys.base_prefix,
+                  "numpy", "filterpy"):
         assert topic in readme, topic
-    # the exported FMU runs in a plain FMPy host
+    assert "_exit" not in readme    # hosts need no os._exit / _exit any more
+    # the exported FMU runs in a plain FMPy host, which ends normally (exit status 0)
     proc = subprocess.run([sys.executable, "-c", RUN_EXPORTED, str(dest / "fmus" / "Target.fmu")],
                           capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
