@@ -5,7 +5,8 @@
 * ``build_c_fmu``: a hand-written FMI 2.0 co-simulation FMU in C (``c_fmu/``): the target
   circle of eq. (21) with outputs x, y [m] and heading in degrees, no FMU state;
   ``compile_c_fmu``: any one-file C FMU with its modelDescription.xml.
-* ``compile_c_host``: ``fmus/c_host/fmi2_host.c``, a host that is not Python.
+* ``compile_c_host``: the C host of ``auvtrack check`` (``auvtrack/hosts/fmi2_host.c``), a
+  host that is not Python; ``run_c_host`` runs it with an empty environment.
 """
 from __future__ import annotations
 
@@ -16,9 +17,10 @@ import textwrap
 import zipfile
 from pathlib import Path
 
+from auvtrack import c_host
+
 TESTS = Path(__file__).resolve().parent
 C_FMU = TESTS / "c_fmu"
-C_HOST = TESTS / "fmus" / "c_host" / "fmi2_host.c"
 
 
 def cc() -> str:
@@ -76,8 +78,11 @@ def compile_c_fmu(source: Path, model_description: Path, model_identifier: str, 
 
 
 def compile_c_host(dest: Path) -> Path:
-    exe = dest / "fmi2_host"
-    proc = subprocess.run([cc(), "-std=c99", "-Wall", "-Wextra", "-O1", "-o", str(exe),
-                           str(C_HOST), "-ldl"], capture_output=True, text=True)
-    assert proc.returncode == 0, proc.stderr
-    return exe
+    """The C host, compiled without a warning (-Werror)."""
+    cc()
+    return c_host.compile_host(dest, flags=["-Werror"])
+
+
+def run_c_host(exe: Path, fmu_dirs, *options, timeout: float = 120):
+    """``exe [options] FMU_DIR...``, empty environment, neutral working folder."""
+    return c_host.run_host(exe, fmu_dirs, options, timeout)

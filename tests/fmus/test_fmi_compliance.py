@@ -7,7 +7,6 @@ The FMUs are driven in this process through ``auvtrack.fmu_probe.Instance`` (fmp
 from __future__ import annotations
 
 import math
-import subprocess
 import zipfile
 
 import fmpy
@@ -211,19 +210,18 @@ def c_host(tmp_path_factory):
 @pytest.mark.parametrize("model", INSTANCES)
 def test_c_host_runs_the_fmu_with_an_empty_environment(unzipped, c_host, model):
     """No LD_PRELOAD, no PYTHONHOME/PYTHONPATH, no PATH: the binary loads libpython and the
-    embedded interpreter finds its standard library and the build's site-packages."""
+    embedded interpreter finds its standard library and the build's site-packages; then
+    terminate, free, dlclose and the end of main, with no crash."""
     md, folder = unzipped[model]
     names = [v.name for v in ROLES[model_role(model)].outputs if v.type == "Real"]
-    vrs = [str(v.valueReference) for v in md.modelVariables if v.name in names]
-    uri = f"file://{folder}/resources"
-    proc = subprocess.run([str(c_host), f"{folder}/binaries/linux64/{model}.so", uri, md.guid,
-                           "100", repr(H), *vrs], env={}, capture_output=True, text=True,
-                          timeout=120)
-    assert proc.returncode == 0 and proc.stdout.endswith("done\n"), (proc.stdout, proc.stderr)
-    lines = dict(line.split("=", 1) for line in proc.stdout.splitlines()[:-1])
-    assert float(lines["t"]) == pytest.approx(10.0)
-    got = {v.name: float(lines[str(v.valueReference)]) for v in md.modelVariables
-           if v.name in names}
+    vrs = {v.name: v.valueReference for v in md.modelVariables if v.name in names}
+    proc = fmu_kit.run_c_host(c_host, [folder], "--steps", 100, "--step-size", repr(H),
+                              "--real", ",".join(map(str, vrs.values())))
+    instance = f"{model}_1"
+    lines = dict(line.split("=", 1) for line in proc.stdout.splitlines()
+                 if line.startswith(f"{instance} "))
+    assert float(lines[f"{instance} t"]) == pytest.approx(10.0), (proc.stdout, proc.stderr)
+    got = {name: float(lines[f"{instance} vr{vr}"]) for name, vr in vrs.items()}
     assert all(math.isfinite(x) for x in got.values())
     if model == "Target":   # eq. (21) at t = 10 s
         assert got["x"] == pytest.approx(300 + 100 * math.sin(10 * math.pi / 720), abs=1e-12)
@@ -234,3 +232,4 @@ def test_c_host_runs_the_fmu_with_an_empty_environment(unzipped, c_host, model):
         for _ in range(100):
             vehicle.step(H, 0.0, 0.0)
         assert got["x"] == pytest.approx(vehicle.outputs().x, abs=1e-9)
+    assert proc.returncode == 0, (proc.returncode, proc.stderr[-2000:])

@@ -1,0 +1,363 @@
+/* fmi2_host: an FMI 2.0 co-simulation host written in C, a process with no Python in it.
+ * Used by `auvtrack check` (check "C host") and by the tests; docs/compliance.md.
+ *
+ *   fmi2_host [--steps N] [--step-size H] [--instances K] [--threads] [--leave-alive]
+ *             [--logging-off] [--real VR[,VR...]] FMU_DIR [FMU_DIR ...]
+ *
+ * FMU_DIR is an extracted FMU. The host reads modelIdentifier (of <CoSimulation>) and guid
+ * from its modelDescription.xml, dlopens FMU_DIR/binaries/linux64/<modelIdentifier>.so
+ * (RTLD_NOW | RTLD_LOCAL) and creates K instances (default 1) named <modelIdentifier>_<k>,
+ * k = 1..K, with the resource URI file://<absolute FMU_DIR>/resources, logging on unless
+ * --logging-off. Each instance: fmi2SetupExperiment (t0 = 0, no tolerance, no stop time),
+ * fmi2EnterInitializationMode, fmi2ExitInitializationMode, then N steps of H (defaults 10
+ * and 0.1): with --threads each instance on its own thread, all at the same time; otherwise
+ * all instances in turn, step by step, in one thread. Then, per instance, one line
+ * "<instance> t=<time>" and, per --real VR, "<instance> vr<VR>=<value>" (17 significant
+ * digits) on stdout. Unless --leave-alive: fmi2Terminate and fmi2FreeInstance of every
+ * instance, dlclose of every library. main returns 0.
+ *
+ * A status other than fmi2OK or fmi2Warning prints "FAIL <instance> <function> status <n>"
+ * and main returns 2 (a library that does not load: "FAIL <FMU_DIR> dlopen: <reason>");
+ * usage errors and an unreadable modelDescription.xml return 64. Log messages go to stderr
+ * as "[instance] status N category: message". The process always ends by returning from
+ * main, so the exit handlers and library destructors run, as in any host.
+ *
+ * The few FMI 2.0 types are declared here (same ABI as the standard's headers).
+ */
+#define _XOPEN_SOURCE 700
+#include <dlfcn.h>
+#include <limits.h>
+#include <pthread.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+typedef void *Component;
+typedef void *ComponentEnvironment;
+typedef int Status; /* 0 OK, 1 Warning, 2 Discard, 3 Error, 4 Fatal, 5 Pending */
+typedef int Boolean;
+typedef unsigned int ValueReference;
+
+typedef struct {
+    void (*logger)(ComponentEnvironment, const char *, Status, const char *, const char *, ...);
+    void *(*allocate_memory)(size_t, size_t);
+    void (*free_memory)(void *);
+    void (*step_finished)(ComponentEnvironment, Status);
+    ComponentEnvironment environment;
+} Callbacks;
+
+typedef struct {
+    void *lib;
+    char identifier[256], guid[256], uri[3 * PATH_MAX + 16];
+    Component (*instantiate)(const char *, int, const char *, const char *, const Callbacks *,
+                             Boolean, Boolean);
+    Status (*setup)(Component, Boolean, double, double, Boolean, double);
+    Status (*enter_init)(Component);
+    Status (*exit_init)(Component);
+    Status (*do_step)(Component, double, double, Boolean);
+    Status (*get_real)(Component, const ValueReference *, size_t, double *);
+    Status (*terminate)(Component);
+    void (*free_instance)(Component);
+} Fmu;
+
+typedef struct {
+    Fmu *fmu;
+    char name[300];
+    Component c;
+    double t;
+    const char *failed; /* the function that failed, NULL if none */
+    Status status;
+} Instance;
+
+static long steps = 10;
+static double step_size = 0.1;
+
+static void log_message(ComponentEnvironment env, const char *instance, Status status,
+                        const char *category, const char *message, ...)
+{
+    va_list args;
+    (void)env;
+    flockfile(stderr);
+    fprintf(stderr, "[%s] status %d %s: ", instance ? instance : "?", status,
+            category ? category : "");
+    va_start(args, message);
+    vfprintf(stderr, message, args);
+    va_end(args);
+    fputc('\n', stderr);
+    funlockfile(stderr);
+}
+
+static const Callbacks callbacks = {log_message, calloc, free, NULL, NULL};
+
+/* Records the first failing call of the instance; nonzero when the call failed. */
+static int failed(Instance *in, const char *function, Status status)
+{
+    if (status <= 1)
+        return 0;
+    in->failed = function;
+    in->status = status;
+    return 1;
+}
+
+static int report(const Instance *in)
+{
+    printf("FAIL %s %s status %d\n", in->name, in->failed, in->status);
+    return 2;
+}
+
+/* The value of attribute `name` at or after `from` in `xml` (single or double quotes). */
+static int attribute(const char *xml, const char *from, const char *name, char *out, size_t n)
+{
+    size_t len = strlen(name);
+    for (const char *p = strstr(from, name); p != NULL; p = strstr(p + 1, name)) {
+        const char *q = p + len;
+        if (p == xml || !strchr(" \t\r\n", p[-1]))
+            continue;
+        while (*q && strchr(" \t\r\n", *q))
+            ++q;
+        if (*q++ != '=')
+            continue;
+        while (*q && strchr(" \t\r\n", *q))
+            ++q;
+        if (*q != '"' && *q != '\'')
+            continue;
+        const char *end = strchr(q + 1, *q);
+        if (end == NULL || (size_t)(end - q - 1) >= n)
+            return 0;
+        memcpy(out, q + 1, (size_t)(end - q - 1));
+        out[end - q - 1] = '\0';
+        return 1;
+    }
+    return 0;
+}
+
+static char *read_file(const char *path)
+{
+    FILE *f = fopen(path, "rb");
+    char *text = NULL;
+    long size;
+    if (f == NULL)
+        return NULL;
+    if (fseek(f, 0, SEEK_END) == 0 && (size = ftell(f)) >= 0 && fseek(f, 0, SEEK_SET) == 0
+        && (text = malloc((size_t)size + 1)) != NULL) {
+        text[fread(text, 1, (size_t)size, f)] = '\0';
+    }
+    fclose(f);
+    return text;
+}
+
+/* 0, 64 (not an FMU folder) or 2 (the library or a function is missing). */
+static int load(Fmu *fmu, const char *dir)
+{
+    char root[PATH_MAX], path[PATH_MAX + 600];
+    char *xml, *cs;
+    int ok;
+    if (realpath(dir, root) == NULL) {
+        fprintf(stderr, "fmi2_host: %s: no such folder\n", dir);
+        return 64;
+    }
+    snprintf(path, sizeof path, "%s/modelDescription.xml", root);
+    if ((xml = read_file(path)) == NULL) {
+        fprintf(stderr, "fmi2_host: %s: cannot be read\n", path);
+        return 64;
+    }
+    cs = strstr(xml, "<CoSimulation");
+    ok = cs != NULL && attribute(xml, cs, "modelIdentifier", fmu->identifier,
+                                 sizeof fmu->identifier)
+         && attribute(xml, xml, "guid", fmu->guid, sizeof fmu->guid);
+    free(xml);
+    if (!ok) {
+        fprintf(stderr, "fmi2_host: %s: no <CoSimulation modelIdentifier> or no guid\n", path);
+        return 64;
+    }
+    /* file:// URI of <root>/resources, characters outside [A-Za-z0-9/._~-] percent-encoded */
+    char *u = fmu->uri + sprintf(fmu->uri, "file://");
+    for (const unsigned char *p = (const unsigned char *)root; *p; ++p) {
+        int plain = (*p >= 'A' && *p <= 'Z') || (*p >= 'a' && *p <= 'z')
+                    || (*p >= '0' && *p <= '9') || strchr("/._~-", *p);
+        u += plain ? sprintf(u, "%c", *p) : sprintf(u, "%%%02X", *p);
+    }
+    strcpy(u, "/resources");
+    snprintf(path, sizeof path, "%s/binaries/linux64/%s.so", root, fmu->identifier);
+    if ((fmu->lib = dlopen(path, RTLD_NOW | RTLD_LOCAL)) == NULL) {
+        printf("FAIL %s dlopen: %s\n", dir, dlerror());
+        return 2;
+    }
+    struct { const char *name; void **slot; } functions[] = {
+        {"fmi2Instantiate", (void **)&fmu->instantiate},
+        {"fmi2SetupExperiment", (void **)&fmu->setup},
+        {"fmi2EnterInitializationMode", (void **)&fmu->enter_init},
+        {"fmi2ExitInitializationMode", (void **)&fmu->exit_init},
+        {"fmi2DoStep", (void **)&fmu->do_step},
+        {"fmi2GetReal", (void **)&fmu->get_real},
+        {"fmi2Terminate", (void **)&fmu->terminate},
+        {"fmi2FreeInstance", (void **)&fmu->free_instance},
+    };
+    for (size_t i = 0; i < sizeof functions / sizeof functions[0]; ++i) {
+        *functions[i].slot = dlsym(fmu->lib, functions[i].name);
+        if (*functions[i].slot == NULL) {
+            printf("FAIL %s dlsym %s: %s\n", dir, functions[i].name, dlerror());
+            return 2;
+        }
+    }
+    return 0;
+}
+
+static int do_step(Instance *in, long k)
+{
+    if (failed(in, "fmi2DoStep", in->fmu->do_step(in->c, in->t, step_size, 1)))
+        return 1;
+    in->t = (double)(k + 1) * step_size;
+    return 0;
+}
+
+static void *run_thread(void *arg)
+{
+    for (long k = 0; k < steps && !do_step(arg, k); ++k)
+        ;
+    return NULL;
+}
+
+static int usage(void)
+{
+    fprintf(stderr, "usage: fmi2_host [--steps N] [--step-size H] [--instances K] [--threads] "
+            "[--leave-alive] [--logging-off] [--real VR[,VR...]] FMU_DIR [FMU_DIR ...]\n");
+    return 64;
+}
+
+static int run(int argc, char **argv)
+{
+    long count = 1;
+    int threads = 0, leave_alive = 0, logging = 1, nfmus = 0, nvr = 0, code = 0;
+    ValueReference vr[256];
+    Fmu *fmus;
+    Instance *ins;
+    char *end;
+    int i = 1;
+    for (; i < argc && strncmp(argv[i], "--", 2) == 0; ++i) {
+        const char *opt = argv[i];
+        if (strcmp(opt, "--threads") == 0) {
+            threads = 1;
+            continue;
+        }
+        if (strcmp(opt, "--leave-alive") == 0) {
+            leave_alive = 1;
+            continue;
+        }
+        if (strcmp(opt, "--logging-off") == 0) {
+            logging = 0;
+            continue;
+        }
+        if (i + 1 == argc)
+            return usage();
+        const char *value = argv[++i];
+        if (strcmp(opt, "--steps") == 0) {
+            steps = strtol(value, &end, 10);
+            if (*end || end == value || steps < 0)
+                return usage();
+        } else if (strcmp(opt, "--step-size") == 0) {
+            step_size = strtod(value, &end);
+            if (*end || end == value || !(step_size > 0))
+                return usage();
+        } else if (strcmp(opt, "--instances") == 0) {
+            count = strtol(value, &end, 10);
+            if (*end || end == value || count < 1 || count > 1000)
+                return usage();
+        } else if (strcmp(opt, "--real") == 0) {
+            for (const char *p = value;; p = end + 1) {
+                unsigned long v = strtoul(p, &end, 10);
+                if (end == p || (*end && *end != ',') || nvr == 256)
+                    return usage();
+                vr[nvr++] = (ValueReference)v;
+                if (!*end)
+                    break;
+            }
+        } else
+            return usage();
+    }
+    if (i == argc)
+        return usage();
+    nfmus = argc - i;
+    fmus = calloc((size_t)nfmus, sizeof *fmus);
+    ins = calloc((size_t)nfmus * (size_t)count, sizeof *ins);
+    if (fmus == NULL || ins == NULL)
+        return 64;
+    for (int f = 0; f < nfmus; ++f)
+        if ((code = load(&fmus[f], argv[i + f])) != 0)
+            return code;
+    size_t n = (size_t)nfmus * (size_t)count;
+    for (size_t j = 0; j < n; ++j) {
+        Instance *in = &ins[j];
+        in->fmu = &fmus[j / (size_t)count];
+        snprintf(in->name, sizeof in->name, "%s_%zu", in->fmu->identifier,
+                 j % (size_t)count + 1);
+        in->c = in->fmu->instantiate(in->name, 1 /* co-simulation */, in->fmu->guid,
+                                     in->fmu->uri, &callbacks, 0, logging);
+        if (in->c == NULL) {
+            printf("FAIL %s fmi2Instantiate returned NULL\n", in->name);
+            return 2;
+        }
+        if (failed(in, "fmi2SetupExperiment", in->fmu->setup(in->c, 0, 0.0, 0.0, 0, 0.0))
+            || failed(in, "fmi2EnterInitializationMode", in->fmu->enter_init(in->c))
+            || failed(in, "fmi2ExitInitializationMode", in->fmu->exit_init(in->c)))
+            return report(in);
+    }
+    if (threads) {
+        pthread_t *tid = calloc(n, sizeof *tid);
+        if (tid == NULL)
+            return 64;
+        for (size_t j = 0; j < n; ++j)
+            if (pthread_create(&tid[j], NULL, run_thread, &ins[j]) != 0) {
+                printf("FAIL %s pthread_create\n", ins[j].name);
+                return 2;
+            }
+        for (size_t j = 0; j < n; ++j)
+            pthread_join(tid[j], NULL);
+        free(tid);
+        for (size_t j = 0; j < n; ++j)
+            if (ins[j].failed)
+                code = report(&ins[j]);
+        if (code)
+            return code;
+    } else {
+        for (long k = 0; k < steps; ++k)
+            for (size_t j = 0; j < n; ++j)
+                if (do_step(&ins[j], k))
+                    return report(&ins[j]);
+    }
+    for (size_t j = 0; j < n; ++j) {
+        Instance *in = &ins[j];
+        printf("%s t=%.17g\n", in->name, in->t);
+        for (int v = 0; v < nvr; ++v) {
+            double value = 0.0;
+            if (failed(in, "fmi2GetReal", in->fmu->get_real(in->c, &vr[v], 1, &value)))
+                return report(in);
+            printf("%s vr%u=%.17g\n", in->name, vr[v], value);
+        }
+    }
+    if (leave_alive)
+        return 0;
+    for (size_t j = 0; j < n; ++j) {
+        if (failed(&ins[j], "fmi2Terminate", ins[j].fmu->terminate(ins[j].c)))
+            return report(&ins[j]);
+        ins[j].fmu->free_instance(ins[j].c);
+    }
+    for (int f = 0; f < nfmus; ++f)
+        if (dlclose(fmus[f].lib) != 0) {
+            printf("FAIL %s dlclose: %s\n", argv[i + f], dlerror());
+            return 2;
+        }
+    free(ins);
+    free(fmus);
+    return 0;
+}
+
+int main(int argc, char **argv)
+{
+    int code = run(argc, argv);
+    fflush(stdout);
+    fflush(stderr);
+    return code;
+}
