@@ -6,9 +6,13 @@ Checks, in order (docs/compliance.md explains each):
   the binary for this platform (the other checks need both);
 * ``fmpy validation``: ``fmpy.validation.validate_fmu``;
 * ``FMI 2.0 XSD``: modelDescription.xml against FMPy's copy of the FMI 2.0 schema;
-* ``units``: every Real variable has a unit, defined in UnitDefinitions;
-* ``simulation``, ``FMU state``, ``reset``: the FMU run in a child process
-  (``auvtrack.fmu_probe``), since a stranger's FMU can crash the process that loads it;
+* ``units``: a unit is defined in UnitDefinitions; a Real without a unit is a warning (FMI
+  2.0 does not require units), a failure with a role (the contract does);
+* ``simulation``, ``FMU state``, ``reset``, ``two instances``, ``logging off``: the FMU run
+  in a child process (``auvtrack.fmu_probe``), since a stranger's FMU can crash the process
+  that loads it; ``exit``: that process unloads the FMU's library and exits normally;
+* ``C host``: the FMU run by the C host (``auvtrack.c_host``), empty environment, to the
+  end of ``main``;
 * ``contract ROLE`` (with a role): the role's inputs and outputs of ``fmus/contract.py`` --
   names, causalities, types and units -- so the FMU can replace ours in that role.
 """
@@ -19,6 +23,7 @@ import json
 import signal
 import subprocess
 import sys
+import tempfile
 import zipfile
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -26,11 +31,15 @@ from pathlib import Path
 import fmpy
 from lxml import etree
 
+from auvtrack import c_host
+from auvtrack.fmu_probe import CHECKS, STATUS, default_step
 from fmus.contract import ROLES
 
 PASS, FAIL, SKIP = "pass", "fail", "skip"
 XSD = Path(fmpy.__file__).parent / "schema" / "fmi2" / "fmi2ModelDescription.xsd"
-DYNAMIC = ("simulation", "FMU state", "reset")
+DYNAMIC = tuple(CHECKS)  # reported by the child process, in this order
+EXIT = "exit"
+C_HOST = "C host"
 PLATFORM = "linux64"
 
 
@@ -129,18 +138,24 @@ def check_xsd(xml: bytes) -> Result:
     return Result("FMI 2.0 XSD", FAIL, f"{len(errors)} error(s): {_listing(errors, 3)}")
 
 
-def check_units(md) -> Result:
+def check_units(md, required: bool = False) -> Result:
+    """Units in UnitDefinitions; a Real without one fails only when ``required`` (a role)."""
     defined = {u.name for u in md.unitDefinitions}
     reals = [v for v in md.modelVariables if v.type == "Real"]
-    missing = [v.name for v in reals if not v.unit]
-    undefined = sorted({f"{v.name} ({v.unit})" for v in reals if v.unit and v.unit not in defined})
+    unit = {v.name: v.unit or getattr(v.declaredType, "unit", None) for v in reals}
+    missing = [name for name, u in unit.items() if not u]
+    undefined = sorted({f"{name} ({u})" for name, u in unit.items() if u and u not in defined})
     problems = []
-    if missing:
-        problems.append(f"{len(missing)} Real variable(s) without a unit: {_listing(missing)}")
     if undefined:
         problems.append(f"unit(s) not in UnitDefinitions: {_listing(undefined)}")
+    without = f"{len(missing)} Real variable(s) without a unit: {_listing(missing)}"
+    if missing and required:
+        problems.append(f"{without} (the contract requires units)")
     if problems:
         return Result("units", FAIL, "; ".join(problems))
+    if missing:
+        return Result("units", PASS, f"warning: {without} (FMI 2.0 does not require units; "
+                      "--role does)")
     return Result("units", PASS, f"all {len(reals)} Real variables have units defined in "
                   "UnitDefinitions")
 
@@ -176,8 +191,38 @@ def check_contract(md, role_name: str) -> Result:
                   "units)")
 
 
-def run_probe(path: Path, steps: int, timeout: float) -> list[Result]:
-    """The dynamic checks, in a child process; a crash or a hang fails the check it hit."""
+def _signal(code: int) -> str:
+    try:
+        return signal.Signals(-code).name
+    except ValueError:
+        return f"signal {-code}"
+
+
+def _tail(text: str, default: str = "no output") -> str:
+    return (text.strip().splitlines() or [default])[-1]
+
+
+def _exit_result(code: int | None, stage: str | None, stderr: str, timeout: float) -> Result:
+    """``exit``: the child process, all checks reported, closed the library and exited."""
+    if code == 0 and stage == "exit":
+        return Result(EXIT, PASS, "the check process closed the FMU's library (dlclose) and "
+                      "exited normally")
+    where = {"unload": "when the FMU's library was closed (dlclose)",
+             "exit": "at exit"}.get(stage or "", "after the checks")
+    if code is None:
+        return Result(EXIT, FAIL, f"the check process hangs {where} (no end within "
+                      f"{timeout:g} s)")
+    if code < 0:
+        said = f": {_tail(stderr)}" if stderr.strip() else ""
+        return Result(EXIT, FAIL, f"the FMU crashed the process {where} ({_signal(code)})"
+                      f"{said}")
+    return Result(EXIT, FAIL, f"the check process ended {where} with status {code}: "
+                  f"{_tail(stderr)}")
+
+
+def run_probe(path: Path, steps: int, timeout: float) -> tuple[list[Result], int | None]:
+    """The dynamic checks and ``exit``, in a child process; a crash or a hang fails the check
+    it hit. Also the steps the simulation took (fewer when the FMU asked to terminate)."""
     cmd = [sys.executable, "-m", "auvtrack.fmu_probe", str(path), "--steps", str(steps)]
     try:
         proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
@@ -185,26 +230,76 @@ def run_probe(path: Path, steps: int, timeout: float) -> list[Result]:
     except subprocess.TimeoutExpired as e:
         stdout = e.stdout.decode() if isinstance(e.stdout, bytes) else (e.stdout or "")
         stderr, code = "", None
-    results = []
+    results, stage, taken = [], None, None
     for line in stdout.splitlines():
         try:
             item = json.loads(line)
+            if "stage" in item:
+                stage = item["stage"]
+                continue
             results.append(Result(item["check"], item["status"], item["detail"]))
-        except (ValueError, KeyError):
+            taken = item.get("steps", taken)
+        except (ValueError, KeyError, TypeError):
             continue  # the FMU printed something itself
     reported = len(results)
-    for i, name in enumerate(DYNAMIC[reported:], start=reported):
+    if reported == len(DYNAMIC):
+        return [*results, _exit_result(code, stage, stderr, timeout)], taken
+    for i, name in enumerate([*DYNAMIC[reported:], EXIT], start=reported):
         if i > reported:
             why = f"not run: the check process ended during '{DYNAMIC[reported]}'"
         elif code is None:
             why = f"no answer within {timeout:g} s (the FMU hangs?)"
         elif code < 0:
-            why = f"the FMU crashed the process ({signal.Signals(-code).name})"
+            why = f"the FMU crashed the process ({_signal(code)})"
         else:
-            tail = (stderr.strip().splitlines() or ["no output"])[-1]
-            why = f"the check process ended with status {code}: {tail}"
+            why = f"the check process ended with status {code}: {_tail(stderr)}"
         results.append(Result(name, FAIL, why))
-    return results
+    return results, taken
+
+
+def _host_failure(proc: subprocess.CompletedProcess) -> str:
+    """Why the C host failed, from its exit status, its FAIL line and its last log line."""
+    lines = proc.stdout.splitlines()
+    logged = f"; last log message: {_tail(proc.stderr)}" if proc.stderr.strip() else ""
+    if proc.returncode < 0:
+        where = ("after the steps (in fmi2Terminate, fmi2FreeInstance, dlclose or at exit)"
+                 if any(" t=" in line for line in lines) else "during the run")
+        return f"the FMU crashed the C host {where} ({_signal(proc.returncode)}){logged}"
+    failed = next((line.split()[1:] for line in lines if line.startswith("FAIL ")), None)
+    if proc.returncode == 2 and failed:
+        if len(failed) == 4 and failed[2] == "status" and failed[3].isdigit():
+            code = int(failed[3])
+            name = STATUS[code] if code < len(STATUS) else str(code)
+            return f"{failed[1]} returned fmi2{name} (status {code}){logged}"
+        return " ".join(failed[1:]) + logged
+    return f"the C host ended with status {proc.returncode}: {_tail(proc.stderr)}"
+
+
+def check_c_host(path: Path, md, steps: int, h: float, timeout: float,
+                 asked_to_stop: bool = False) -> Result:
+    """One instance in the C host, empty environment: ``steps`` steps of ``h``, terminate,
+    free, dlclose, return from main."""
+    reals = [str(v.valueReference) for v in md.modelVariables
+             if v.type == "Real" and v.causality == "output"]
+    options = ["--steps", steps, "--step-size", repr(h)]
+    options += ["--real", ",".join(reals)] if reals else []
+    with tempfile.TemporaryDirectory(prefix="auvtrack_check_") as work:
+        try:
+            exe = c_host.compile_host(Path(work))
+        except c_host.HostUnavailable as e:
+            return Result(C_HOST, SKIP, str(e))
+        folder = Path(work, "fmu")
+        with zipfile.ZipFile(path) as zf:
+            zf.extractall(folder)
+        try:
+            proc = c_host.run_host(exe, [folder], options, timeout)
+        except subprocess.TimeoutExpired:
+            return Result(C_HOST, FAIL, f"no answer within {timeout:g} s (the FMU hangs?)")
+    if proc.returncode != 0:
+        return Result(C_HOST, FAIL, _host_failure(proc))
+    stop = " (where the FMU asked to terminate in the check process)" if asked_to_stop else ""
+    return Result(C_HOST, PASS, f"{steps} steps of {h:g} s{stop}, fmi2Terminate, "
+                  "fmi2FreeInstance, dlclose, main returned (empty environment)")
 
 
 def check_fmu(path, role: str | None = None, steps: int = 10, timeout: float = 120.0) -> Report:
@@ -217,13 +312,18 @@ def check_fmu(path, role: str | None = None, steps: int = 10, timeout: float = 1
     result, md = check_model_description(path)
     report.results.append(result)
     if md is None:
-        later = ["fmpy validation", "FMI 2.0 XSD", "units", *DYNAMIC]
+        later = ["fmpy validation", "FMI 2.0 XSD", "units", *DYNAMIC, EXIT, C_HOST]
         later += [f"contract {role}"] if role else []
         report.results += [Result(n, SKIP, "needs a readable co-simulation model description "
                                   "and binary") for n in later]
         return report
-    report.results += [check_fmpy_validation(path), check_xsd(xml), check_units(md),
-                       *run_probe(path, steps, timeout)]
+    report.results += [check_fmpy_validation(path), check_xsd(xml),
+                       check_units(md, required=role is not None)]
+    dynamic, taken = run_probe(path, steps, timeout)
+    report.results += dynamic
+    report.results.append(check_c_host(path, md, steps if taken is None else taken,
+                                       default_step(md), timeout,
+                                       asked_to_stop=taken is not None and taken < steps))
     if role:
         report.results.append(check_contract(md, role))
     return report

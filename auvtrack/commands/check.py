@@ -12,15 +12,25 @@ from fmus.contract import ROLES
 NAME = "check"
 
 EPILOG = """\
-checks: model description, fmpy validation, FMI 2.0 XSD, units, simulation, FMU state (when
-declared), reset, and with --role the role's interface contract (docs/interface.md).
-The FMU runs in a child process. See docs/compliance.md.
+checks: model description, fmpy validation, FMI 2.0 XSD, units (a Real without a unit is a
+warning, with --role a failure), simulation, FMU state (when declared), reset, two instances,
+logging off, exit (the check process unloads the FMU and exits normally), C host (the FMU in
+a C program compiled with $CC or cc, empty environment), and with --role the role's
+interface contract (docs/interface.md). The FMU runs in child processes. See
+docs/compliance.md.
 
 examples:
   auvtrack check build/fmus/Vehicle.fmu --role vehicle
   auvtrack check their_sonar.fmu --role sonar --json
 exit status: 0 every check passed (or was skipped), 1 a check failed or the FMU cannot be
 read, 2 usage."""
+
+
+def positive(text: str) -> int:
+    value = int(text) if text.isdigit() else 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be a whole number >= 1, not {text!r}")
+    return value
 
 
 def add_parser(sub):
@@ -32,10 +42,11 @@ def add_parser(sub):
                    help="also check the role's interface contract (names, causalities, types, "
                    "units)")
     c.add_argument("--json", action="store_true", help="print the report as JSON")
-    c.add_argument("--steps", type=int, default=10,
-                   help="steps of the simulation, state and reset checks (default: 10)")
+    c.add_argument("--steps", type=positive, default=10,
+                   help="steps of the checks that run the FMU (default: 10)")
     c.add_argument("--timeout", type=float, default=120.0, metavar="S",
-                   help="time limit of the checks that run the FMU (default: 120 s)")
+                   help="time limit of the check process and of the C host, each "
+                   "(default: 120 s)")
     return c
 
 

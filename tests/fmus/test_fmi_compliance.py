@@ -90,7 +90,8 @@ def test_model_description_is_valid_against_the_fmi_2_0_xsd(build_dir, model):
 @pytest.mark.parametrize("model", INSTANCES)
 def test_every_real_has_a_defined_unit_and_state_is_declared(unzipped, model):
     md, _ = unzipped[model]
-    assert compliance.check_units(md).status == compliance.PASS
+    result = compliance.check_units(md, required=True)
+    assert result.status == compliance.PASS and "warning" not in result.detail
     assert md.coSimulation.canGetAndSetFMUstate and md.coSimulation.canSerializeFMUstate
 
 
