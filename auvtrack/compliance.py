@@ -258,15 +258,18 @@ def run_probe(path: Path, steps: int, timeout: float) -> tuple[list[Result], int
 
 
 def _host_failure(proc: subprocess.CompletedProcess) -> str:
-    """Why the C host failed, from its exit status, its FAIL line and its last log line."""
+    """Why the C host failed, from its exit status, its FAIL line and its stderr (log lines
+    are "[instance] ...", anything else is the C library's or the FMU's own)."""
     lines = proc.stdout.splitlines()
-    logged = f"; last log message: {_tail(proc.stderr)}" if proc.stderr.strip() else ""
+    err = proc.stderr.strip().splitlines()
     if proc.returncode < 0:
         where = ("after the steps (in fmi2Terminate, fmi2FreeInstance, dlclose or at exit)"
                  if any(" t=" in line for line in lines) else "during the run")
-        return f"the FMU crashed the C host {where} ({_signal(proc.returncode)}){logged}"
+        said = next((f": {line}" for line in reversed(err) if not line.startswith("[")), "")
+        return f"the FMU crashed the C host {where} ({_signal(proc.returncode)}){said}"
     failed = next((line.split()[1:] for line in lines if line.startswith("FAIL ")), None)
     if proc.returncode == 2 and failed:
+        logged = f"; it logged: {err[-1]}" if err else ""
         if len(failed) == 4 and failed[2] == "status" and failed[3].isdigit():
             code = int(failed[3])
             name = STATUS[code] if code < len(STATUS) else str(code)
@@ -296,8 +299,9 @@ def check_c_host(path: Path, md, steps: int, h: float, timeout: float,
         except subprocess.TimeoutExpired:
             return Result(C_HOST, FAIL, f"no answer within {timeout:g} s (the FMU hangs?)")
     if proc.returncode != 0:
-        return Result(C_HOST, FAIL, _host_failure(proc))
-    stop = " (where the FMU asked to terminate in the check process)" if asked_to_stop else ""
+        return Result(C_HOST, FAIL, _host_failure(proc).replace(f"{folder}/", ""))
+    stop = " (as far as the check process got before the FMU asked to terminate)" \
+        if asked_to_stop else ""
     return Result(C_HOST, PASS, f"{steps} steps of {h:g} s{stop}, fmi2Terminate, "
                   "fmi2FreeInstance, dlclose, main returned (empty environment)")
 

@@ -4,7 +4,8 @@
   (in a fresh process, like any user's build).
 * ``build_c_fmu``: a hand-written FMI 2.0 co-simulation FMU in C (``c_fmu/``): the target
   circle of eq. (21) with outputs x, y [m] and heading in degrees, no FMU state;
-  ``compile_c_fmu``: any one-file C FMU with its modelDescription.xml.
+  ``build_ticker``: ``c_fmu/ticker.c``, no units, an Enumeration, and its broken variants
+  (``TICKER``); ``compile_c_fmu``: any one-file C FMU with its modelDescription.xml.
 * ``compile_c_host``: the C host of ``auvtrack check`` (``auvtrack/hosts/fmi2_host.c``), a
   host that is not Python; ``run_c_host`` runs it with an empty environment.
 """
@@ -54,6 +55,20 @@ def build_c_fmu(dest: Path, crash: bool = False) -> Path:
     return compile_c_fmu(C_FMU / "circle.c", C_FMU / "modelDescription.xml", "CircleC", dest,
                          flags=["-DCRASH_IN_DO_STEP"] if crash else [],
                          suffix="_crash" if crash else "")
+
+
+# ticker.c's variants: the compile flags of each (the source says what each one breaks)
+TICKER = {"": [], "shared": ["-DSHARED_STATE"], "chatty": ["-DLOG_WHEN_OFF"],
+          "needs_logging": ["-DFAIL_WITHOUT_LOGGING"],
+          "abort_at_exit": ["-DABORT_AT_EXIT", "-Wl,-z,nodelete"],
+          "segv_at_unload": ["-DSEGV_AT_UNLOAD"], "needs_home": ["-DNEEDS_HOME"],
+          "stops": ["-DSTOP_AT=0.5"]}
+
+
+def build_ticker(dest: Path, variant: str = "") -> Path:
+    """``dest/TickerC[_variant].fmu`` from c_fmu/ticker.c and c_fmu/ticker.xml."""
+    return compile_c_fmu(C_FMU / "ticker.c", C_FMU / "ticker.xml", "TickerC", dest,
+                         flags=TICKER[variant], suffix=f"_{variant}" if variant else "")
 
 
 def compile_c_fmu(source: Path, model_description: Path, model_identifier: str, dest: Path,

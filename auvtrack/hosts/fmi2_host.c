@@ -337,6 +337,7 @@ static int run(int argc, char **argv)
             printf("%s vr%u=%.17g\n", in->name, vr[v], value);
         }
     }
+    fflush(stdout); /* the results are out even if the FMU crashes from here on */
     if (leave_alive)
         return 0;
     for (size_t j = 0; j < n; ++j) {

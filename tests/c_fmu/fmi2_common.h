@@ -2,7 +2,9 @@
  * debug logging, freeing a calloc'ed instance) and those they do not support (each returns
  * fmi2Error). Include after defining EXPORT, the types C (fmi2Component), S (fmi2Status),
  * VR (fmi2ValueReference), OK and ERROR, and <stdlib.h>; compile_c_fmu (tests/fmu_kit.py)
- * puts this folder on the include path. */
+ * puts this folder on the include path. An FMU that has Integer variables defines
+ * FMU_HAS_INTEGER first (and its own fmi2Get/SetInteger), one that reports fmi2Terminated
+ * FMU_HAS_BOOLEAN_STATUS (and its own fmi2GetBooleanStatus). */
 EXPORT const char *fmi2GetTypesPlatform(void) { return "default"; }
 EXPORT const char *fmi2GetVersion(void) { return "2.0"; }
 EXPORT S fmi2SetDebugLogging(C c, int on, size_t n, const char *const cat[])
@@ -13,10 +15,12 @@ EXPORT S fmi2SetDebugLogging(C c, int on, size_t n, const char *const cat[])
 EXPORT void fmi2FreeInstance(C c) { free(c); }
 #define UNSUPPORTED(NAME, ...) \
     EXPORT S NAME(C c, __VA_ARGS__) { (void)c; return ERROR; }
+#ifndef FMU_HAS_INTEGER
 UNSUPPORTED(fmi2GetInteger, const VR *vr, size_t n, int *v)
+UNSUPPORTED(fmi2SetInteger, const VR *vr, size_t n, const int *v)
+#endif
 UNSUPPORTED(fmi2GetBoolean, const VR *vr, size_t n, int *v)
 UNSUPPORTED(fmi2GetString, const VR *vr, size_t n, const char **v)
-UNSUPPORTED(fmi2SetInteger, const VR *vr, size_t n, const int *v)
 UNSUPPORTED(fmi2SetBoolean, const VR *vr, size_t n, const int *v)
 UNSUPPORTED(fmi2SetString, const VR *vr, size_t n, const char *const *v)
 UNSUPPORTED(fmi2GetFMUstate, void **s)
@@ -32,5 +36,7 @@ UNSUPPORTED(fmi2GetRealOutputDerivatives, const VR *vr, size_t n, const int *o, 
 UNSUPPORTED(fmi2GetStatus, int k, int *v)
 UNSUPPORTED(fmi2GetRealStatus, int k, double *v)
 UNSUPPORTED(fmi2GetIntegerStatus, int k, int *v)
+#ifndef FMU_HAS_BOOLEAN_STATUS
 UNSUPPORTED(fmi2GetBooleanStatus, int k, int *v)
+#endif
 UNSUPPORTED(fmi2GetStringStatus, int k, const char **v)

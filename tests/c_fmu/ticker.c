@@ -1,0 +1,183 @@
+/* A stranger's FMU for the compliance check tests: FMI 2.0 co-simulation, written by hand,
+ * with no units and an Enumeration (as FMI 2.0 allows; cf. the Reference FMU Feedthrough).
+ *
+ * Value references: Real 0 x = k t (output), 3 k (parameter, 2); Integer 1 n, the steps
+ * taken (output); Enumeration 2 parity, 1 even / 2 odd n (output, read with fmi2GetInteger).
+ * With logging on, fmi2Instantiate logs "resources at <URI>" and each step "step <n> to
+ * t = <t>" (fmi2OK, category logAll).
+ *
+ * Broken variants for the checks, one compile flag each:
+ *   -DSHARED_STATE          every instance steps one global state (two instances interfere)
+ *   -DLOG_WHEN_OFF          logs each step even with logging off
+ *   -DFAIL_WITHOUT_LOGGING  fmi2Instantiate with loggingOn=false returns NULL
+ *   -DABORT_AT_EXIT         a destructor raises SIGABRT (link with -Wl,-z,nodelete: at exit)
+ *   -DSEGV_AT_UNLOAD        a destructor writes through a null pointer (at dlclose)
+ *   -DNEEDS_HOME            fmi2ExitInitializationMode fails without $HOME (empty environment)
+ *   -DSTOP_AT=T             the step past t = T returns fmi2Discard and sets fmi2Terminated,
+ *                           as the Reference FMU Stair does at t = 9 (not a defect)
+ * The FMI 2.0 types are declared here (same ABI as the standard's headers).
+ */
+#include <signal.h>
+#include <stddef.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define EXPORT __attribute__((visibility("default")))
+typedef void *C;
+typedef int S;
+typedef unsigned int VR;
+enum { OK, WARNING, DISCARD, ERROR, FATAL };
+typedef void (*Logger)(void *, const char *, S, const char *, const char *, ...);
+typedef struct {
+    Logger logger;
+    void *allocate, *free, *step_finished, *environment;
+} Callbacks;
+
+typedef struct {
+    double t, x, k;
+    int n, terminated;
+} State;
+
+typedef struct {
+    State own;
+    Logger logger;
+    void *environment;
+    char name[64];
+    int logging;
+} Model;
+
+#ifdef SHARED_STATE
+static State shared;
+#define STATE(m) (&shared)
+#else
+#define STATE(m) (&(m)->own)
+#endif
+
+#define LOG(m, status, category, ...) \
+    ((m)->logger((m)->environment, (m)->name, status, category, __VA_ARGS__))
+
+#if defined(ABORT_AT_EXIT)
+__attribute__((destructor)) static void crash(void) { raise(SIGABRT); }
+#elif defined(SEGV_AT_UNLOAD)
+static int *volatile nowhere; /* NULL, unknown to the compiler */
+__attribute__((destructor)) static void crash(void) { *nowhere = 1; }
+#endif
+
+static void defaults(State *s)
+{
+    memset(s, 0, sizeof *s);
+    s->k = 2.0;
+}
+
+#define FMU_HAS_INTEGER
+#define FMU_HAS_BOOLEAN_STATUS
+#include "fmi2_common.h"
+
+EXPORT C fmi2Instantiate(const char *name, int type, const char *guid, const char *res,
+                         const Callbacks *cb, int visible, int logging)
+{
+    Model *m;
+    (void)visible;
+    if (type != 1 || strcmp(guid, "{3f9a6c1e-2b7d-4c8e-9f10-a1b2c3d4e5f6}") != 0 || !cb
+        || !cb->logger)
+        return NULL;
+#ifdef FAIL_WITHOUT_LOGGING
+    if (!logging) {
+        cb->logger(cb->environment, name, ERROR, "logStatusError",
+                   "this FMU needs loggingOn=true");
+        return NULL;
+    }
+#endif
+    if ((m = calloc(1, sizeof *m)) == NULL)
+        return NULL;
+    m->logger = cb->logger;
+    m->environment = cb->environment;
+    m->logging = logging;
+    strncpy(m->name, name ? name : "", sizeof m->name - 1);
+    defaults(STATE(m));
+    if (logging)
+        LOG(m, OK, "logAll", "resources at %s", res ? res : "(none)");
+    return m;
+}
+EXPORT S fmi2SetupExperiment(C c, int td, double tol, double start, int sd, double stop)
+{
+    (void)td; (void)tol; (void)sd; (void)stop;
+    STATE((Model *)c)->t = start;
+    return OK;
+}
+EXPORT S fmi2EnterInitializationMode(C c) { (void)c; return OK; }
+EXPORT S fmi2ExitInitializationMode(C c)
+{
+#ifdef NEEDS_HOME
+    if (getenv("HOME") == NULL) {
+        LOG((Model *)c, ERROR, "logStatusError", "HOME is not set");
+        return ERROR;
+    }
+#endif
+    (void)c;
+    return OK;
+}
+EXPORT S fmi2Terminate(C c) { (void)c; return OK; }
+EXPORT S fmi2Reset(C c) { defaults(STATE((Model *)c)); return OK; }
+EXPORT S fmi2GetReal(C c, const VR vr[], size_t n, double value[])
+{
+    State *s = STATE((Model *)c);
+    for (size_t i = 0; i < n; ++i) {
+        if (vr[i] != 0 && vr[i] != 3)
+            return ERROR;
+        value[i] = vr[i] == 0 ? s->x : s->k;
+    }
+    return OK;
+}
+EXPORT S fmi2SetReal(C c, const VR vr[], size_t n, const double value[])
+{
+    for (size_t i = 0; i < n; ++i) {
+        if (vr[i] != 3)
+            return ERROR;
+        STATE((Model *)c)->k = value[i];
+    }
+    return OK;
+}
+EXPORT S fmi2GetInteger(C c, const VR vr[], size_t n, int value[])
+{
+    State *s = STATE((Model *)c);
+    for (size_t i = 0; i < n; ++i) {
+        if (vr[i] != 1 && vr[i] != 2)
+            return ERROR;
+        value[i] = vr[i] == 1 ? s->n : 1 + s->n % 2;
+    }
+    return OK;
+}
+EXPORT S fmi2SetInteger(C c, const VR vr[], size_t n, const int value[])
+{
+    (void)c; (void)vr; (void)value;
+    return n == 0 ? OK : ERROR;
+}
+EXPORT S fmi2GetBooleanStatus(C c, int kind, int *value)
+{
+    if (kind != 3 /* fmi2Terminated */)
+        return ERROR;
+    *value = STATE((Model *)c)->terminated;
+    return OK;
+}
+EXPORT S fmi2CancelStep(C c) { (void)c; return ERROR; }
+EXPORT S fmi2DoStep(C c, double t, double h, int no_prior)
+{
+    Model *m = (Model *)c;
+    State *s = STATE(m);
+    (void)no_prior;
+#ifdef STOP_AT
+    if (t + h > STOP_AT + 1e-9) {
+        s->terminated = 1;
+        return DISCARD;
+    }
+#endif
+    s->t = t + h;
+    s->x += s->k * h;
+    s->n += 1;
+#ifndef LOG_WHEN_OFF
+    if (m->logging)
+#endif
+        LOG(m, OK, "logAll", "step %d to t = %g", s->n, s->t);
+    return OK;
+}

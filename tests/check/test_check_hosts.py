@@ -1,0 +1,118 @@
+"""`auvtrack check` against what hosts meet: an FMU without units and with an Enumeration
+passes (units a warning); an FMU that asks to terminate is not a failure; each broken
+variant of c_fmu/ticker.c fails exactly the check meant for it: two instances (shared
+state), logging off (no instance without logging), exit (SIGABRT at exit, SIGSEGV at
+dlclose), C host (needs an environment variable; the same crashes); no compiler: C host
+skipped."""
+from __future__ import annotations
+
+import os
+
+import pytest
+
+import fmu_kit
+from test_check_command import CHECKS, check, lines_by_check
+
+
+@pytest.fixture(scope="module")
+def tickers(tmp_path_factory):
+    work = tmp_path_factory.mktemp("tickers")
+    return {variant: fmu_kit.build_ticker(work, variant) for variant in fmu_kit.TICKER}
+
+
+def failing(checks) -> dict[str, str]:
+    return {name: detail for name, (status, detail) in checks.items() if status == "FAIL"}
+
+
+def test_no_units_and_an_enumeration_pass_with_a_warning(tickers):
+    proc = check(tickers[""])
+    checks = lines_by_check(proc.stdout)
+    assert proc.returncode == 0, proc.stdout
+    assert list(checks) == CHECKS
+    assert {s for name, (s, _) in checks.items() if name != "FMU state"} == {"PASS"}
+    assert checks["FMU state"] == ("SKIP", "canGetAndSetFMUstate is not declared")
+    assert checks["units"][1] == ("warning: 2 Real variable(s) without a unit: x; k (FMI 2.0 "
+                                  "does not require units; --role does)")
+    assert checks["simulation"][1] == "10 steps of 0.1 s, 3 outputs, all finite"
+    assert checks["logging off"][1] == "10 steps with loggingOn=false, every call OK"
+    assert checks["exit"][1] == ("the check process closed the FMU's library (dlclose) and "
+                                 "exited normally")
+    assert checks["C host"][1] == ("10 steps of 0.1 s, fmi2Terminate, fmi2FreeInstance, "
+                                   "dlclose, main returned (empty environment)")
+
+
+def test_a_role_requires_units(tickers):
+    proc = check(tickers[""], "--role", "target")
+    checks = lines_by_check(proc.stdout)
+    assert proc.returncode == 1
+    assert checks["units"] == ("FAIL", "2 Real variable(s) without a unit: x; k (the "
+                               "contract requires units)")
+
+
+def test_an_fmu_that_asks_to_terminate_is_not_a_failure(tickers):
+    """Like the Reference FMU Stair: the step past t = 0.5 s returns fmi2Discard with
+    fmi2Terminated set; the C host then takes the 5 steps before it."""
+    proc = check(tickers["stops"])
+    checks = lines_by_check(proc.stdout)
+    assert proc.returncode == 0, proc.stdout
+    assert checks["simulation"][1] == ("5 steps of 0.1 s, 3 outputs, all finite; the FMU asked "
+                                       "to terminate in step 6 (from t = 0.5 s: fmi2Discard, "
+                                       "fmi2Terminated)")
+    assert checks["two instances"][1] == ("2 instances stepped in turn: each identical to an "
+                                          "instance alone over 5 steps")
+    assert checks["C host"][0] == "PASS" and checks["C host"][1].startswith("5 steps of 0.1 s")
+
+
+@pytest.mark.parametrize("variant, expected", [
+    ("shared", {"two instances": "2 instances stepped in turn: instance1 differs from an "
+                                 "instance alone in x, n, parity"}),
+    ("needs_logging", {"logging off": "fmi2Instantiate (loggingOn=false) returned NULL: this "
+                                      "FMU needs loggingOn=true"}),
+    ("abort_at_exit", {"exit": "the FMU crashed the process at exit (SIGABRT)",
+                       "C host": "the FMU crashed the C host after the steps (in "
+                                 "fmi2Terminate, fmi2FreeInstance, dlclose or at exit) "
+                                 "(SIGABRT)"}),
+    ("segv_at_unload", {"exit": "the FMU crashed the process when the FMU's library was "
+                                "closed (dlclose) (SIGSEGV)",
+                        "C host": "the FMU crashed the C host after the steps (in "
+                                  "fmi2Terminate, fmi2FreeInstance, dlclose or at exit) "
+                                  "(SIGSEGV)"}),
+    ("needs_home", {"C host": "fmi2ExitInitializationMode returned fmi2Error (status 3); it "
+                              "logged: [TickerC_1] status 3 logStatusError: HOME is not set"}),
+])
+def test_a_broken_fmu_fails_exactly_its_check(tickers, variant, expected):
+    proc = check(tickers[variant])
+    assert proc.returncode == 1
+    checks = lines_by_check(proc.stdout)
+    assert failing(checks) == expected
+    assert proc.stdout.splitlines()[-1].endswith(
+        f"FAIL ({10 - len(expected)} passed, {len(expected)} failed, 1 skipped)")
+
+
+def test_messages_with_logging_off_are_a_warning(tickers):
+    proc = check(tickers["chatty"])
+    checks = lines_by_check(proc.stdout)
+    assert proc.returncode == 0, proc.stdout
+    assert checks["logging off"] == ("PASS", "10 steps with loggingOn=false, every call OK; "
+                                     "warning: 10 message(s) other than errors logged with "
+                                     "logging off, e.g. fmi2OK 'step 1 to t = 0.1'")
+
+
+def test_without_a_c_compiler_the_c_host_is_skipped(tickers, tmp_path):
+    env = {k: v for k, v in os.environ.items() if k != "CC"}
+    env["PATH"] = str(tmp_path)  # no cc there
+    proc = check(tickers[""], env=env)
+    checks = lines_by_check(proc.stdout)
+    assert proc.returncode == 0, proc.stdout
+    assert checks["C host"] == ("SKIP", "no C compiler ($CC or cc on PATH)")
+
+
+def test_cc_from_the_environment(tickers, tmp_path):
+    """$CC names the compiler; one that does not work skips the check, naming it."""
+    fake = tmp_path / "broken-cc"
+    fake.write_text("#!/bin/sh\necho 'broken-cc: cannot compile' >&2\nexit 1\n")
+    fake.chmod(0o755)
+    proc = check(tickers[""], env={**os.environ, "CC": str(fake)})
+    checks = lines_by_check(proc.stdout)
+    assert checks["C host"] == ("SKIP", f"the C host does not compile with {fake}: broken-cc: "
+                                "cannot compile")
