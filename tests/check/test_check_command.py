@@ -1,6 +1,7 @@
-"""`auvtrack check`: all checks pass on our five FMUs; on FMUs that are not ours (one written
-in C, one pythonfmu FMU with missing units and a wrong variable name, one that crashes) the
-report says exactly what fails, with exit status 1; user mistakes give one line, no traceback."""
+"""`auvtrack check`: all checks pass on our FMUs; on FMUs that are not ours (one written in
+C, one pythonfmu FMU with missing units and a wrong variable name, one that crashes) the
+report says exactly what fails, with exit status 1; user mistakes give one line, no traceback.
+The checks against hosts (two instances, logging off, exit, C host): test_check_hosts.py."""
 from __future__ import annotations
 
 import json
@@ -35,9 +36,13 @@ class TheirVehicle(Fmi2Slave):
 '''
 
 
-def check(*args):
+CHECKS = ["model description", "fmpy validation", "FMI 2.0 XSD", "units", "simulation",
+          "FMU state", "reset", "two instances", "logging off", "exit", "C host"]
+
+
+def check(*args, env=None):
     proc = subprocess.run([sys.executable, "-m", "auvtrack.cli", "check", *map(str, args)],
-                          capture_output=True, text=True, timeout=300)
+                          capture_output=True, text=True, timeout=300, env=env)
     assert "Traceback" not in proc.stdout + proc.stderr, proc.stderr
     return proc
 
@@ -65,10 +70,9 @@ def test_our_fmus_pass_every_check_of_their_role(build_dir, role):
     proc = check(fmu, "--role", role)
     assert proc.returncode == 0, proc.stdout
     checks = lines_by_check(proc.stdout)
-    assert list(checks) == ["model description", "fmpy validation", "FMI 2.0 XSD", "units",
-                            "simulation", "FMU state", "reset", f"contract {role}"]
+    assert list(checks) == [*CHECKS, f"contract {role}"]
     assert {status for status, _ in checks.values()} == {"PASS"}
-    assert proc.stdout.splitlines()[-1] == f"{fmu}: PASS (8 passed, 0 failed, 0 skipped)"
+    assert proc.stdout.splitlines()[-1] == f"{fmu}: PASS (12 passed, 0 failed, 0 skipped)"
 
 
 def test_json_report(build_dir):
@@ -94,7 +98,7 @@ def test_c_fmu_as_a_target_fails_exactly_the_contract(strangers):
                     "'heading' has unit 'deg', must be 'rad'"):
         assert problem in detail, detail
     assert "'x'" not in detail and "'y'" not in detail
-    assert proc.stdout.splitlines()[-1].endswith("FAIL (6 passed, 1 failed, 1 skipped)")
+    assert proc.stdout.splitlines()[-1].endswith("FAIL (10 passed, 1 failed, 1 skipped)")
 
 
 def test_pythonfmu_fmu_without_units_and_a_wrong_name(strangers):
@@ -102,11 +106,17 @@ def test_pythonfmu_fmu_without_units_and_a_wrong_name(strangers):
     assert proc.returncode == 1
     checks = lines_by_check(proc.stdout)
     status = {name: s for name, (s, _) in checks.items()}
+    # pythonfmu 0.7.0's own binary can abort at exit in some runs (docs/known-issues.md)
+    assert status.pop("exit") in {"PASS", "FAIL"}
     assert status == {"model description": "PASS", "fmpy validation": "FAIL",
                       "FMI 2.0 XSD": "PASS", "units": "FAIL", "simulation": "PASS",
-                      "FMU state": "SKIP", "reset": "PASS", "contract vehicle": "FAIL"}
-    assert "10 Real variable(s) without a unit: Force; T; x; y; psi; u; v; r and 2 more" \
-        in checks["units"][1]
+                      "FMU state": "SKIP", "reset": "PASS", "two instances": "PASS",
+                      "logging off": "PASS", "C host": "FAIL", "contract vehicle": "FAIL"}
+    assert "10 Real variable(s) without a unit: Force; T; x; y; psi; u; v; r and 2 more " \
+        "(the contract requires units)" in checks["units"][1]
+    # its binary does not link libpython: a host that is not Python cannot load it
+    assert checks["C host"][1] == ("dlopen: binaries/linux64/TheirVehicle.so: undefined "
+                                   "symbol: _Py_NoneStruct")
     contract = checks["contract vehicle"][1]
     assert "missing input 'F' [Real, N] (is 'Force' meant?)" in contract
     assert "'T' has unit '', must be 'N.m'" in contract
@@ -120,7 +130,10 @@ def test_a_crashing_fmu_fails_the_check_it_crashed_in(strangers):
     assert proc.returncode == 1
     checks = lines_by_check(proc.stdout)
     assert checks["simulation"] == ("FAIL", "the FMU crashed the process (SIGSEGV)")
-    assert checks["FMU state"][0] == "FAIL" and "not run" in checks["FMU state"][1]
+    for later in ("FMU state", "reset", "two instances", "logging off", "exit"):
+        assert checks[later] == ("FAIL", "not run: the check process ended during "
+                                 "'simulation'")
+    assert checks["C host"] == ("FAIL", "the FMU crashed the C host during the run (SIGSEGV)")
     assert checks["units"][0] == "PASS"
 
 
