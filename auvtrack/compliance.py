@@ -145,17 +145,15 @@ def check_units(md, required: bool = False) -> Result:
     unit = {v.name: v.unit or getattr(v.declaredType, "unit", None) for v in reals}
     missing = [name for name, u in unit.items() if not u]
     undefined = sorted({f"{name} ({u})" for name, u in unit.items() if u and u not in defined})
-    problems = []
-    if undefined:
-        problems.append(f"unit(s) not in UnitDefinitions: {_listing(undefined)}")
     without = f"{len(missing)} Real variable(s) without a unit: {_listing(missing)}"
+    problems = [f"unit(s) not in UnitDefinitions: {_listing(undefined)}"] if undefined else []
+    warning = []
     if missing and required:
         problems.append(f"{without} (the contract requires units)")
-    if problems:
-        return Result("units", FAIL, "; ".join(problems))
-    if missing:
-        return Result("units", PASS, f"warning: {without} (FMI 2.0 does not require units; "
-                      "--role does)")
+    elif missing:
+        warning.append(f"warning: {without} (FMI 2.0 does not require units; --role does)")
+    if problems or warning:
+        return Result("units", FAIL if problems else PASS, "; ".join(problems + warning))
     return Result("units", PASS, f"all {len(reals)} Real variables have units defined in "
                   "UnitDefinitions")
 

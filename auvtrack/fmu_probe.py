@@ -353,7 +353,7 @@ def main(argv=None) -> int:
     parser.add_argument("--step-size", type=float, default=None)
     args = parser.parse_args(argv)
     with tempfile.TemporaryDirectory(prefix="auvtrack_probe_") as folder:
-        md = read_model_description(args.fmu)
+        md = read_model_description(args.fmu, validate=False)  # validation: its own check
         unzipped = extract(args.fmu, unzipdir=folder)
         library = hold_library(unzipped, md)
         probe = Probe(unzipped, md, args.steps, args.step_size or default_step(md))

@@ -116,3 +116,16 @@ def test_cc_from_the_environment(tickers, tmp_path):
     checks = lines_by_check(proc.stdout)
     assert checks["C host"] == ("SKIP", f"the C host does not compile with {fake}: broken-cc: "
                                 "cannot compile")
+
+
+def test_a_model_description_problem_does_not_stop_the_dynamic_checks(tmp_path):
+    """An undefined unit fails fmpy validation and units; the FMU still runs everywhere."""
+    xml = tmp_path / "ticker.xml"
+    xml.write_text((fmu_kit.C_FMU / "ticker.xml").read_text().replace(
+        '<Real start="2"/>', '<Real start="2" unit="1/s"/>'))
+    fmu = fmu_kit.compile_c_fmu(fmu_kit.C_FMU / "ticker.c", xml, "TickerC", tmp_path)
+    checks = lines_by_check(check(fmu).stdout)
+    assert checks["units"] == ("FAIL", "unit(s) not in UnitDefinitions: k (1/s); warning: 1 "
+                               "Real variable(s) without a unit: x (FMI 2.0 does not "
+                               "require units; --role does)")
+    assert list(failing(checks)) == ["fmpy validation", "units"]
