@@ -7,26 +7,28 @@ deleted, extraction folder) can share one process: Python caches modules by name
 whole process::
 
     resources/auvtrack_<script>_<digest>.py the slave script (slavemodule.txt names it)
-    resources/<pkg>/__init__.py             fmus/bundle_init.py: sys.path
-    resources/<pkg>/environment.json        the build's Python and site-packages
+    resources/auvtrack_python.cfg           the Python it runs in (fmus/python_config.py)
+    resources/<pkg>/__init__.py             fmus/bundle_init.py: site-packages
     resources/<pkg>/components/             the components package
     resources/<pkg>/fmus/                   the shared FMI glue (GLUE) and the adapters
     resources/<pkg>/pythonfmu/              pythonfmu's Python side
+    binaries/linux64/<model>.so             our FMI binary (fmus/native/fmi2_entry.c)
+    binaries/linux64/auvtrack_python.so     its Python side (fmus/native/fmi2_python.c)
 
 The ``from components...``, ``from fmus...`` and ``from pythonfmu...`` lines of the bundled
 files are rewritten to the bundle package. The FMUs declare canGetAndSetFMUstate and
-canSerializeFMUstate. Their linux64 binary is ours (``fmi2_shim.c``, compiled here with the
-system C compiler): it loads the build's libpython globally, so that a host that is not
-Python can load the FMU with an empty environment, and returns fmi2Error where pythonfmu
-cannot; pythonfmu's binary sits beside it (``binaries/linux64/pythonfmu-export.so``).
+canSerializeFMUstate. The linux64 binary is ours, compiled here with the system C compiler
+against this Python's headers (docs/design.md, "Our FMI binary"); pythonfmu's binary is
+not shipped for linux64 (its win64 one is left as pythonfmu made it).
 
 Run it in a fresh process (as ``auvtrack build`` does): pythonfmu imports each slave module
 while building.
 """
 from __future__ import annotations
 
+import atexit
+import functools
 import hashlib
-import json
 import os
 import re
 import shutil
@@ -60,8 +62,9 @@ def model_role(model: str) -> str:
 
 GLUE = ("__init__.py", "contract.py", "slave.py", "store.py", "units.py")
 FMU_OPTIONS = {"canGetAndSetFMUstate": True, "canSerializeFMUstate": True}
-SHIM = "fmi2_shim.c"                     # our linux64 binary, over pythonfmu's
-PYTHONFMU_BINARY = "pythonfmu-export.so"   # pythonfmu's, beside ours (see fmi2_shim.c)
+NATIVE = HERE / "native"
+ENTRY, RUNTIME, HEADER = "fmi2_entry.c", "fmi2_python.c", "fmi2_binary.h"
+RUNTIME_LIBRARY = "auvtrack_python.so"  # AUVTRACK_RUNTIME_LIBRARY in fmi2_binary.h
 # the packages whose imports are redirected into the digest package
 BUNDLED = ("components", "fmus", "pythonfmu")
 _IMPORT = re.compile(r"^(\s*)(from|import)\s+(%s)\b" % "|".join(BUNDLED), re.MULTILINE)
@@ -96,7 +99,8 @@ def bundle_sources() -> list[tuple[str, Path]]:
 def code_digest() -> str:
     """The first 12 hex digits of the digest of the bundled code and pythonfmu's version."""
     import pythonfmu
-    files = [*bundle_sources(), (f"binary/{SHIM}", HERE / SHIM)]
+    files = [*bundle_sources(),
+             *((f"native/{name}", NATIVE / name) for name in (ENTRY, RUNTIME, HEADER))]
     return files_digest(files, f"pythonfmu {pythonfmu.__version__}\n")[:12]
 
 
@@ -110,31 +114,12 @@ def rewrite_imports(source: str, package: str) -> str:
     return _IMPORT.sub(sub, source)
 
 
-def build_environment() -> dict:
-    """What a process needs to run the FMUs: this Python and its site-packages."""
-    shared = bool(sysconfig.get_config_var("Py_ENABLE_SHARED"))
-    libdir = sysconfig.get_config_var("LIBDIR") or ""
-    soname = sysconfig.get_config_var("INSTSONAME") or ""
-    site = []
-    for key in ("purelib", "platlib"):
-        path = sysconfig.get_paths()[key]
-        if path not in site:
-            site.append(path)
-    return {
-        "python": sys.version.split()[0],
-        "executable": sys.executable,
-        "prefix": sys.base_prefix,
-        "libpython": str(Path(libdir) / soname) if shared and soname else None,
-        "site_packages": site,
-    }
-
-
 def _copy_rewritten(src: Path, dest: Path, package: str) -> None:
     dest.parent.mkdir(parents=True, exist_ok=True)
     dest.write_text(rewrite_imports(src.read_text(encoding="utf-8"), package), encoding="utf-8")
 
 
-def stage_bundle(stage: Path, package: str, environment: dict) -> Path:
+def stage_bundle(stage: Path, package: str) -> Path:
     """Write the bundle package ``package`` into ``stage``; returns its folder."""
     import pythonfmu
     root = stage / package
@@ -145,7 +130,6 @@ def stage_bundle(stage: Path, package: str, environment: dict) -> Path:
     vendored.mkdir()
     for src in sorted(Path(pythonfmu.__file__).parent.glob("*.py")):
         shutil.copy2(src, vendored / src.name)
-    (root / "environment.json").write_text(json.dumps(environment, indent=2) + "\n")
     return root
 
 
@@ -161,38 +145,84 @@ def _alias_pythonfmu(package: str) -> None:
                 f"pythonfmu.{src.stem}")
 
 
-def compile_binary(environment: dict, dest: Path) -> Path:
-    """Compile fmi2_shim.c (our FMI layer over pythonfmu's binary) for this Python."""
+def _compile(cc: str, source: str, dest: Path, flags: list[str]) -> Path:
+    proc = subprocess.run([cc, "-shared", "-fPIC", "-O2", "-fvisibility=hidden",
+                           "-Wall", "-Werror=implicit-function-declaration",
+                           *flags, "-o", str(dest), str(NATIVE / source)],
+                          capture_output=True, text=True)
+    if proc.returncode != 0:
+        errors = [line for line in proc.stderr.splitlines() if "error" in line]
+        raise FmuBuildError(f"compiling {source} failed: "
+                            f"{(errors or proc.stderr.strip().splitlines() or ['?'])[0]}")
+    return dest
+
+
+def compile_binaries(dest: Path) -> tuple[Path, Path]:
+    """Compile our FMI binary for this Python: (the FMI library, its Python runtime)."""
     cc = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
     if not cc:
         raise FmuBuildError("no C compiler found (cc or $CC): the FMU binary is compiled "
                             "at build time; install one, e.g. 'apt-get install gcc'")
-    libpython = environment["libpython"] or ""
-    define = "-DAUVTRACK_LIBPYTHON=" + json.dumps(libpython)
-    proc = subprocess.run([cc, "-shared", "-fPIC", "-O2", "-fvisibility=hidden", define,
-                           "-o", str(dest), str(HERE / SHIM), "-ldl", "-lpthread"],
-                          capture_output=True, text=True)
-    if proc.returncode != 0:
-        tail = (proc.stderr.strip().splitlines() or ["(no output)"])[-1]
-        raise FmuBuildError(f"compiling {SHIM} failed: {tail}")
-    return dest
+    include = sysconfig.get_paths()["include"]
+    if not (Path(include) / "Python.h").is_file():
+        raise FmuBuildError(f"no Python.h in {include}: the FMU binary is compiled against "
+                            "this Python's headers (Debian: apt-get install python3-dev)")
+    version = f'-DAUVTRACK_PY_VERSION="{sys.version_info.major}.{sys.version_info.minor}"'
+    entry = _compile(cc, ENTRY, dest / "fmi2_entry.so",
+                     [version, "-Wl,-z,defs", "-ldl", "-lpthread"])
+    runtime = _compile(cc, RUNTIME, dest / RUNTIME_LIBRARY, [version, f"-I{include}"])
+    return entry, runtime
 
 
-def install_binary(fmu: Path, binary: Path) -> None:
-    """Put our binary in the FMU as binaries/linux64/<id>.so and pythonfmu's beside it as
-    fmi2_shim.c's PYTHONFMU_BINARY (rewrites the archive)."""
+def python_configuration(guid: str) -> str:
+    """resources/auvtrack_python.cfg of an FMU: this Python, and the FMU's GUID."""
+    from fmus import python_config
+    config = python_config.current()
+    if not config["libpython"]:
+        raise FmuBuildError(f"{sys.base_prefix} has no shared libpython, which a host that "
+                            "is not Python loads; build with a Python configured with "
+                            "--enable-shared (pyenv: PYTHON_CONFIGURE_OPTS=--enable-shared)")
+    return python_config.render({**config, "guid": guid})
+
+
+def _guid(model_description: bytes) -> str:
+    from xml.etree import ElementTree
+    return ElementTree.fromstring(model_description).get("guid", "")
+
+
+def install_binary(fmu: Path, entry: Path, runtime: Path) -> None:
+    """Put our binary in the FMU (binaries/linux64/<id>.so and RUNTIME_LIBRARY in place of
+    pythonfmu's) and resources/auvtrack_python.cfg (rewrites the archive)."""
+    from fmus.python_config import FILE
     with zipfile.ZipFile(fmu) as zf:
         entries = [(info, zf.read(info)) for info in zf.infolist()]
+    guid = _guid(next(data for info, data in entries
+                      if info.filename == "modelDescription.xml"))
     partial = fmu.with_suffix(".fmu.part")
     with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as zf:
         for info, data in entries:
             name = info.filename
             if name.startswith("binaries/linux64/") and name.endswith(".so"):
-                zf.writestr(f"binaries/linux64/{PYTHONFMU_BINARY}", data)
-                zf.write(binary, name)
+                zf.write(entry, name)
+                zf.write(runtime, f"binaries/linux64/{RUNTIME_LIBRARY}")
             else:
                 zf.writestr(info, data)
+        zf.writestr(f"resources/{FILE}", python_configuration(guid))
     partial.replace(fmu)
+
+
+@functools.lru_cache(maxsize=None)
+def _compiled() -> tuple[Path, Path]:
+    folder = Path(tempfile.mkdtemp(prefix="auvtrack_binary_"))
+    atexit.register(shutil.rmtree, folder, True)
+    return compile_binaries(folder)
+
+
+def adopt(fmu: Path) -> Path:
+    """Give any pythonfmu FMU (any ``Fmi2Slave``) our linux64 binary in place of
+    pythonfmu's, configured for this Python (compiled once per process); returns ``fmu``."""
+    install_binary(fmu, *_compiled())
+    return fmu
 
 
 def bundle_package(digest: str, model: str) -> str:
@@ -208,20 +238,19 @@ def build_fmus(dest: Path) -> dict[str, Path]:
 
     dest.mkdir(parents=True, exist_ok=True)
     digest = code_digest()
-    environment = build_environment()
     built = {}
     with tempfile.TemporaryDirectory(prefix="auvtrack_stage_") as tmp:
         stage = Path(tmp)
-        binary = compile_binary(environment, stage / "fmi2_shim.so")
+        entry, runtime = compile_binaries(stage)
         for model, script in SLAVES.items():
             package = bundle_package(digest, model)
-            bundle = stage_bundle(stage / model, package, environment)
+            bundle = stage_bundle(stage / model, package)
             _alias_pythonfmu(package)
             slave = stage / model / f"{Path(script).stem}_{digest}.py"
             _copy_rewritten(HERE / script, slave, package)
             fmu = FmuBuilder.build_FMU(slave, dest=dest / f"{model}.fmu",
                                        project_files=[bundle], **FMU_OPTIONS)
-            install_binary(Path(fmu), binary)
+            install_binary(Path(fmu), entry, runtime)
             built[model] = Path(fmu)
     return built
 

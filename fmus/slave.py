@@ -140,7 +140,10 @@ class ComponentSlave(Fmi2Slave):
         self._pending_step: bool | None = None
         self._interrupted = False
         self._values.set_step(self._direct_step)
-        self._values.attach(kwargs.get("resources"), type(self).__name__)
+
+    def _auvtrack_store(self) -> int:
+        """The address of this slave's store, for our FMI binary (fmus/store.py)."""
+        return self._values.address()
 
     # -- hooks for the concrete adapters --------------------------------------------------
     def build(self) -> None:
@@ -216,10 +219,10 @@ class ComponentSlave(Fmi2Slave):
         self._sync_ready()
 
     def _direct_step(self, current_time: float, step_size: float) -> int:
-        """``do_step`` as our FMI binary calls it, not through pythonfmu (fmus/store.py):
-        0 when the step succeeded and logged nothing; otherwise 1, and the outcome waits
-        for the ``do_step`` of pythonfmu's fmi2DoStep, which the binary calls next and
-        which delivers the log messages and the status; 2 as 1, after a Ctrl-C that
+        """``do_step`` as our FMI binary calls it through the store (fmus/store.py): 0
+        when the step succeeded and logged nothing; otherwise 1, and the outcome waits for
+        the ``do_step`` call that the binary makes next, which delivers the status (the
+        log messages stay queued for it); 2 as 1, after a Ctrl-C that
         interrupted the step: the binary then hands the interrupt back to the host's
         Python code (a Python master), once per instance."""
         code = 1

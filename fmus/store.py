@@ -6,24 +6,22 @@ outputs of each type in contiguous slots. The slave's attributes for these varia
 properties over the arrays (``install_properties``), so the arrays are the variables'
 only storage: whatever path reads or writes them, Python or C, sees the same values.
 
-Our FMI binary (``fmi2_shim.c``) is given the store's address while the slave is being
-instantiated (``attach``: pythonfmu calls the slave's constructor inside
-``fmi2Instantiate``/``fmi2Reset``, and the binary's ``auvtrack_attach_store`` accepts a
-store only then). While ``ready`` is 1 (Step mode, no error, set by the slave), the binary
-answers ``fmi2Get*`` of these variables and ``fmi2Set*`` of inputs (finite Reals only)
+Our FMI binary (``fmus/native/fmi2_python.c``) asks a slave it has just constructed (in
+``fmi2Instantiate`` and ``fmi2Reset``) for the store's address (``address``, through the
+slave's ``_auvtrack_store``). While ``ready`` is 1 (Step mode, no error, set by the
+slave), the binary answers ``fmi2Get*`` of these variables and ``fmi2Set*`` of inputs (finite Reals only)
 from the arrays without calling Python, and ``fmi2DoStep`` calls the store's ``step``
-function directly (not through pythonfmu); any other call, or any call that names another
-variable, goes to pythonfmu and the slave as before. Without our binary (pythonfmu's own,
-e.g. win64) nothing is attached and the slave works the same, through Python.
+function directly (not the slave's ``do_step``); any other call, or any call that names another
+variable, goes to the slave's methods. Without our binary (pythonfmu's own, e.g. win64)
+nobody asks for the store and the slave works the same, through Python.
 
-Layout shared with ``fmi2_shim.c``: per value reference ``vr`` < ``n_vr``, ``code[vr]``
+Layout shared with ``fmi2_python.c``: per value reference ``vr`` < ``n_vr``, ``code[vr]``
 is 0 (not in the store) or a type (1 Real, 2 Integer, 3 Boolean) plus 4 when the
 variable is an input (settable), and ``slot[vr]`` its index in that type's array.
 """
 from __future__ import annotations
 
 import ctypes
-import os
 from ctypes import POINTER, c_double, c_int, c_ubyte, c_uint
 
 from fmus.contract import BOOLEAN, INTEGER, REAL, Variable
@@ -34,7 +32,7 @@ _CTYPE = {REAL: c_double, INTEGER: c_int, BOOLEAN: c_int}
 
 
 class Store(ctypes.Structure):
-    """The C view (``AuvtrackStore`` in fmi2_shim.c); the arrays stay owned by Python."""
+    """The C view (``AuvtrackStore`` in fmi2_python.c); the arrays stay owned by Python."""
 
     _fields_ = [("ready", c_int), ("n_vr", c_uint), ("code", POINTER(c_ubyte)),
                 ("slot", POINTER(c_uint)), ("real", POINTER(c_double)),
@@ -94,8 +92,9 @@ class Values:
 
     def set_step(self, step) -> None:
         """The function our binary's fmi2DoStep calls directly in Step mode:
-        ``step(t, h) -> int``, 0 when done and nothing to report, 1 to have pythonfmu's
-        fmi2DoStep finish the call, 2 the same after a Ctrl-C (see fmi2_shim.c)."""
+        ``step(t, h) -> int``, 0 when done and nothing to report, 1 to have
+        fmi2DoStep call the slave's ``do_step`` for the outcome, 2 the same after a Ctrl-C
+        (see fmi2_python.c)."""
         self.store.step = step
 
     def runs(self, names: list[str]) -> list[tuple[object, slice, slice]]:
@@ -114,17 +113,7 @@ class Values:
     def set_ready(self, ready: bool) -> None:
         self.store.ready = 1 if ready else 0
 
-    def attach(self, resources: str | None, model: str) -> bool:
-        """Give the store to our FMI binary, if this slave is being instantiated by it."""
-        if not resources:
-            return False
-        binary = os.path.join(os.path.dirname(os.path.abspath(resources)), "binaries",
-                              "linux64", f"{model}.so")
-        if not os.path.isfile(binary):
-            return False
-        try:
-            attach = ctypes.CDLL(binary).auvtrack_attach_store
-        except (OSError, AttributeError):
-            return False  # not our binary
-        attach.argtypes, attach.restype = [POINTER(Store)], c_int
-        return attach(ctypes.byref(self.store)) == 1
+    def address(self) -> int:
+        """The address of the C ``Store``, which our FMI binary reads once the slave is
+        constructed (``_auvtrack_store``); the arrays live as long as this object."""
+        return ctypes.addressof(self.store)

@@ -1,7 +1,7 @@
 """FMUs that are not ours, and a C host, built by the tests (``import fmu_kit``).
 
 * ``build_pythonfmu``: a pythonfmu 0.7.0 FMU from slave source text, as pythonfmu builds it
-  (in a fresh process, like any user's build).
+  (in a fresh process, like any user's build), with our FMI binary unless asked otherwise.
 * ``build_c_fmu``: a hand-written FMI 2.0 co-simulation FMU in C (``c_fmu/``): the target
   circle of eq. (21) with outputs x, y [m] and heading in degrees, no FMU state;
   ``build_ticker``: ``c_fmu/ticker.c``, no units, an Enumeration, and its broken variants
@@ -19,6 +19,7 @@ import zipfile
 from pathlib import Path
 
 from auvtrack import c_host
+from fmus.build import adopt
 
 TESTS = Path(__file__).resolve().parent
 C_FMU = TESTS / "c_fmu"
@@ -30,8 +31,11 @@ def cc() -> str:
     return found
 
 
-def build_pythonfmu(source: str, script_name: str, dest: Path, project_files=()) -> Path:
-    """Build ``source`` (a pythonfmu slave module) saved as ``script_name`` into ``dest``."""
+def build_pythonfmu(source: str, script_name: str, dest: Path, project_files=(),
+                    our_binary: bool = True) -> Path:
+    """Build ``source`` (a pythonfmu slave module) saved as ``script_name`` into ``dest``,
+    with our FMI binary (``fmus.build.adopt``) or, ``our_binary=False``, pythonfmu's own
+    (which can crash the process at exit, docs/known-issues.md)."""
     work = dest / f"src_{Path(script_name).stem}"
     work.mkdir(parents=True)
     script = work / script_name
@@ -46,7 +50,8 @@ def build_pythonfmu(source: str, script_name: str, dest: Path, project_files=())
     proc = subprocess.run([sys.executable, "-c", code, str(script), str(dest),
                            *map(str, copies)], capture_output=True, text=True, cwd=work)
     assert proc.returncode == 0, proc.stderr
-    return Path(proc.stdout.strip().splitlines()[-1])
+    fmu = Path(proc.stdout.strip().splitlines()[-1])
+    return adopt(fmu) if our_binary else fmu
 
 
 def build_c_fmu(dest: Path, crash: bool = False) -> Path:

@@ -1,7 +1,6 @@
 """``auvtrack export DIR``: our FMUs, the .ssp files and a README, for another FMI tool."""
 from __future__ import annotations
 
-import json
 import shutil
 import zipfile
 from importlib import metadata
@@ -62,10 +61,11 @@ def execute(args) -> int:
 
 
 def _environment(fmu: Path) -> dict:
-    """The build's Python, as the FMU records it (resources/<pkg>/environment.json)."""
+    """The FMU's Python, as it records it (resources/auvtrack_python.cfg)."""
+    from fmus.python_config import FILE, parse
     with zipfile.ZipFile(fmu) as zf:
-        name = next((n for n in zf.namelist() if n.endswith("/environment.json")), None)
-        return json.loads(zf.read(name)) if name else {}
+        name = f"resources/{FILE}"
+        return parse(zf.read(name).decode("utf-8")) if name in zf.namelist() else {}
 
 
 def _version(package: str) -> str:
@@ -78,7 +78,7 @@ def _version(package: str) -> str:
 def readme(fmus: list[Path]) -> str:
     env = _environment(fmus[0]) if fmus else {}
     names = ", ".join(f"`{f.name}`" for f in fmus)
-    site = "; ".join(f"`{p}`" for p in env.get("site_packages", [])) or "(unknown)"
+    site = "; ".join(f"`{p}`" for p in env.get("site", [])) or "(unknown)"
     return f"""# auvtrack FMUs and SSP files
 
 Exported by `auvtrack export`. FMI 2.0 co-simulation FMUs (pythonfmu 0.7.0 with our FMI
@@ -99,17 +99,21 @@ The macro step (0.1 s) is in the SSD's `DefaultExperiment` as an OSP
 
 Each FMU runs Python inside the host process. These were built with:
 
-* Python {env.get("python", "?")} at `{env.get("prefix", "?")}`, loaded from
-  `{env.get("libpython", "?")}`: the same build must exist at the same path;
+* Python {env.get("version", "?")} at `{env.get("home", "?")}`, loaded from
+  `{env.get("libpython", "?")}` in a host that is not Python; a Python host must run
+  Python {env.get("version", "?")} too (the FMUs then run in its interpreter);
 * the packages numpy ({_version("numpy")}) and filterpy ({_version("filterpy")}, which
   imports scipy {_version("scipy")}; only the estimators): the FMUs add {site} to
   `sys.path`, so the same virtual environment at the same path needs no setting;
   otherwise the host's Python must have them;
 * Linux x86-64 (`binaries/linux64`).
 
-On another machine rebuild from the source checkout there (`make build`, or
-`pip install -e . && auvtrack build`; Python 3.10+ with a shared libpython and a C
-compiler). A Python host must be that same Python build. Hosts may exit normally (a
+Each FMU records this in `resources/auvtrack_python.cfg`. Where that Python lives
+elsewhere, write the same file for it (`python -m fmus.python_config > my-python.cfg`, run
+with that Python) and set `AUVTRACK_FMU_PYTHON=/path/to/my-python.cfg` for the host; what
+is missing is said by `fmi2Instantiate`, as one error message. Or rebuild from the source
+checkout there (`make build`, or `pip install -e . && auvtrack build`; Python 3.10+ with a
+shared libpython, its headers and a C compiler). Hosts may exit normally (a
 Python script ends or calls `sys.exit`, a C host returns from `main`): free the instances
 and unload the FMUs as usual, or leave them to the process's end.
 

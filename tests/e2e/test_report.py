@@ -13,6 +13,8 @@ from pathlib import Path
 import pytest
 from pythonfmu.builder import FmuBuilder
 
+from fmus.build import adopt
+
 from auvtrack.plots import FIG_PIXELS, PAPER_FIGURES
 
 CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
@@ -121,7 +123,7 @@ def oscillator_run(tmp_path_factory):
     """A one-FMU system that is not an AUV, run with the same CLI."""
     folder = tmp_path_factory.mktemp("oscillator")
     script = Path(__file__).with_name("slaves") / "e2etest_oscillator.py"
-    FmuBuilder.build_FMU(script, dest=folder / "resources" / "Oscillator.fmu")
+    adopt(Path(FmuBuilder.build_FMU(script, dest=folder / "resources" / "Oscillator.fmu")))
     (folder / "SystemStructure.ssd").write_text(textwrap.dedent("""\
         <?xml version="1.0" encoding="UTF-8"?>
         <ssd:SystemStructureDescription version="1.0" name="Oscillator"

@@ -9,6 +9,8 @@ from pathlib import Path
 import pytest
 from pythonfmu.builder import FmuBuilder
 
+from fmus.build import adopt
+
 SLAVES = Path(__file__).parent / "slaves"
 C_MODEL = Path(__file__).parent / "cfmu"
 BUILD_OPTIONS = {"stepper": {"canGetAndSetFMUstate": True}}
@@ -36,7 +38,8 @@ def fmus(tmp_path_factory) -> dict[str, Path]:
     built = {}
     for script in sorted(SLAVES.glob("mastertest_*.py")):
         kind = script.stem.removeprefix("mastertest_")
-        built[kind] = Path(FmuBuilder.build_FMU(script, dest=dest, **BUILD_OPTIONS.get(kind, {})))
+        built[kind] = adopt(Path(FmuBuilder.build_FMU(script, dest=dest,
+                                                      **BUILD_OPTIONS.get(kind, {}))))
     built["c"] = build_c_fmu(dest)
     return built
 

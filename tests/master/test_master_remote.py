@@ -17,6 +17,8 @@ from pathlib import Path
 import pytest
 from pythonfmu.builder import FmuBuilder
 
+from fmus.build import adopt
+
 import mastertest_kit as kit
 from master import MasterError, simulate
 from master.flatten import flatten
@@ -94,7 +96,7 @@ def marker(private_tempdir) -> str:
 @pytest.fixture(scope="module")
 def faulty(tmp_path_factory) -> Path:
     """The FMU of slaves/remotetest_faulty.py (crashes only in workers, see there)."""
-    return Path(FmuBuilder.build_FMU(FAULTY, dest=tmp_path_factory.mktemp("faulty")))
+    return adopt(Path(FmuBuilder.build_FMU(FAULTY, dest=tmp_path_factory.mktemp("faulty"))))
 
 
 def faulty_system(fmus, faulty, folder: Path, params) -> Path:
@@ -422,7 +424,7 @@ def test_no_worker_outlives_its_run(fmus, tmp_path, marker, outcome):
 
 
 DYING_MASTER = """\
-import os, sys
+import os, signal, sys
 sys.path.insert(0, {tests!r})
 from master import simulate
 from test_master_remote import Spy
@@ -430,7 +432,7 @@ from test_master_remote import Spy
 def die(n, spy):
     if n == 3:
         print(" ".join(map(str, spy.seen.values())), flush=True)
-        os._exit(0)
+        os.kill(os.getpid(), signal.SIGKILL)  # the master dies abruptly
 
 simulate(sys.argv[1], sys.argv[2], parallel=["G", "I"], progress=Spy(sys.argv[3], die))
 print("the run ended", flush=True)
@@ -450,7 +452,7 @@ def test_no_worker_outlives_a_master_that_dies(fmus, tmp_path):
                                str(child_tmp)], env=env, stdout=stdout, stderr=stderr,
                               timeout=60).returncode
     printed = (tmp_path / "stdout").read_text()
-    assert code == 0, (tmp_path / "stderr").read_text()
+    assert code == -signal.SIGKILL, (tmp_path / "stderr").read_text()
     assert len(printed.split()) == 2, printed  # both workers ran when the master died
     left = remaining_workers(str(child_tmp))
     for pid in left.values():  # not to leave them behind when this fails
