@@ -47,24 +47,15 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def entry() -> None:
-    """Console-script entry point: ``main`` and then an immediate process exit.
-
-    pythonfmu 0.7.0's export library frees its interpreter state in a static destructor
-    and reads it again in its unload-time finalizer (a use-after-free that valgrind shows;
-    it aborts ~1 run in 3 with 'corrupted double-linked list'). So once the outputs are
-    flushed, the process ends with ``os._exit`` and skips the C exit handlers. See
-    docs/known-issues.md.
-    """
+    """Console-script entry point: ``main``, then a normal exit with its status."""
     try:
         code = main()
         sys.stdout.flush()
     except BrokenPipeError:          # e.g. `auvtrack run | head`: the reader went away
+        # point stdout at /dev/null, so the interpreter's own flush at exit cannot fail again
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         code = EXIT_ERROR
-    try:
-        sys.stderr.flush()
-    except BrokenPipeError:
-        pass
-    os._exit(code)
+    sys.exit(code)
 
 
 if __name__ == "__main__":

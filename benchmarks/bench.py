@@ -43,7 +43,7 @@ HERE = Path(__file__).resolve().parent
 
 
 # ------------------------------------------------------------------------------------------
-# workers (each in its own process; print one JSON line, then os._exit)
+# workers (each in its own process; print one JSON line)
 # ------------------------------------------------------------------------------------------
 
 def _peak_mb() -> float:
@@ -300,8 +300,6 @@ def run_worker(kind: str, spec: dict) -> None:
         print("BENCH " + json.dumps(result), flush=True)
     except BaseException as e:  # noqa: BLE001 - reported by the parent
         print("BENCH " + json.dumps({"error": f"{type(e).__name__}: {e}"}), flush=True)
-    sys.stderr.flush()
-    os._exit(0)  # pythonfmu 0.7.0 may abort at exit (docs/known-issues.md)
 
 
 # ------------------------------------------------------------------------------------------
@@ -357,7 +355,13 @@ def build_paper(build_dir: Path) -> Path:
     return ssp
 
 
-def paper_section(ssp: Path, work: Path, repeats: int, stop: float) -> dict:
+FMU_BOUND = ("a", "a0", "as", "a0s", "b", "d", "e")  # what another build of the FMUs changes
+
+
+def paper_section(ssp: Path, work: Path, repeats: int, stop: float,
+                  baseline: Path | None = None) -> dict:
+    """The variants on ``ssp``; with ``baseline``, each FMU-bound variant again on that
+    build's FMUs (named with a ', e.g. a'), interleaved, and the ratios printed."""
     h = 0.1
     steps = round(stop / h)
     base = {"ssp": str(ssp), "stop": stop, "h": h}
@@ -371,6 +375,10 @@ def paper_section(ssp: Path, work: Path, repeats: int, stop: float) -> dict:
         "d": ("libcosim", base),
         "e": ("simulate_ssp", base),
     }
+    for name in FMU_BOUND if baseline else ():
+        kind, spec = cases[name]
+        cases[f"{name}'"] = (kind, {**spec, "ssp": str(baseline),
+                                    **({"out": spec["out"] + "_base"} if "out" in spec else {})})
     print(f"\n== paper scenario: 0..{stop:g} s at {h} s ({steps} macro steps), "
           f"{repeats} interleaved runs each ==", flush=True)
     runs = run_interleaved(cases, repeats, "paper")
@@ -378,6 +386,7 @@ def paper_section(ssp: Path, work: Path, repeats: int, stop: float) -> dict:
             "as": "our master --serial, CSV recording", "a0s": "our master --serial, no recording",
             "b": "bare fmpy Jacobi loop (FMI floor)", "c": "components in Python (floor)",
             "d": "OSP libcosim", "e": "FMPy simulate_ssp"}
+    what.update({f"{n}'": f"{what[n]} (baseline FMUs)" for n in FMU_BOUND})
     print(f"{'':3} {'variant':42} {'loop wall s  median [min, max]':34} {'us/step':>8} "
           f"{'start-up s':>10} {'peak MB':>8}")
     med = {}
@@ -396,6 +405,9 @@ def paper_section(ssp: Path, work: Path, repeats: int, stop: float) -> dict:
           f"a0/c {ratio('a0', 'c')}  d/a {ratio('d', 'a')}  e/a {ratio('e', 'a')}")
     print(f"  serial: as/b {ratio('as', 'b')}  a0s/b {ratio('a0s', 'b')}  as/a {ratio('as', 'a')}  "
           f"a0s/a0 {ratio('a0s', 'a0')}  d/as {ratio('d', 'as')}")
+    if baseline:
+        print("ours / baseline (medians): " + "  ".join(
+            f"{n} {ratio(n, n + chr(39))}" for n in FMU_BOUND))
     startup = statistics.median(good(runs["a"], "startup") or [float("nan")])
     lap = 1440.0 / stop  # the targets are for the 1440 s paper lap; scale a shorter run
     print_targets([("a0/b <= 1.10 (no recording)", med.get("a0"), med.get("b"), 1.10, "max"),
@@ -560,6 +572,10 @@ def main() -> None:
     parser.add_argument("--build-dir", type=Path, help="where to build the paper FMUs and SSP "
                         "(default: a temporary folder)")
     parser.add_argument("--ssp", type=Path, help="an already built paper.ssp (skips the build)")
+    parser.add_argument("--baseline", type=Path, metavar="SSP",
+                        help="the paper.ssp of another build (e.g. of an earlier commit): the "
+                             "paper section also runs its FMUs, interleaved, and prints the "
+                             "ratios of ours to its")
     parser.add_argument("--only", action="append", choices=["paper", "scaling", "length", "memory"],
                         help="run only these sections (repeatable)")
     parser.add_argument("--memory", action="store_true",
@@ -567,6 +583,7 @@ def main() -> None:
     args = parser.parse_args()
     if args.worker:
         run_worker(args.worker[0], json.loads(args.worker[1]))
+        return
     repeats = args.repeats or (1 if args.quick else 5)
     sections = args.only or (["paper", "scaling", "length"] + (["memory"] if args.memory else []))
     work = Path(tempfile.mkdtemp(prefix="auvtrack-bench-"))
@@ -577,7 +594,8 @@ def main() -> None:
             ssp = build_paper((args.build_dir or work / "build").resolve())
         print(f"python {sys.version.split()[0]}, {os.cpu_count()} cores; {ssp}")
         if "paper" in sections:
-            paper_section(ssp, work, repeats, 144.0 if args.quick else 1440.0)
+            paper_section(ssp, work, repeats, 144.0 if args.quick else 1440.0,
+                          args.baseline.resolve() if args.baseline else None)
         if "scaling" in sections:
             scaling_section(work, max(1, repeats if not args.quick else 1),
                             [1, 2, 4, 8, 16], 30.0 if args.quick else 200.0)
@@ -588,8 +606,6 @@ def main() -> None:
             memory_section(ssp, work, 14400.0 if args.quick else 86400.0)
     finally:
         shutil.rmtree(work, ignore_errors=True)
-    sys.stdout.flush()
-    os._exit(0)
 
 
 if __name__ == "__main__":

@@ -89,8 +89,6 @@ from master.session import Session
 s = Session({ssp!r})
 s.run({{"Sonar.seed": 1}}, stop_time=1.0)
 s.close()
-sys.stdout.flush()
-os._exit(0)
 """
 
 
@@ -152,8 +150,6 @@ def main() -> None:
           f"{(o['reuse'] - o['steps']) * 1e3:.1f} ms); fresh process {o['fresh']:.2f} s; "
           f"fresh `auvtrack run` {o['cli']:.2f} s")
     print(f"overhead ratio fresh / reused: {(o['fresh'] - o['steps']) / max(o['reuse'] - o['steps'], 1e-9):.0f}x")
-    sys.stdout.flush()
-    os._exit(0)  # pythonfmu 0.7.0 at exit (docs/known-issues.md)
 
 
 if __name__ == "__main__":

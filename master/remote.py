@@ -599,8 +599,6 @@ def serve(spec: dict) -> None:
             conn.send(worker.answer(method, args))
         except (OSError, pickle.PicklingError):
             break
-    # pythonfmu's unload finalizer may abort at interpreter exit (docs/known-issues.md)
-    os._exit(0)
 
 
 if __name__ == "__main__":

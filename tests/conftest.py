@@ -18,22 +18,3 @@ def build_dir(tmp_path_factory):
 def paper_ssp(build_dir):
     return build_dir / "paper.ssp"
 
-
-_exit_status = 0
-
-
-def pytest_sessionfinish(session, exitstatus):
-    global _exit_status
-    _exit_status = int(exitstatus)
-
-
-@pytest.hookimpl(trylast=True)
-def pytest_unconfigure(config):
-    """End the test process without the C exit handlers: tests load pythonfmu FMUs
-    in-process, and pythonfmu 0.7.0's unload-time finalizer reads freed memory, which
-    can abort the process after every test has passed (docs/known-issues.md)."""
-    import os
-    import sys
-    sys.stdout.flush()
-    sys.stderr.flush()
-    os._exit(_exit_status)

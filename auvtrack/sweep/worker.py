@@ -6,18 +6,14 @@ remote worker needs the same installation, not the same files. Runs in one proce
 serialised by a lock: a session is one set of FMU instances (start workers with one
 thread, ``dask worker --nthreads 1``, to use every core).
 
-Process exit: pythonfmu 0.7.0 can abort a process at exit, after its work is done
-(docs/known-issues.md). A worker process that loaded a session therefore ends, at
-interpreter exit (``atexit``), by closing its sessions (freeing the instances, removing
-the extracted files), flushing and ``os._exit(0)``, before the C exit handlers run.
+At interpreter exit (``atexit``) a worker process that loaded a session closes its
+sessions: it frees the instances and removes the extracted files; then it exits normally.
 """
 from __future__ import annotations
 
 import atexit
 import hashlib
-import logging
 import os
-import sys
 import tempfile
 import threading
 import time
@@ -107,17 +103,5 @@ def close_sessions() -> None:
 def _hook_exit() -> None:
     global _HOOKED
     if not _HOOKED:
-        atexit.register(_exit_now)
+        atexit.register(close_sessions)
         _HOOKED = True
-
-
-def _exit_now() -> None:
-    """atexit: close the sessions, flush, and end the process before the C exit handlers
-    (pythonfmu 0.7.0's unload-time use-after-free)."""
-    close_sessions()
-    try:
-        logging.shutdown()
-        sys.stdout.flush()
-        sys.stderr.flush()
-    finally:
-        os._exit(0)

@@ -5,7 +5,6 @@ CASE.npz holds: 'inputs' (structured array with 'time' and input names, or empty
 'params' (JSON text of start values), 'stop_time', 'step'.
 """
 import json
-import os
 import sys
 
 import fmpy
@@ -18,6 +17,3 @@ result = fmpy.simulate_fmu(fmu, start_time=0.0, stop_time=float(case["stop_time"
                            output_interval=float(case["step"]),
                            start_values=json.loads(str(case["params"])), input=inputs)
 np.save(out_path, result, allow_pickle=False)
-# skip the C exit handlers: pythonfmu 0.7.0's unload finalizer is a use-after-free
-# (docs/known-issues.md)
-os._exit(0)

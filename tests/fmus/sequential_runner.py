@@ -8,4 +8,3 @@ import fmpy
 for path in sys.argv[1:]:
     result = fmpy.simulate_fmu(path, stop_time=1.0, output_interval=0.1)
     print(os.path.basename(path), result[result.dtype.names[1]][-1], flush=True)
-os._exit(0)   # pythonfmu 0.7.0's exit-time use-after-free (docs/known-issues.md)

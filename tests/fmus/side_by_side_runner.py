@@ -2,7 +2,6 @@
 python side_by_side_runner.py FMU... -> one JSON line {label: {output: value}} after 10 steps
 of 0.1 s. Used by test_side_by_side.py to run FMUs of different builds and vendors at once."""
 import json
-import os
 import sys
 
 from auvtrack.fmu_probe import Instance, open_fmu, outputs_of
@@ -19,5 +18,3 @@ for k in range(10):
         call = inst.call("doStep", k * 0.1, 0.1)
         assert call.status == 0, str(call)
 print(json.dumps({label: inst.get(names) for label, inst, names in instances}))
-sys.stdout.flush()
-os._exit(0)  # pythonfmu 0.7.0's unload finalizer (docs/known-issues.md)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import math
 import shutil
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -61,19 +62,26 @@ def stranger(tmp_path_factory):
     package.mkdir(parents=True)
     (package / "__init__.py").write_text("")
     (package / "target.py").write_text("def offset():\n    return 7.0\n")
-    return fmu_kit.build_pythonfmu(STRANGER, "auvtrack_target.py", work, [package])
+    return fmu_kit.build_pythonfmu(STRANGER, "auvtrack_target.py", work, [package],
+                                   our_binary=False)
 
 
-def side_by_side(*fmus) -> dict:
+def side_by_side(*fmus, pythonfmu_binary=False) -> dict:
+    """Run ``fmus`` in one process that exits normally. Ours never crash it at exit; with
+    ``pythonfmu_binary`` (a stranger's FMU with pythonfmu 0.7.0's own binary) the exit may
+    still die of that binary's use-after-free (docs/known-issues.md), after the results."""
     proc = subprocess.run([sys.executable, str(RUNNER), *map(str, fmus)], capture_output=True,
                           text=True, timeout=120)
-    assert proc.returncode == 0, proc.stderr
+    died_of_pythonfmu = pythonfmu_binary and proc.returncode in (-signal.SIGABRT,
+                                                                 -signal.SIGSEGV)
+    assert proc.returncode == 0 or died_of_pythonfmu, proc.stderr
     return json.loads(proc.stdout)
 
 
 def test_ours_beside_another_pythonfmu_fmu_and_an_older_build(build_dir, older_build, stranger):
     ours = build_dir / "fmus" / "Target.fmu"
-    got = side_by_side(stranger, ours, older_build, build_dir / "fmus" / "Estimator.fmu")
+    got = side_by_side(stranger, ours, older_build, build_dir / "fmus" / "Estimator.fmu",
+                       pythonfmu_binary=True)
     assert got["0:Stranger"]["x"] == pytest.approx(7.0 + 1.0)
     assert got["1:Target"]["x"] == pytest.approx(X_AT_1S, abs=1e-12)
     assert got["2:Target"]["x"] == pytest.approx(X_AT_1S + 1000.0, abs=1e-12)

@@ -237,9 +237,8 @@ range = [1, 40]
 
 
 def test_worker_processes_exit_cleanly(paper_ssp):
-    """pythonfmu 0.7.0 can abort a process at exit (docs/known-issues.md): the workers end
-    with os._exit after closing their sessions, so every worker exits with status 0 and
-    leaves no extracted files."""
+    """The workers close their sessions at exit and end normally: every worker exits with
+    status 0 and leaves no extracted files."""
     import hashlib
     import logging
     import tempfile
