@@ -106,17 +106,20 @@ def test_pythonfmu_fmu_without_units_and_a_wrong_name(strangers):
     assert proc.returncode == 1
     checks = lines_by_check(proc.stdout)
     status = {name: s for name, (s, _) in checks.items()}
-    # pythonfmu 0.7.0's own binary can abort at exit in some runs (docs/known-issues.md)
+    # which binary the FMU has is fmu_kit's choice: pythonfmu's own can abort at exit in
+    # some runs (docs/known-issues.md) and does not load in a host that is not Python
     assert status.pop("exit") in {"PASS", "FAIL"}
+    assert checks["C host"] in {
+        ("PASS", "10 steps of 0.1 s, fmi2Terminate, fmi2FreeInstance, dlclose, main returned "
+                 "(empty environment)"),
+        ("FAIL", "dlopen: binaries/linux64/TheirVehicle.so: undefined symbol: _Py_NoneStruct")}
+    del status["C host"]
     assert status == {"model description": "PASS", "fmpy validation": "FAIL",
                       "FMI 2.0 XSD": "PASS", "units": "FAIL", "simulation": "PASS",
                       "FMU state": "SKIP", "reset": "PASS", "two instances": "PASS",
-                      "logging off": "PASS", "C host": "FAIL", "contract vehicle": "FAIL"}
+                      "logging off": "PASS", "contract vehicle": "FAIL"}
     assert "10 Real variable(s) without a unit: Force; T; x; y; psi; u; v; r and 2 more " \
         "(the contract requires units)" in checks["units"][1]
-    # its binary does not link libpython: a host that is not Python cannot load it
-    assert checks["C host"][1] == ("dlopen: binaries/linux64/TheirVehicle.so: undefined "
-                                   "symbol: _Py_NoneStruct")
     contract = checks["contract vehicle"][1]
     assert "missing input 'F' [Real, N] (is 'Force' meant?)" in contract
     assert "'T' has unit '', must be 'N.m'" in contract
