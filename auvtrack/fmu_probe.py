@@ -170,14 +170,10 @@ class Probe:
         self.live: list[Instance] = []
         self.steps_taken: int | None = None  # by the simulation check
 
-    def new(self, name: str, logging_on: bool = True) -> Instance:
-        inst = Instance(self.unzipped, self.md, name, logging_on)
-        self.live.append(inst)
-        return inst
-
     def started(self, name: str, logging_on: bool = True, context: str = "") -> Instance:
         """A new instance after initialization."""
-        inst = self.new(name, logging_on)
+        inst = Instance(self.unzipped, self.md, name, logging_on)
+        self.live.append(inst)
         _ok(inst.initialize(), context)
         return inst
 
