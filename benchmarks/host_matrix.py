@@ -100,10 +100,12 @@ def compile_host(dest: Path) -> Path:
 
 def find_fmus(folder: Path) -> dict[str, Path]:
     if not folder.is_dir():
-        raise MatrixError(f"{folder}: no such folder (build the FMUs: .venv/bin/auvtrack build)")
+        raise MatrixError(f"{folder}: no such folder (build the FMUs: "
+                          ".venv/bin/auvtrack build --build-dir build)")
     found = {p.stem: p for p in folder.glob("*.fmu")}
     if not found:
-        raise MatrixError(f"{folder}: no .fmu files in it (build them: .venv/bin/auvtrack build)")
+        raise MatrixError(f"{folder}: no .fmu files in it (build them: "
+                          ".venv/bin/auvtrack build --build-dir build)")
     order = [n for n in PAPER_ORDER if n in found] + sorted(set(found) - set(PAPER_ORDER))
     return {n: found[n] for n in order}
 
