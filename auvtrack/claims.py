@@ -12,7 +12,6 @@ range, bearing, valid, ping_count, ping_time, sensor_x/y/psi.
 """
 from __future__ import annotations
 
-import csv
 import math
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -70,11 +69,9 @@ class Summary:
 
 
 def load_columns(path: Path) -> dict[str, np.ndarray]:
-    """results.csv as column name -> float array."""
-    with open(path, newline="") as f:
-        header = next(csv.reader(f))
-    data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
-    return {name: data[:, i] for i, name in enumerate(header)}
+    """results.csv (or .parquet) as column name -> float array (``master.results``)."""
+    from master.results import read_results
+    return read_results(path)
 
 
 def is_tracking_run(columns: dict[str, np.ndarray]) -> bool:

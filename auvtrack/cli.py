@@ -18,8 +18,27 @@ pure-pursuit guidance, PID heading and surge control). Five pythonfmu FMUs (Targ
 Sonar, Estimator, Controller) are coupled by an SSP 1.0 file and stepped by an fmpy master."""
 
 
+def versions() -> str:
+    """auvtrack's version and those of the packages its FMUs and master run on."""
+    from importlib import metadata
+
+    from auvtrack import __version__
+
+    def version(package: str) -> str:
+        try:
+            return metadata.version(package)
+        except metadata.PackageNotFoundError:
+            return "not installed"
+    others = ", ".join(f"{p} {version(p)}" for p in ("fmpy", "pythonfmu", "numpy", "filterpy"))
+    return f"auvtrack {__version__} (Python {sys.version.split()[0]}; {others})"
+
+
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="auvtrack", description=DESCRIPTION)
+    parser = argparse.ArgumentParser(prog="auvtrack", description=DESCRIPTION,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--version", action="version", version=versions(),
+                        help="print the versions of auvtrack, fmpy, pythonfmu, numpy and "
+                        "filterpy, and exit")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for command in COMMANDS:
         command.add_parser(sub)

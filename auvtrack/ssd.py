@@ -12,6 +12,7 @@ from pathlib import Path
 from xml.etree import ElementTree as ET
 
 from auvtrack import scenario
+from auvtrack.paths import SSP_SOURCES
 from fmus.contract import REAL, ROLES
 from fmus.units import BASE_UNITS
 from master.xmlio import MASTER_ANNOTATION, MASTER_NS
@@ -27,7 +28,6 @@ for _prefix, _uri in NS.items():
     ET.register_namespace(_prefix, _uri)
 
 SSD_NAME = "SystemStructure.ssd"
-SSP_ROOT = Path(__file__).resolve().parent.parent / "ssp"
 
 
 def _q(tag: str) -> str:
@@ -130,7 +130,7 @@ def files(variant: str = "paper") -> dict[str, bytes]:
     }
 
 
-def write(root: Path = SSP_ROOT) -> None:
+def write(root: Path = SSP_SOURCES) -> None:
     """Write every variant's folder under ``root`` (default: the project's ssp/)."""
     for variant in scenario.VARIANTS:
         folder = root / variant
@@ -140,4 +140,4 @@ def write(root: Path = SSP_ROOT) -> None:
 
 
 if __name__ == "__main__":
-    write(Path(sys.argv[1]) if len(sys.argv) > 1 else SSP_ROOT)
+    write(Path(sys.argv[1]) if len(sys.argv) > 1 else SSP_SOURCES)

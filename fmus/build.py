@@ -17,9 +17,11 @@ whole process::
 
 The ``from components...``, ``from fmus...`` and ``from pythonfmu...`` lines of the bundled
 files are rewritten to the bundle package. The FMUs declare canGetAndSetFMUstate and
-canSerializeFMUstate. The linux64 binary is ours, compiled here with the system C compiler
-against this Python's headers (docs/design.md, "Our FMI binary"); pythonfmu's binary is
-not shipped for linux64 (its win64 one is left as pythonfmu made it).
+canSerializeFMUstate. The linux64 binary is ours (docs/design.md, "Our FMI binary"): the
+one a wheel carries (``PREBUILT``, compiled when the wheel was built) when it matches these
+sources and this Python, else compiled here with the system C compiler against this
+Python's headers; pythonfmu's binary is not shipped for linux64 (its win64 one is left as
+pythonfmu made it). The FMU's Python is written into its resources at build time.
 
 Run it in a fresh process (as ``auvtrack build`` does): pythonfmu imports each slave module
 while building.
@@ -211,8 +213,29 @@ def install_binary(fmu: Path, entry: Path, runtime: Path) -> None:
     partial.replace(fmu)
 
 
+PREBUILT = NATIVE / "prebuilt"   # compiled when a wheel is built (setup.py)
+
+
+def native_digest() -> str:
+    """The digest of the binary's sources and the Python it is compiled for."""
+    return files_digest([(name, NATIVE / name) for name in (ENTRY, RUNTIME, HEADER)],
+                        f"python {sys.version_info.major}.{sys.version_info.minor}\n")
+
+
+def write_prebuilt(dest: Path) -> None:
+    """Compile the binary into ``dest`` (a wheel's fmus/native/prebuilt) with its digest."""
+    dest.mkdir(parents=True, exist_ok=True)
+    compile_binaries(dest)
+    (dest / "digest").write_text(native_digest() + "\n")
+
+
 @functools.lru_cache(maxsize=None)
 def _compiled() -> tuple[Path, Path]:
+    """Our binary for this Python: the wheel's, when it was compiled from these sources
+    for this Python, else compiled now (once per process)."""
+    stamp = PREBUILT / "digest"
+    if stamp.is_file() and stamp.read_text().strip() == native_digest():
+        return PREBUILT / "fmi2_entry.so", PREBUILT / RUNTIME_LIBRARY
     folder = Path(tempfile.mkdtemp(prefix="auvtrack_binary_"))
     atexit.register(shutil.rmtree, folder, True)
     return compile_binaries(folder)
@@ -241,7 +264,7 @@ def build_fmus(dest: Path) -> dict[str, Path]:
     built = {}
     with tempfile.TemporaryDirectory(prefix="auvtrack_stage_") as tmp:
         stage = Path(tmp)
-        entry, runtime = compile_binaries(stage)
+        entry, runtime = _compiled()
         for model, script in SLAVES.items():
             package = bundle_package(digest, model)
             bundle = stage_bundle(stage / model, package)

@@ -22,6 +22,7 @@ from master.package import open_source
 from master.parameters import binding_values, effective_parameters, named_set_values, override_values
 from master.recorder import Observer, Recorder
 from master.remote import RemoteFmu, usable_cores
+from master.results import read_results
 from master.remote import available as remote_available
 from master.selection import select_columns
 from master.ssd import load_ssd
@@ -34,7 +35,7 @@ _LOG = logging.getLogger("master")
 class SimulationResult:
     """What a finished run produced. ``columns`` are the result's columns, ``time`` first."""
 
-    results_path: Path
+    results_path: Path | None    # None: the run had no out_dir, its rows are in ``data``
     steps: int
     start_time: float
     stop_time: float
@@ -49,9 +50,10 @@ class SimulationResult:
     retried_steps: int = 0  # macro steps redone in sub-steps after a discard
     rows: int = 0
     parallel: list[str] = field(default_factory=list)  # components run in worker processes
+    data: dict | None = None  # column -> numpy array, when the run had no out_dir
 
 
-def simulate(ssp_path: str | Path, out_dir: str | Path, *,
+def simulate(ssp_path: str | Path, out_dir: str | Path | None = None, *,
              start_time: float | None = None, stop_time: float | None = None,
              step_size: float | None = None, parameters: dict[str, str] | None = None,
              parameter_sets: list[str] = (), algorithm: str = "jacobi",
@@ -62,7 +64,8 @@ def simulate(ssp_path: str | Path, out_dir: str | Path, *,
              progress: Callable[[int], object] | None = None,
              warn: Callable[[str], object] | None = None) -> SimulationResult:
     """Simulate the system of ``ssp_path`` (a .ssp, a .ssd or a folder holding
-    SystemStructure.ssd) and write ``out_dir/results.csv`` (or ``.parquet``).
+    SystemStructure.ssd) and write ``out_dir/results.csv`` (or ``.parquet``); without
+    ``out_dir``, nothing is written and the result's ``data`` holds the columns.
 
     Times default to the SSD's DefaultExperiment, the step size to its OSP
     ``FixedStepAlgorithm baseStepSize``. Start values, later ones winning: the
@@ -127,13 +130,17 @@ def simulate(ssp_path: str | Path, out_dir: str | Path, *,
         try:
             execution.instantiate(experiment.start_time, max(experiment.stop_time, experiment.end_time))
             execution.set_start_values(start_values)
-            recorder = Recorder(Path(out_dir), columns, results_format)
+            target = Path(out_dir) if out_dir is not None else work / "results"
+            recorder = Recorder(target, columns, results_format)
             run_steps(execution, algo, experiment, models, recorder,
                       extra_ops=execution.compile_reads(extra), timed=timed,
                       record_every=options["record_every"], real_time=options["real_time"],
                       progress=progress)
             results_path = recorder.commit()
             rows, done = recorder.rows, True
+            data = None
+            if out_dir is None:
+                data, results_path = read_results(results_path), None
         except MasterError as e:
             last = recorder.last_time if recorder is not None else None
             kept = recorder.keep_incomplete() if recorder is not None else None
@@ -158,7 +165,7 @@ def simulate(ssp_path: str | Path, out_dir: str | Path, *,
         columns=["time", *(c.name for c in columns)],
         parameters=effective_parameters(names, models, start_values), algorithm=algo.name, order=order,
         warnings=warnings, retried_steps=algo.retries, rows=rows,
-        parallel=[n for n in names if n in remote])
+        parallel=[n for n in names if n in remote], data=data)
 
 
 def run_steps(execution: Execution, algo, experiment: Experiment, models: list, recorder: Observer,

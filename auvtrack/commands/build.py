@@ -13,8 +13,9 @@ def add_parser(sub):
                        description="Build the five FMUs (BUILD_DIR/fmus/) and the paper "
                        "scenario as an SSP folder (BUILD_DIR/paper/) and archive "
                        "(BUILD_DIR/paper.ssp). Skipped when the sources are unchanged.")
-    b.add_argument("--build-dir", type=Path, default=Path("build"),
-                   help="where to build (default: ./build)")
+    b.add_argument("--build-dir", type=Path,
+                   help="where to build (default: the per-user cache folder of these "
+                   "sources and this Python, ~/.cache/auvtrack/<version>-<digest> on Linux)")
     b.add_argument("--force", action="store_true", help="rebuild even if up to date")
     return b
 
@@ -22,5 +23,5 @@ def add_parser(sub):
 def execute(args) -> int:
     from auvtrack.build import build
     path = build(args.build_dir, force=args.force)
-    print(f"built {path} and {args.build_dir / 'fmus'}/*.fmu")
+    print(f"built {path} and {path.parent / 'fmus'}/*.fmu")
     return EXIT_OK

@@ -26,8 +26,9 @@ def add_parser(sub):
                        "and DIR/README.md: how to load them in FMPy, OSP libcosim, "
                        "Ecos, OMSimulator or a C host, and what Python the FMUs need.")
     e.add_argument("dir", type=Path, metavar="DIR", help="folder to write (new or empty)")
-    e.add_argument("--build-dir", type=Path, default=Path("build"),
-                   help="build folder (default: ./build; built when out of date)")
+    e.add_argument("--build-dir", type=Path,
+                   help="build folder (default: the per-user cache, as `auvtrack build` "
+                   "prints; built when out of date)")
     e.add_argument("--force", action="store_true",
                    help="write into DIR even when it is not empty (our files are replaced)")
     return e
@@ -41,17 +42,16 @@ def execute(args) -> int:
         raise ExportError(f"{dest}: exists and is not a folder")
     if dest.is_dir() and any(dest.iterdir()) and not args.force:
         raise ExportError(f"{dest}: folder is not empty (use --force to write into it)")
-    if dest.resolve() == Path(args.build_dir).resolve():
+    if args.build_dir is not None and dest.resolve() == Path(args.build_dir).resolve():
         raise ExportError(f"{dest}: is the build folder; export elsewhere")
-    build(args.build_dir)
-    fmu_src = Path(args.build_dir) / "fmus"
-    fmus = sorted(fmu_src.glob("*.fmu"))
+    built = build(args.build_dir).parent
+    fmus = sorted((built / "fmus").glob("*.fmu"))
     try:
         (dest / "fmus").mkdir(parents=True, exist_ok=True)
         for fmu in fmus:
             shutil.copy2(fmu, dest / "fmus" / fmu.name)
         for variant in scenario.VARIANTS:
-            shutil.copy2(Path(args.build_dir) / f"{variant}.ssp", dest / f"{variant}.ssp")
+            shutil.copy2(built / f"{variant}.ssp", dest / f"{variant}.ssp")
         (dest / README).write_text(readme(fmus))
     except OSError as e:
         raise ExportError(f"cannot write {dest}: {e.strerror or e}") from None

@@ -2,14 +2,12 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
 from auvtrack.engines import DEFAULT_ENGINE, ENGINES
 from auvtrack.errors import EXIT_CLAIMS, EXIT_OK, UsageError
 from auvtrack.commands.argtypes import positive_int
-from auvtrack.provenance import write_run_record
 
 NAME = "run"
 
@@ -140,8 +138,9 @@ def add_parser(sub):
                    help="pace the run to the wall clock, FACTOR times as fast (default 1)")
     r.add_argument("--out", type=Path, default=Path("results"),
                    help="output folder (default: ./results)")
-    r.add_argument("--build-dir", type=Path, default=Path("build"),
-                   help="build folder for the paper scenario (default: ./build)")
+    r.add_argument("--build-dir", type=Path,
+                   help="build folder for the paper scenario (default: the per-user cache, "
+                   "as `auvtrack build` prints)")
     r.add_argument("--no-progress", action="store_true", help="no progress bar")
     r.add_argument("--no-report", action="store_true",
                    help="for a tracking run, do not write Figs. 4-9 and OUT/report.html")
@@ -161,24 +160,11 @@ def _progress_factory(enabled: bool):
     return factory
 
 
-def load_results(path: Path) -> dict:
-    """results.csv or results.parquet as column name -> float array."""
-    from auvtrack import claims
-
-    if Path(path).suffix != ".parquet":
-        return claims.load_columns(path)
-    import numpy as np
-    import pyarrow as pa
-    import pyarrow.parquet as pq
-
-    table = pq.read_table(path)
-    return {f.name: np.asarray(table.column(f.name).to_numpy(zero_copy_only=False), dtype=float)
-            for f in table.schema if not pa.types.is_string(f.type)}
-
-
 def execute(args) -> int:
     from auvtrack import claims
+    from auvtrack.api import summarise, write_records
     from master import simulate
+    from master.results import read_results
 
     parameters = dict(parse_param(p) for p in args.param)
     if args.engine == "libcosim":
@@ -207,14 +193,12 @@ def execute(args) -> int:
     speed = (result.stop_time - result.start_time) / max(result.wall_time_s, 1e-9)
     print(f"{result.steps} steps of {result.step_size:g} s in {result.wall_time_s:.2f} s "
           f"({speed:.0f}x real time) -> {result.results_path}")
-    write_run_record(args.out, ssp=ssp, result=result,
-                     algorithm=args.algorithm if args.engine == "master" else result.algorithm,
-                     parameters=result.parameters)
-    columns = load_results(result.results_path)
-    if not claims.is_tracking_run(columns):
+    columns = read_results(result.results_path)
+    summary = summarise(columns, result.parameters)
+    write_records(args.out, ssp, result, summary,
+                  args.algorithm if args.engine == "master" else result.algorithm)
+    if summary is None:
         return EXIT_OK
-    summary = claims.evaluate(columns, claims.Limits.from_parameters(result.parameters))
-    (Path(args.out) / "summary.json").write_text(json.dumps(summary.to_dict(), indent=2) + "\n")
     print(claims.format_summary(summary))
     if not args.no_report:
         from auvtrack.report import write_report

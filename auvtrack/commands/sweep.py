@@ -53,8 +53,9 @@ def add_parser(sub):
                    help="runs table format (default: the campaign's, else parquet)")
     p.add_argument("--retry-failed", action="store_true",
                    help="run the runs that failed in an earlier sweep again")
-    p.add_argument("--build-dir", type=Path, default=Path("build"),
-                   help="build folder for the paper scenario (default: ./build)")
+    p.add_argument("--build-dir", type=Path,
+                   help="build folder for the paper scenario (default: the per-user cache, "
+                   "as `auvtrack build` prints)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--no-plots", action="store_true", help="do not write OUT/plots/")
     return p

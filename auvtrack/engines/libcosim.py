@@ -30,7 +30,7 @@ from master.describe import describe_ssp
 from master.recorder import FORMATS
 
 ROOT = Path(__file__).resolve().parent.parent.parent
-WORKER = (sys.executable, "-m", "auvtrack.engines.libcosim_worker")   # run in ROOT
+WORKER = (sys.executable, "-m", "auvtrack.engines.libcosim_worker")
 
 
 def available() -> bool:
@@ -61,7 +61,7 @@ def simulate_libcosim(ssp_path: str | Path, out_dir: str | Path, *,
     bar = progress(request["steps"]) if progress is not None else None
     with tempfile.TemporaryFile(mode="w+", prefix="libcosim-log-") as log:
         proc = subprocess.Popen(WORKER, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
-                                stderr=log, text=True, cwd=ROOT, env=worker_environment())
+                                stderr=log, text=True, env=worker_environment())
         reports, done = [], 0
         try:
             proc.stdin.write(json.dumps(request))
@@ -125,7 +125,8 @@ def _check_name(key: str, text: str, components: tuple[str, ...]) -> str:
 
 
 def worker_environment() -> dict:
-    """The worker's environment: ours, with the checkout on PYTHONPATH."""
+    """The worker's environment: ours, with the folder holding this auvtrack (a checkout or
+    site-packages) first on PYTHONPATH."""
     env = dict(os.environ)
     env["PYTHONPATH"] = os.pathsep.join(p for p in (str(ROOT), env.get("PYTHONPATH")) if p)
     return env

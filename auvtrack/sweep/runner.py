@@ -40,14 +40,13 @@ class SweepResult:
     plots: list[Path]
 
 
-def resolve_ssp(campaign: Campaign, build_dir: Path) -> Path:
+def resolve_ssp(campaign: Campaign, build_dir: Path | None) -> Path:
     """The campaign's system: a built scenario variant (default: paper) or a path."""
     from auvtrack import scenario
 
     if campaign.ssp is None or campaign.ssp in scenario.VARIANTS:
         from auvtrack.build import build, ssp_path
-        build(build_dir)
-        return ssp_path(build_dir, campaign.ssp or "paper")
+        return ssp_path(build(build_dir).parent, campaign.ssp or "paper")
     path = Path(campaign.ssp)
     if not path.is_absolute():
         path = campaign.path.parent / path
@@ -119,7 +118,7 @@ def _client(workers: int | None, scheduler: str | None):
 
 
 def run_campaign(campaign: Campaign, out_dir: Path, *, workers: int | None = None,
-                 scheduler: str | None = None, build_dir: Path = Path("build"),
+                 scheduler: str | None = None, build_dir: Path | None = None,
                  progress: bool = True, retry_failed: bool = False, fmt: str | None = None,
                  plots: bool = True, log=print) -> SweepResult:
     """Run every run of ``campaign`` not yet finished in ``out_dir``; write the tables.

@@ -1,0 +1,4 @@
+"""``python -m auvtrack``: the ``auvtrack`` command."""
+from auvtrack.cli import entry
+
+entry()

@@ -1,0 +1,86 @@
+"""The README's Install section: a wheel (a platform wheel carrying the FMU binary) installs
+into a fresh virtual environment and runs from an empty folder on a PATH with no C
+compiler; run, sweep, check and export each exit 0 and write nothing outside the cache,
+./results and the folders named."""
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pyarrow.parquet as pq
+import pytest
+
+from test_anywhere import CAMPAIGN, files_under
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def run(command, **kw) -> subprocess.CompletedProcess:
+    proc = subprocess.run(command, capture_output=True, text=True, timeout=1200, **kw)
+    assert proc.returncode == 0, (command, proc.stdout[-2000:], proc.stderr[-3000:])
+    return proc
+
+
+@pytest.fixture(scope="module")
+def installed(tmp_path_factory):
+    """(venv, wheel): the project's wheel installed into a new virtual environment."""
+    base = tmp_path_factory.mktemp("install")
+    run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(base / "dist"),
+         str(ROOT)])
+    [wheel] = (base / "dist").glob("auvtrack-*.whl")
+    run([sys.executable, "-m", "venv", str(base / "venv")])
+    run([str(base / "venv" / "bin" / "python"), "-m", "pip", "install", "-q", str(wheel)])
+    return base / "venv", wheel
+
+
+@pytest.mark.slow
+def test_the_wheel_is_a_platform_wheel_with_the_binary(installed):
+    venv, wheel = installed
+    tag = f"cp{sys.version_info.major}{sys.version_info.minor}"
+    assert f"-{tag}-{tag}-linux_" in wheel.name
+    site = run([str(venv / "bin" / "python"), "-c",
+                "import fmus, pathlib; print(pathlib.Path(fmus.__file__).parent)"],
+               cwd=venv).stdout
+    prebuilt = Path(site.strip()) / "native" / "prebuilt"
+    assert {p.name for p in prebuilt.iterdir()} == {"fmi2_entry.so", "auvtrack_python.so",
+                                                      "digest"}
+
+
+@pytest.mark.slow
+def test_installed_commands_run_from_an_empty_folder_without_a_compiler(installed, tmp_path):
+    venv, _ = installed
+    work, home, cache, tmp = (tmp_path / n for n in ("work", "home", "cache", "tmp"))
+    for folder in (work, home, cache, tmp):
+        folder.mkdir()
+    assert not any(shutil.which(cc, path=str(venv / "bin")) for cc in ("cc", "gcc"))
+    env = {"PATH": str(venv / "bin"), "HOME": str(home), "XDG_CACHE_HOME": str(cache),
+           "TMPDIR": str(tmp), "LANG": "C.UTF-8"}
+
+    def auvtrack(*args):
+        return run([str(venv / "bin" / "auvtrack"), *args], cwd=work, env=env)
+
+    auvtrack("run", "--stop-time", "60", "--no-progress")
+    summary = json.loads((work / "results" / "summary.json").read_text())
+    assert summary["all_passed"] is True
+    (work / "tiny.toml").write_text(CAMPAIGN)
+    auvtrack("sweep", "tiny.toml", "--workers", "1", "--no-progress", "--no-plots")
+    assert len(pq.read_table(work / "results" / "sweep_tiny" / "runs.parquet")) == 4
+    [built] = (cache / "auvtrack").iterdir()
+    auvtrack("check", str(built / "fmus" / "Vehicle.fmu"), "--role", "vehicle")
+    auvtrack("export", "exported")
+    assert (work / "exported" / "fmus" / "Target.fmu").is_file()
+
+    written = files_under(work)
+    assert all(p.split("/")[0] in ("results", "exported") for p in written - {"tiny.toml"}), \
+        sorted(written)
+    assert files_under(home) == set()
+    assert files_under(tmp) == set(), sorted(files_under(tmp))
+    built_by = run([str(venv / "bin" / "python"), "-c", "import fmus.build as b; "
+                    "print(b._compiled()[0])"], env=env, cwd=work).stdout
+    assert "/native/prebuilt/" in built_by       # the wheel's binary, not a compiled one
+    # beside our cache folder only matplotlib's own (its font list, in the user cache)
+    assert set(os.listdir(cache)) <= {"auvtrack", "matplotlib"}
