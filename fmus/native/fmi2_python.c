@@ -183,12 +183,14 @@ static void log_now(const fmi2CallbackFunctions *cb, const char *name, fmi2Statu
 
 /* ---- Python helpers (GIL held) ------------------------------------------------------- */
 
-/* The pending exception as one line "WHAT: Type: text (file:line)"; clears it. */
+/* The pending exception as one line "WHAT: Type: text (file, line N)": where in the FMU's
+ * own code (the innermost frame in its resources folder, the file relative to it) it was
+ * raised, else the innermost frame's file name; clears the exception. */
 static void add_exception(Instance *in, const char *what)
 {
     PyObject *type, *value, *trace, *text;
     const char *name, *where_file = NULL;
-    int where_line = 0;
+    int where_line = 0, found_ours = 0;
     PyErr_Fetch(&type, &value, &trace);
     PyErr_NormalizeException(&type, &value, &trace);
     if (type && PyErr_GivenExceptionMatches(type, PyExc_KeyboardInterrupt)) {
@@ -201,14 +203,18 @@ static void add_exception(Instance *in, const char *what)
     }
     name = type ? ((PyTypeObject *)type)->tp_name : "unknown error";
     text = value ? PyObject_Str(value) : NULL;
-    if (trace) {
-        PyTracebackObject *tb = (PyTracebackObject *)trace;
-        while (tb->tb_next)
-            tb = tb->tb_next;
+    for (PyTracebackObject *tb = (PyTracebackObject *)trace; tb; tb = tb->tb_next) {
         PyCodeObject *code = PyFrame_GetCode(tb->tb_frame);
-        where_file = code ? PyUnicode_AsUTF8(code->co_filename) : NULL;
-        where_line = PyFrame_GetLineNumber(tb->tb_frame);
-        Py_XDECREF(code);
+        const char *file = code ? PyUnicode_AsUTF8(code->co_filename) : NULL;
+        size_t n = in->resources ? strlen(in->resources) : 0;
+        int ours = file && n && strncmp(file, in->resources, n) == 0 && file[n] == '/';
+        if (file && (ours || !found_ours)) { /* the innermost of ours, else the innermost */
+            const char *slash = strrchr(file, '/');
+            where_file = ours ? file + n + 1 : slash ? slash + 1 : file;
+            where_line = PyFrame_GetLineNumber(tb->tb_frame);
+            found_ours |= ours;
+        }
+        Py_XDECREF(code); /* the frame keeps the code, and so the file name, alive */
     }
     PyErr_Clear();
     {

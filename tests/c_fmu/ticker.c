@@ -15,6 +15,8 @@
  *   -DNEEDS_HOME            fmi2ExitInitializationMode fails without $HOME (empty environment)
  *   -DSTOP_AT=T             the step past t = T returns fmi2Discard and sets fmi2Terminated,
  *                           as the Reference FMU Stair does at t = 9 (not a defect)
+ *   -DFATAL_AT=T            the step past t = T fails fatally (logged, fmi2Fatal): for the
+ *                           master's tests of what follows an fmi2Fatal
  * The FMI 2.0 types are declared here (same ABI as the standard's headers).
  */
 #include <signal.h>
@@ -170,6 +172,12 @@ EXPORT S fmi2DoStep(C c, double t, double h, int no_prior)
     if (t + h > STOP_AT + 1e-9) {
         s->terminated = 1;
         return DISCARD;
+    }
+#endif
+#ifdef FATAL_AT
+    if (t + h > FATAL_AT + 1e-9) {
+        LOG(m, FATAL, "logStatusFatal", "the ticker fails fatally at t = %g", t + h);
+        return FATAL;
     }
 #endif
     s->t = t + h;

@@ -9,6 +9,7 @@ from pathlib import Path
 import pytest
 from pythonfmu.builder import FmuBuilder
 
+import fmu_kit
 from fmus.build import adopt
 
 SLAVES = Path(__file__).parent / "slaves"
@@ -41,6 +42,7 @@ def fmus(tmp_path_factory) -> dict[str, Path]:
         built[kind] = adopt(Path(FmuBuilder.build_FMU(script, dest=dest,
                                                       **BUILD_OPTIONS.get(kind, {}))))
     built["c"] = build_c_fmu(dest)
+    built["fatal"] = fmu_kit.build_ticker(dest, "fatal")  # fmi2Fatal in the step to 0.2 s
     return built
 
 

@@ -148,7 +148,7 @@ CASES = {
                            ["no such file", "nope.toml"], 1),
     "record-matches-nothing": (plain(lambda: ssd(), "--record", "Vehicle.*"), ["--record 'Vehicle.*'"], 1),
     "fmu-fails-mid-run": (plain(lambda: ssd([BASE[0], kit.component("I", "integrator", inline=[("fail_at", "Real", "0.45")])])),
-                          ["component 'I'", "fmi2DoStep failed (fatal) at t=0.5", "results.incomplete.csv"], 1),
+                          ["component 'I'", "fmi2DoStep failed (error) at t=0.5", "RuntimeError", "results.incomplete.csv"], 1),
     "bad-step-multiple": (plain(lambda: ssd(), "--step-multiple", "I=0"), ["--step-multiple 'I=0'"], 2),
 }
 

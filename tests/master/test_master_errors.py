@@ -200,12 +200,21 @@ def test_discarded_step_without_fmu_state_stops_and_keeps_incomplete_results(fmu
     assert times == [0.0, 0.1, 0.2, 0.3]  # up to the last good step
 
 
-def test_crashing_step(fmus, tmp_path, fmi_calls):
+def test_raising_step(fmus, tmp_path, fmi_calls):
     expect_error(chain(fmus, tmp_path, fail_at="0.15"), tmp_path / "out",
-                 r"^component 'I': fmi2DoStep failed \(fatal\) at t=0\.2 \(step size 0\.1\): "
-                 r".*integrator blew up at t=0\.2")
+                 r"^component 'I': fmi2DoStep failed \(error\) at t=0\.2 \(step size 0\.1\): "
+                 r"fmi2DoStep: RuntimeError: integrator blew up at t=0\.2 "
+                 r"\(.*mastertest_integrator\.py, line \d+\)")
+    assert sorted(fmi_calls["free"]) == ["G", "I", "Src"]
+
+
+def test_fatal_step(fmus, tmp_path, fmi_calls):
+    comps = [kit.component("Src", "source"), kit.component("T", "fatal", connectors=[("x", "output", "Real")])]
+    expect_error(folder(fmus, tmp_path, comps), tmp_path / "out",
+                 r"^component 'T': fmi2DoStep failed \(fatal\) at t=0\.1 \(step size 0\.1\): "
+                 r"the ticker fails fatally at t = 0\.2")
     # after fmi2Fatal no function of that FMU may be called (FMI 2.0); the others are freed
-    assert sorted(fmi_calls["free"]) == ["G", "Src"]
+    assert sorted(fmi_calls["free"]) == ["Src"]
 
 
 def test_keyboard_interrupt_cleans_up(fmus, tmp_path, fmi_calls):

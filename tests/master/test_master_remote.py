@@ -368,7 +368,7 @@ def test_input_refused_in_a_worker_reads_as_in_serial(fmus, faulty, tmp_path, ma
     # K refuses u = I.x = 0.3 (after the step from t=0.2), in fmi2SetReal
     path = faulty_system(fmus, faulty, tmp_path / "sys", [("refuse_above", "Real", "0.25")])
     messages = failures(path, tmp_path, ["K"], algorithm=algorithm)
-    assert re.match(r"^component 'K': fmi2SetReal failed \(fatal\) at t=0\.2: .*"
+    assert re.match(r"^component 'K': fmi2SetReal failed \(error\) at t=0\.2: .*"
                     r"is above 0\.25.* \(results up to t=0\.2 kept in ", messages[0]), messages[0]
     assert messages[1] == messages[0]
     assert remaining_workers(marker) == {}

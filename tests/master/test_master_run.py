@@ -3,6 +3,7 @@ import gc
 import shutil
 
 import fmpy
+from fmpy.fmi1 import FMICallException
 import pytest
 
 import master.model
@@ -189,6 +190,7 @@ def test_fmpy_default_logging_still_works_after_a_run(fmus, tmp_path, capsys):
     # fmpy's native log formatter has one process-wide target; a run must not leave it dangling
     simulate(kit.system_folder(tmp_path / "sys", fmus, chain_ssd()), tmp_path / "out")
     gc.collect()
-    fmpy.simulate_fmu(fmus["integrator"], validate=False, stop_time=0.1, output_interval=0.1,
-                      start_values={"discard_at": 0.0}, debug_logging=True)  # stops on the discard
-    assert "integrator refuses the step at t=0.0" in capsys.readouterr().out
+    with pytest.raises(FMICallException):   # the step raises: fmi2Error, logged
+        fmpy.simulate_fmu(fmus["integrator"], validate=False, stop_time=0.1,
+                          output_interval=0.1, start_values={"fail_at": 0.0}, debug_logging=True)
+    assert "integrator blew up at t=0.0" in capsys.readouterr().out

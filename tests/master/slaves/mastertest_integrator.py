@@ -1,7 +1,9 @@
 """Test slave: x' = u by explicit Euler over each step; x = x0 from initialization on.
 
-fail_at: raise in do_step from that time on (an FMU crash, fmi2Fatal);
-discard_at: log an error and refuse the step from that time on (fmi2Discard).
+fail_at: raise in do_step from that time on (an exception: fmi2Error, named in the log);
+discard_at: log a discard and refuse the step from that time on (fmi2Discard; our FMI
+binary returns the worst status logged, so a message of status error would make it
+fmi2Error).
 """
 import math
 
@@ -31,7 +33,7 @@ class MasterTestIntegrator(Fmi2Slave):
         if current_time >= self.fail_at:
             raise RuntimeError(f"integrator blew up at t={current_time}")
         if current_time >= self.discard_at:
-            self.log(f"integrator refuses the step at t={current_time}", Fmi2Status.error)
+            self.log(f"integrator refuses the step at t={current_time}", Fmi2Status.discard)
             return False
         self.x = self.x + self.u * step_size
         return True

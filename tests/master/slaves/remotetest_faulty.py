@@ -4,7 +4,7 @@ fixture globs ``mastertest_*.py`` and skips it): x' = u by explicit Euler, and f
 crash_at: end the process (os._exit(exit_code)) in do_step from that time on, like an FMU
 crashing its host; crash_in_init: the same in fmi2ExitInitializationMode. Set these only
 for an FMU in a worker process, never in the test process.
-refuse_above: a u above it makes fmi2SetReal raise (pythonfmu: fmi2Fatal).
+refuse_above: a u above it makes fmi2SetReal raise (fmi2Error, the exception named).
 """
 import math
 import os
