@@ -17,6 +17,7 @@ import tempfile
 import threading
 import time
 import zipfile
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -98,6 +99,16 @@ def check_names(ssp_bytes: bytes, names: list[str], variables: list[str]) -> Non
             resolve_name(name, system, models, f"metric variable '{name}'")
 
 
+@contextmanager
+def _scratch_space():
+    """Dask's scratch space (its workers' local folders and lock files) in a temporary
+    folder of our own, removed when the sweep ends, not left in the system's."""
+    import dask
+    with tempfile.TemporaryDirectory(prefix="auvtrack-dask-", ignore_cleanup_errors=True) as tmp, \
+            dask.config.set({"temporary-directory": tmp}):
+        yield
+
+
 def _client(workers: int | None, scheduler: str | None):
     from dask.distributed import Client, LocalCluster
 
@@ -154,8 +165,10 @@ def run_campaign(campaign: Campaign, out_dir: Path, *, workers: int | None = Non
     ran = 0
     try:
         if pending:
-            ran, n_workers = _submit(pending, ssp_bytes, digest, record, campaign, metric_names,
-                                     store, workers, scheduler, progress, len(specs))
+            with _scratch_space():
+                ran, n_workers = _submit(pending, ssp_bytes, digest, record, campaign,
+                                         metric_names, store, workers, scheduler, progress,
+                                         len(specs))
     finally:
         runs_path = store.write_runs(fmt)
         aggregate = store.aggregate()
