@@ -17,10 +17,12 @@ Step multiples: a component with multiple N steps every N macro steps, at
 k = 0, N, 2N, ..., over N h (shorter at the end), from the inputs of that
 moment; its outputs are published when the master's time has reached its own.
 
-Rollback: when an FMU discards a step and every FMU can get and set its FMU
-state, the macro step is restored and retried in 2, 4, ... sub-steps (each
-FMU's interval divided equally, exchanging after each sub-step), at most
-``max_halvings`` times; otherwise the run stops.
+An FMU that discards a step and then reports ``fmi2Terminated`` ends the run:
+``SimulationEnded`` (the results up to the step's start stand). Rollback: when an FMU
+discards a step otherwise and every FMU can get and set its FMU state, the macro step
+is restored and retried in 2, 4, ... sub-steps (each FMU's interval divided equally,
+exchanging after each sub-step), at most ``max_halvings`` times; otherwise the run
+stops.
 """
 
 from __future__ import annotations
@@ -31,7 +33,7 @@ from functools import cached_property
 import networkx as nx
 
 from master.errors import MasterError
-from master.execution import Execution, StepDiscarded
+from master.execution import Execution, SimulationEnded, StepDiscarded
 from master.experiment import Experiment
 from master.initialization import initialize
 from master.model import FmuModel
@@ -95,6 +97,7 @@ class _FixedStep:
         try:
             self.advance(k, 1)
         except StepDiscarded as e:
+            self._ended(k, e)
             if not self.rollback:
                 why = (f"(no rollback: {', '.join(self.stateless)} cannot get and set "
                        "FMU state)") if self.rollback_requested else "(rollback is off)"
@@ -111,9 +114,15 @@ class _FixedStep:
                 self.retries += 1
                 return
             except StepDiscarded as e:
+                self._ended(k, e)
                 last = e
         raise MasterError(f"{last.error} (still discarded after rollback with "
                           f"{2 ** self.max_halvings} sub-steps)")
+
+    def _ended(self, k: int, discarded: StepDiscarded) -> None:
+        """Raise ``SimulationEnded`` when the FMU that discarded macro step k asks to end."""
+        if self.ex.terminated(discarded.index):
+            raise SimulationEnded(self.ex.slaves[discarded.index].name, self.exp.time(k), k) from None
 
     def advance(self, k: int, m: int) -> None:
         """Macro step k in ``m`` equal sub-steps."""
@@ -178,10 +187,11 @@ class GaussSeidel(_FixedStep):
 
     def prepare(self, models: list[FmuModel]) -> None:
         ex = self.ex
-        self.order = step_order(len(ex.slaves), [(i.source_index, i.index) for i in ex.wiring.inputs])
+        inputs = ex.wiring.stepped
+        self.order = step_order(len(ex.slaves), [(i.source_index, i.index) for i in inputs])
         position = {c: p for p, c in enumerate(self.order)}
-        forward = [i for i in ex.wiring.inputs if position[i.source_index] < position[i.index]]
-        backward = [i for i in ex.wiring.inputs if position[i.source_index] >= position[i.index]]
+        forward = [i for i in inputs if position[i.source_index] < position[i.index]]
+        backward = [i for i in inputs if position[i.source_index] >= position[i.index]]
         self._forward = [ex.compile_writes(write_groups([i for i in forward if i.index == c]))
                          for c in range(len(ex.slaves))]
         self._backward = ex.compile_writes(write_groups(backward))

@@ -1,11 +1,13 @@
 """Connections checked against the FMUs: what flows from which variable to which.
 
-Each flat connection becomes a ``Link`` from an FMU output to an FMU input
-with one conversion, composed of (in this order, as SSP 1.0 says) the
-automatic unit conversion between the connectors' units and the connection's
-transformations: ``None``, ``(factor, offset)`` for Reals, or a dict for
-Integer, Boolean and Enumeration values (values without an entry pass
-unchanged). Enumerations of different types are mapped by item name.
+Each flat connection becomes a ``Link`` from an FMU output (or calculated parameter,
+local or constant) to an FMU input (or parameter) with one conversion, composed of (in
+this order, as SSP 1.0 says) the automatic unit conversion between the connectors' units
+and the connection's transformations: ``None``, ``(factor, offset)`` for Reals, or a dict
+for Integer, Boolean and Enumeration values (values without an entry pass unchanged).
+Enumerations of different types are mapped by item name, Integers and Enumerations by
+value. A link into a parameter is ``init_only``: it is set during initialization (FMI 2.0
+lets a parameter be set then, not later).
 """
 
 from __future__ import annotations
@@ -17,11 +19,17 @@ from fmpy.model_description import ModelVariable
 from master.errors import MasterError
 from master.flatten import FlatConnection, SystemStructure
 from master.model import FmuModel
-from master.ssd import Component, Linear, Mapping
+from master.ssd import Component
+from master.transforms import Linear, Mapping
 from master.units import UnitDef, conversion, fmu_units, variable_unit
 
 _KIND_CAUSALITY = {"input": ("input",), "output": ("output",), "parameter": ("parameter",),
-                   "calculatedParameter": ("calculatedParameter",), "inout": ("input", "output")}
+                   "calculatedParameter": ("calculatedParameter",), "local": ("local",),
+                   "inout": ("input", "output"), "constant": ("output", "local"),
+                   "unspecified": ("input", "output", "parameter", "calculatedParameter", "local")}
+_SOURCE_CAUSALITIES = ("output", "calculatedParameter", "local")
+_TARGET_CAUSALITIES = ("input", "parameter")
+_NUMBERED = ("Integer", "Enumeration")  # connected by value
 _MAPPING_TYPES = {"Boolean": ("Boolean",), "Integer": ("Integer", "Enumeration"),
                   "Enumeration": ("Enumeration",)}
 
@@ -36,50 +44,61 @@ class Link:
     target_var: ModelVariable
     convert: tuple[float, float] | dict | None
     label: str
+    init_only: bool = False  # into a parameter: set during initialization only
 
 
-def couple(system: SystemStructure, models: list[FmuModel]) -> tuple[list[Link], list[str]]:
-    """The links of ``system`` (``models[i]`` belongs to component ``i``) and warnings."""
+def couple(system: SystemStructure, models: list[FmuModel], given=frozenset()
+           ) -> tuple[list[Link], list[str]]:
+    """The links of ``system`` (``models[i]`` belongs to component ``i``) and warnings:
+    FMU inputs that neither a connection feeds nor ``given`` (``(index, name)`` of the
+    variables that get a start value) sets."""
     index = {c.name: i for i, c in enumerate(system.components)}
     for comp, model in zip(system.components, models):
         _check_connectors(system, comp, model)
     units = [fmu_units(m.description) for m in models]
     links = [_link(system, conn, index, models, units) for conn in system.connections]
-    fed = {(link.target, link.target_var.name) for link in links}
-    warnings = [f"component '{comp.name}': input '{v.name}' is not connected (it keeps its "
-                "start value)"
-                for i, (comp, model) in enumerate(zip(system.components, models))
-                for v in model.description.modelVariables
-                if v.causality == "input" and (i, v.name) not in fed]
-    return links, warnings
+    return links, unconnected_warnings(system, models, links, given)
+
+
+def unconnected_warnings(system: SystemStructure, models: list[FmuModel], links: list[Link],
+                         given=frozenset()) -> list[str]:
+    """A warning for each FMU input that no link feeds and no start value in ``given`` sets."""
+    fed = {(link.target, link.target_var.name) for link in links} | set(given)
+    return [f"component '{comp.name}': input '{v.name}' is not connected (it keeps its "
+            "start value)"
+            for i, (comp, model) in enumerate(zip(system.components, models))
+            for v in model.description.modelVariables
+            if v.causality == "input" and (i, v.name) not in fed]
 
 
 def _link(system: SystemStructure, conn: FlatConnection, index: dict[str, int],
           models: list[FmuModel], units: list[dict[str, UnitDef]]) -> Link:
     where = conn.where if conn.where.endswith(conn.label) else f"{conn.where} ({conn.label})"
     ends = []
-    for (element, connector), causality in ((conn.source, "output"), (conn.target, "input")):
+    for (element, connector), allowed in ((conn.source, _SOURCE_CAUSALITIES),
+                                          (conn.target, _TARGET_CAUSALITIES)):
         model = models[index[element]]
         var = model.variables.get(connector)
         if var is None:
             raise MasterError(f"{where}: the FMU of component '{element}' ({model.display}) "
                               f"has no variable '{connector}'")
-        if var.causality != causality:
-            raise MasterError(f"{where}: '{element}.{connector}' must be an {causality} "
+        if var.causality not in allowed:
+            raise MasterError(f"{where}: '{element}.{connector}' must be an {' or '.join(allowed)} "
                               f"(its causality is '{var.causality}')")
         ends.append(var)
     src, dst = ends
-    if src.type != dst.type:
+    if src.type != dst.type and not {src.type, dst.type} <= set(_NUMBERED):
         raise MasterError(f"{where}: type mismatch: {src.type} -> {dst.type}")
     convert = None
     if src.type == "Real" and not conn.suppress_units:
         convert = _unit_conversion(system, conn, index, models, units, where)
-    if src.type == "Enumeration" and not any(isinstance(t, Mapping) and t.kind == "Enumeration"
-                                             for t in conn.transforms):
+    if src.type == dst.type == "Enumeration" and not any(
+            isinstance(t, Mapping) and t.kind == "Enumeration" for t in conn.transforms):
         convert = _enumeration_map(src, dst, where)
     for t in conn.transforms:
         convert = _compose(convert, t, src, dst, where)
-    return Link(index[conn.source[0]], src, index[conn.target[0]], dst, convert, conn.label)
+    return Link(index[conn.source[0]], src, index[conn.target[0]], dst, convert, conn.label,
+                dst.causality == "parameter")
 
 
 def _unit_conversion(system, conn, index, models, units, where):
@@ -154,8 +173,11 @@ def _check_connectors(system: SystemStructure, comp: Component, model: FmuModel)
         var = model.variables.get(c.name)
         if var is None:
             raise MasterError(f"{where}: the FMU ({model.display}) has no variable '{c.name}'")
-        if c.type is not None and c.type != var.type:
+        if c.type is not None and c.type != var.type and not {c.type, var.type} <= set(_NUMBERED):
             raise MasterError(f"{where}: declared {c.type} but the FMU variable is {var.type}")
+        if c.kind == "constant" and var.variability != "constant":
+            raise MasterError(f"{where}: kind 'constant' but the FMU variable's variability is "
+                              f"'{var.variability}'")
         if var.causality not in _KIND_CAUSALITY.get(c.kind, ()):
             raise MasterError(f"{where}: kind '{c.kind}' does not match the FMU variable's "
                               f"causality '{var.causality}'")

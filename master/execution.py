@@ -13,7 +13,7 @@ from __future__ import annotations
 from operator import itemgetter
 
 from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import fmi2True
+from fmpy.fmi2 import fmi2Terminated, fmi2True
 
 from master.errors import MasterError
 from master.fmicall import WARNING as _WARNING
@@ -31,6 +31,17 @@ class StepDiscarded(Exception):
     def __init__(self, error: MasterError, index: int):
         super().__init__(str(error))
         self.error, self.index = error, index
+
+
+class SimulationEnded(Exception):
+    """Component ``name`` asked to end the simulation (fmi2Discard from the step of macro
+    step ``k``, which started at ``time``, then fmi2Terminated true)."""
+
+    def __init__(self, name: str, time: float, k: int):
+        super().__init__(f"component '{name}' ended the simulation at t={time!r} (its "
+                         "fmi2DoStep returned fmi2Discard and fmi2GetBooleanStatus(fmi2Terminated) "
+                         "is true)")
+        self.name, self.time, self.k = name, time, k
 
 
 def _convert(c, v):
@@ -244,6 +255,14 @@ class Execution:
         if status == DISCARD:
             raise StepDiscarded(error, index)
         raise error
+
+    def terminated(self, index: int) -> bool:
+        """Whether component ``index``, whose step was discarded, asks to end the
+        simulation (``fmi2GetBooleanStatus(fmi2Terminated)``; False when it cannot say)."""
+        try:
+            return bool(self.slaves[index].fmu.getBooleanStatus(fmi2Terminated))
+        except Exception:
+            return False
 
     # --- single variables (initialization, events) -------------------------------
 

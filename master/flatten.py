@@ -1,25 +1,41 @@
 """Flattening an SSD's system tree into one system of FMU components.
 
 Components get hierarchical names (``Sub.Comp``). Connections through system
-connectors are followed to the FMU connectors at both ends; the direction of
-each connection follows the connector kinds, as SSP 1.0 says (not the
-start/end attribute names). Parameter bindings of systems apply to the
-components they name (``Comp.var``, ``Sub.Comp.var``, after the binding's
-``prefix``), after the components' own bindings, inner systems before outer
-ones: the outermost binding wins.
+connectors and signal dictionaries are followed to the FMU connectors at both ends; the
+direction of each connection follows the connector kinds, as SSP says (not the
+start/end attribute names), with SSP's table of allowed connections: data flows from an
+element's output, local, calculatedParameter or constant, or a system's own input or
+parameter, to an element's input or parameter, or a system's own output (inout and
+unspecified take the role the other end leaves); a parameter is fed by parameters only.
+A signal dictionary entry is one signal shared by every reference to that dictionary.
+
+Parameter bindings of systems apply to what they name (``Comp.var``, ``Sub.Comp.var``,
+after the binding's ``prefix``): a component's variable, or a system's own connector
+(``Sub.conn``, or ``conn`` at the binding's own system; SSP: "all kinds of system
+connectors can be parameterized"), whose value then sets every FMU variable that the
+connector feeds (through the connections' transformations). They apply after the
+components' own bindings, inner systems before outer ones: the outermost binding wins.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 from master.errors import MasterError
-from master.ssd import Component, Connection, DefaultExperiment, Linear, Mapping, SsdDocument, System
+from master.ssd import (Component, Connection, DefaultExperiment, DictionaryReference, SsdDocument,
+                        System)
 from master.ssv import ParameterValue
+from master.transforms import Linear, Mapping, apply
 from master.units import UnitDef
 
-_SOURCE_KINDS = {"element": ("output",), "system": ("input",)}
-_SINK_KINDS = {"element": ("input",), "system": ("output",)}
+# data-flow roles of connector kinds, seen from the connection (SSP's "Allowed Connections")
+_SOURCE_KINDS = {"element": ("output", "local", "calculatedParameter", "constant"),
+                 "system": ("input", "parameter", "structuralParameter")}
+_SINK_KINDS = {"element": ("input", "parameter", "structuralParameter"),
+               "system": ("output", "calculatedParameter", "local", "constant")}
+_EITHER_KINDS = ("inout", "unspecified")
+# kinds whose values are parameters: such a sink takes only such a source
+_PARAMETER_KINDS = ("parameter", "structuralParameter", "calculatedParameter", "constant")
 
 
 @dataclass(frozen=True)
@@ -65,6 +81,7 @@ class SystemStructure:
     connections: tuple[FlatConnection, ...]
     experiment: DefaultExperiment
     units: dict[str, UnitDef]
+    enumerations: dict[str, dict[str, int]] = field(default_factory=dict)
 
 
 def _join(path: str, name: str) -> str:
@@ -79,56 +96,82 @@ def flatten(doc: SsdDocument) -> SystemStructure:
     systems: list[tuple[str, System]] = []
     display = doc.display
 
-    def walk(system: System, path: str) -> None:
+    def walk(system: System, path: str, scopes: tuple) -> None:
+        scopes = ((path, system.dictionaries),) + scopes  # innermost first
         by_name = {e.name: e for e in system.elements}
+        buses = {}
         for e in system.elements:
             if isinstance(e, System):
-                walk(e, _join(path, e.name))
+                walk(e, _join(path, e.name), scopes)
+            elif isinstance(e, DictionaryReference):
+                buses[e.name] = _bus(e, scopes, display)
             else:
                 name = _join(path, e.name)
                 components.append(replace(e, name=name))
                 leaves.update((name, c.name) for c in e.connectors)
         for conn in system.connections:
             where = f"{display}:{conn.line}: Connection {conn.label}"
-            ends = [_end(system, by_name, path, element, connector, where)
+            ends = [_end(system, by_name, buses, path, element, connector, where)
                     for element, connector in ((conn.start_element, conn.start_connector),
                                                (conn.end_element, conn.end_connector))]
-            roles = [role for _, role in ends]
-            if roles.count("source") != 1:
-                both = "outputs" if roles[0] == "source" else "inputs"
-                raise MasterError(f"{where}: connects two {both} (data must flow from an output "
-                                  "to an input)")
-            (src, _), (dst, _) = ends if roles[0] == "source" else ends[::-1]
+            src, dst = _direction(ends, where)
             if dst in incoming:
-                raise MasterError(f"{where}: input '{'.'.join(dst)}' is already connected by "
+                what = "signal" if dst[0].startswith("#") else "input"
+                raise MasterError(f"{where}: {what} '{_node_label(dst)}' is already connected by "
                                   f"{incoming[dst][1].label}")
             incoming[dst] = (src, conn, where)
         systems.append((path, system))  # post-order: inner systems first
 
-    walk(doc.system, "")
+    walk(doc.system, "", ())
     flat = []
-    for comp in components:
-        for c in comp.connectors:
-            node = (comp.name, c.name)
-            if c.kind != "input":
-                continue
-            chain = _trace(node, incoming, leaves)
-            if chain is None:
-                continue
-            source, hops = chain
-            flat.append(FlatConnection(
-                source, node, tuple(h.transform for h in reversed(hops) if h.transform is not None),
-                any(h.suppress_units for h in hops), incoming[node][2]))
-    components = _apply_system_bindings(components, systems)
+    for node in (n for n in incoming if n in leaves):
+        chain = _trace(node, incoming, leaves)
+        if chain is None:
+            continue
+        source, hops = chain
+        flat.append(FlatConnection(
+            source, node, tuple(h.transform for h in reversed(hops) if h.transform is not None),
+            any(h.suppress_units for h in hops), incoming[node][2]))
+    order = {(c.name, k.name): i for i, (c, k) in
+             enumerate((c, k) for c in components for k in c.connectors)}
+    flat.sort(key=lambda f: order[f.target])
+    components = _apply_system_bindings(components, systems, incoming, leaves)
     return SystemStructure(doc.name, display, tuple(components), tuple(flat), doc.experiment,
-                           doc.units)
+                           doc.units, doc.enumerations)
 
 
-def _end(system: System, by_name: dict, path: str, element: str | None, connector: str,
-         where: str) -> tuple[tuple[str, str], str]:
-    """The node of one connection end and its role ("source" or "sink") in the data flow."""
+def _bus(ref: DictionaryReference, scopes, display: str) -> dict[str, tuple[str, str]]:
+    """connector name -> the signal node (``#path/dictionary``, entry) of a dictionary
+    reference, the dictionary looked up from the innermost system outwards."""
+    what = f"signal dictionary reference '{ref.name}'"
+    path, found = next(((p, d[ref.dictionary]) for p, d in scopes if ref.dictionary in d),
+                       (None, None))
+    if found is None:
+        raise MasterError(f"{display}:{ref.line}: {what}: no signal dictionary "
+                          f"'{ref.dictionary}' in this system or an enclosing one")
+    nodes = {}
+    for c in ref.connectors:
+        where = f"{display}:{c.line}: {what}: connector '{c.name}'"
+        entry = found.entries.get(c.name)
+        if entry is None:
+            raise MasterError(f"{where}: dictionary '{ref.dictionary}' ({found.origin}) has no "
+                              "such entry")
+        if c.type is not None and c.type != entry:
+            raise MasterError(f"{where}: declared {c.type}, the dictionary entry is {entry}")
+        nodes[c.name] = (f"#{_join(path, ref.dictionary)}", c.name)
+    return nodes
+
+
+def _node_label(node: tuple[str, str]) -> str:
+    return f"{node[0][1:]}.{node[1]}" if node[0].startswith("#") else ".".join(n for n in node if n)
+
+
+def _end(system: System, by_name: dict, buses: dict, path: str, element: str | None,
+         connector: str, where: str) -> tuple[tuple[str, str], str, str]:
+    """One connection end: its node, its role ("source", "sink" or "either") in the data
+    flow, and its kind."""
     if element is None:
-        owner, side, node = system, "system", (path, connector)
+        side, node = "system", (path, connector)
         c = system.connector(connector)
         if c is None:
             raise MasterError(f"{where}: system '{system.name}' declares no connector '{connector}'")
@@ -139,15 +182,36 @@ def _end(system: System, by_name: dict, path: str, element: str | None, connecto
         side, node = "element", (_join(path, element), connector)
         c = owner.connector(connector)
         if c is None:
-            what = "system" if isinstance(owner, System) else "component"
+            what = {System: "system", DictionaryReference: "signal dictionary reference"}.get(
+                type(owner), "component")
             raise MasterError(f"{where}: {what} '{element}' declares no connector '{connector}'")
-    if c.kind in ("parameter", "calculatedParameter"):
-        raise MasterError(f"{where}: connections of {c.kind} connectors are not supported")
+        if isinstance(owner, DictionaryReference):
+            node = buses[element][connector]
     if c.kind in _SOURCE_KINDS[side]:
-        return node, "source"
+        return node, "source", c.kind
     if c.kind in _SINK_KINDS[side]:
-        return node, "sink"
+        return node, "sink", c.kind
+    if c.kind in _EITHER_KINDS:
+        return node, "either", c.kind
     raise MasterError(f"{where}: a connector of kind '{c.kind}' cannot be connected")
+
+
+def _direction(ends, where: str) -> tuple[tuple[str, str], tuple[str, str]]:
+    """(source node, sink node) of a connection's two ends, checked against SSP's table."""
+    roles = [e[1] for e in ends]
+    if roles[0] == "either":
+        roles[0] = {"source": "sink", "sink": "source"}.get(roles[1], "source")
+    if roles[1] == "either":
+        roles[1] = "sink" if roles[0] == "source" else "source"
+    if roles.count("source") != 1:
+        both = "outputs" if roles[0] == "source" else "inputs"
+        raise MasterError(f"{where}: connects two {both} (data must flow from an output "
+                          "to an input)")
+    src, dst = ends if roles[0] == "source" else ends[::-1]
+    if dst[2] in _PARAMETER_KINDS and src[2] not in _PARAMETER_KINDS + _EITHER_KINDS:
+        raise MasterError(f"{where}: a {src[2]} connector cannot feed a {dst[2]} connector "
+                          "(parameters take parameters, calculated parameters or constants)")
+    return src[0], dst[0]
 
 
 def _trace(node, incoming, leaves):
@@ -165,16 +229,44 @@ def _trace(node, incoming, leaves):
     return None
 
 
-def _apply_system_bindings(components: list[Component], systems) -> list[Component]:
+def _apply_system_bindings(components: list[Component], systems, incoming, leaves
+                           ) -> list[Component]:
     extra: dict[str, list[ParameterValue]] = {c.name: [] for c in components}
     names = sorted(extra, key=len, reverse=True)
+    connectors = {(path, c.name) for path, system in systems for c in system.connectors}
+    feeds: dict[tuple[str, str], list[tuple[tuple[str, str], Connection]]] = {}
+    for dst, (src, conn, _) in incoming.items():
+        feeds.setdefault(src, []).append((dst, conn))
     for path, system in systems:
         for binding in system.bindings:
             for p in binding.values:
                 full = _join(path, p.name)
                 owner = next((n for n in names if full.startswith(n + ".")), None)
-                if owner is None:
+                node = full.rpartition(".")[::2]
+                if owner is None and node not in connectors:
                     raise MasterError(f"{p.origin}: system '{system.name}': parameter '{p.name}' "
-                                      "names no component of the system (expected Component.variable)")
-                extra[owner].append(replace(p, name=full[len(owner) + 1:]))
+                                      "names no component variable or system connector of the "
+                                      "system (expected Component.variable or a connector)")
+                if owner is not None:  # punning: a name may set both, as SSP says
+                    extra[owner].append(replace(p, name=full[len(owner) + 1:]))
+                if node in connectors:
+                    for (comp, var), value in _downstream(node, p, feeds, leaves):
+                        extra[comp].append(replace(p, name=var, value=value))
     return [replace(c, parameters=c.parameters + tuple(extra[c.name])) for c in components]
+
+
+def _downstream(node, p: ParameterValue, feeds, leaves):
+    """The FMU connectors that system connector ``node`` feeds, each with ``p``'s value
+    through the transformations on the way."""
+    found, todo = [], [(node, p.value, ())]
+    while todo:
+        here, value, seen = todo.pop()
+        for dst, conn in feeds.get(here, ()):
+            if dst in seen:  # pragma: no cover - a connector cannot feed itself
+                continue
+            v = apply(conn.transform, value) if conn.transform is not None else value
+            if dst in leaves:
+                found.append((dst, v))
+            else:
+                todo.append((dst, v, seen + (dst,)))
+    return sorted(found)

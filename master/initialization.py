@@ -52,17 +52,20 @@ def _read_slots(wiring: Wiring) -> dict[int, tuple[int, int, str]]:
     return {g.first + j: (g.index, vr, g.type) for g in wiring.reads for j, vr in enumerate(g.vrs)}
 
 
+_SOURCES = ("output", "calculatedParameter", "local")  # what a link may read
+
+
 def _initial_dependencies(model: FmuModel, vr: int, inputs: list[Input]) -> list[Input]:
     unknowns = model.description.initialUnknowns
     if not unknowns:
         return inputs
     entry = next((u for u in unknowns if u.variable.valueReference == vr
-                  and u.variable.causality == "output"), None)
+                  and u.variable.causality in _SOURCES), None)
     if entry is None:
         return []
     if entry.dependencies is None:
         return inputs
-    names = {d.valueReference for d in entry.dependencies if d.causality == "input"}
+    names = {d.valueReference for d in entry.dependencies if d.causality in ("input", "parameter")}
     return [i for i in inputs if i.vr in names]
 
 
@@ -70,11 +73,11 @@ def _label(node, execution: Execution, models) -> str:
     kind, slot = node
     if kind == "in":
         inp = next(i for i in execution.wiring.inputs if i.slot == slot)
-        index, vr, family, causality = inp.index, inp.vr, inp.type, "input"
+        index, vr, family, causalities = inp.index, inp.vr, inp.type, ("input", "parameter")
     else:
-        (index, vr, family), causality = _read_slots(execution.wiring)[slot], "output"
+        (index, vr, family), causalities = _read_slots(execution.wiring)[slot], _SOURCES
     var = next(v for v in models[index].description.modelVariables if v.valueReference == vr
-               and access_type(v.type) == family and v.causality == causality)
+               and access_type(v.type) == family and v.causality in causalities)
     return f"{execution.slaves[index].name}.{var.name}"
 
 

@@ -16,11 +16,12 @@ from master.errors import MasterError
 from master.model import FmuModel
 from master.flatten import SystemStructure
 from master.package import SspSource
-from master.ssv import load_ssv, parameter_set_name
+from master.ssv import ParameterValue, load_ssv, parameter_set_name
 
 # SSV value type -> FMU variable types it may set
 _ACCEPTS = {"Real": ("Real",), "Integer": ("Integer", "Enumeration", "Real"),
-            "Boolean": ("Boolean",), "String": ("String",)}
+            "Boolean": ("Boolean",), "String": ("String",),
+            "Enumeration": ("Enumeration", "Integer")}
 
 
 @dataclass(frozen=True)
@@ -52,14 +53,40 @@ def binding_values(system: SystemStructure, models: list[FmuModel]) -> list[Star
             var = model.variables.get(p.name)
             if var is None:
                 raise MasterError(f"{where}: the FMU ({model.display}) has no such variable")
-            if var.type not in _ACCEPTS[p.type]:
-                raise MasterError(f"{where}: an ssv:{p.type} value cannot set a {var.type} variable")
-            reason = not_settable_reason(var)
-            if reason:
-                raise MasterError(f"{where}: cannot be set ({reason})")
-            value = float(p.value) if var.type == "Real" else p.value
-            values.append(StartValue(i, var, value))
+            values.append(_start_value(i, var, p, where, system.enumerations))
     return values
+
+
+def _start_value(index: int, var: ModelVariable, p: ParameterValue, where: str,
+                 enumerations: dict[str, dict[str, int]]) -> StartValue:
+    """Parameter ``p`` as the start value of ``var``, checked (type, settable)."""
+    if var.type not in _ACCEPTS[p.type]:
+        raise MasterError(f"{where}: an ssv:{p.type} value cannot set a {var.type} variable")
+    reason = not_settable_reason(var)
+    if reason:
+        raise MasterError(f"{where}: cannot be set ({reason})")
+    if p.type == "Enumeration":
+        return StartValue(index, var, enumeration_value(p, var, where, enumerations))
+    return StartValue(index, var, float(p.value) if var.type == "Real" else p.value)
+
+
+def enumeration_value(p: ParameterValue, var: ModelVariable, where: str,
+                      enumerations: dict[str, dict[str, int]]) -> int:
+    """An ``ssv:Enumeration`` value as the number ``var`` takes: the item of that name in
+    the FMU's enumeration type (an Enumeration variable) or in the SSD's enumeration the
+    value names (``name``); else the value as a number."""
+    text = str(p.value).strip()
+    items = ({i.name: int(i.value) for i in var.declaredType.items}
+             if var.type == "Enumeration" and var.declaredType is not None
+             else enumerations.get(p.enumeration, {}))
+    if text in items:
+        return items[text]
+    try:
+        return int(text)
+    except ValueError:
+        known = ", ".join(items) or "none declared"
+        raise MasterError(f"{where}: '{text}' is not an item of the enumeration "
+                          f"(items: {known}) nor a number") from None
 
 
 def resolve_name(key: str, system: SystemStructure, models: list[FmuModel],
@@ -109,12 +136,7 @@ def named_set_values(names: list[str], source: SspSource, system: SystemStructur
         for p in load_ssv(paths[0], source.display(paths[0])):
             where = f"{p.origin}: parameter '{p.name}'"
             i, var = resolve_name(p.name, system, models, where)
-            if var.type not in _ACCEPTS[p.type]:
-                raise MasterError(f"{where}: an ssv:{p.type} value cannot set a {var.type} variable")
-            reason = not_settable_reason(var)
-            if reason:
-                raise MasterError(f"{where}: cannot be set ({reason})")
-            values.append(StartValue(i, var, float(p.value) if var.type == "Real" else p.value))
+            values.append(_start_value(i, var, p, where, system.enumerations))
     return values
 
 

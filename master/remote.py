@@ -75,7 +75,7 @@ _POLL_S = 0.05       # blocking waits check that the other side is alive this of
 _METHODS = frozenset({
     "setupExperiment", "enterInitializationMode", "exitInitializationMode", "terminate",
     "reset", "freeInstance", "doStep", "getReal", "getInteger", "getBoolean", "getString",
-    "setReal", "setInteger", "setBoolean", "setString",
+    "setReal", "setInteger", "setBoolean", "setString", "getBooleanStatus",
 })
 
 

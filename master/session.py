@@ -45,7 +45,7 @@ from master.model import ModelCache
 from master.package import open_source
 from master.parameters import binding_values, effective_parameters, named_set_values, override_values
 from master.selection import select_columns
-from master.simulation import _check_options, _multiples, run_steps
+from master.simulation import _check_options, _multiples, given_values, run_steps
 from master.slave import FmuLog, Slave
 from master.ssd import load_ssd
 from master.wiring import Column, wire
@@ -99,6 +99,7 @@ class RunResult:
     parameters: dict[str, object] = field(default_factory=dict)  # see effective_parameters
     algorithm: str = "jacobi"
     retried_steps: int = 0
+    ended: str | None = None  # an FMU asked to end the run early: who and when
 
 
 class _SessionLog(FmuLog):
@@ -126,10 +127,10 @@ class Session:
             self.system = flatten(load_ssd(self.source))
             cache = ModelCache(work / "fmus")
             self.models = [cache.load(c.path, self.source.display(c.path)) for c in self.system.components]
-            links, self.warnings = couple(self.system, self.models)
+            self._bindings = binding_values(self.system, self.models)
+            links, self.warnings = couple(self.system, self.models, given_values(self._bindings))
             self.wiring = wire_system = wire(self.system, self.models, links)
             self.names = [c.name for c in self.system.components]
-            self._bindings = binding_values(self.system, self.models)
             self._connected = {(link.target, link.target_var.name) for link in links}
             self.columns, extra = select_columns(list(record), self.system, self.models, wire_system)
             self._log = _SessionLog()
@@ -184,9 +185,9 @@ class Session:
             self._prepare(experiment)
             self._dirty = True
             ex.set_start_values(start_values)
-            run_steps(ex, algo, experiment, self.models, table if observer is None else observer,
-                      extra_ops=self._extra_ops, timed=timed, record_every=options["record_every"],
-                      progress=progress)
+            ended = run_steps(ex, algo, experiment, self.models,
+                              table if observer is None else observer, extra_ops=self._extra_ops,
+                              timed=timed, record_every=options["record_every"], progress=progress)
             for s in ex.slaves:  # a complete run ends as one: fmi2Terminate
                 s.call("fmi2Terminate", s.fmu.terminate, when=f"at t={ex.time!r}")
                 s.state = "terminated"
@@ -201,7 +202,7 @@ class Session:
             stop_time=experiment.stop_time, step_size=experiment.step_size,
             wall_time_s=_time.perf_counter() - began,
             parameters=effective_parameters(self.names, self.models, start_values),
-            algorithm=algo.name, retried_steps=algo.retries)
+            algorithm=algo.name, retried_steps=algo.retries, ended=str(ended) if ended else None)
 
     def _prepare(self, experiment: Experiment) -> None:
         """Reset and set up every instance, unless they are untouched and set up for

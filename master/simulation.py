@@ -14,7 +14,7 @@ from master import events as _events
 from master.algorithm import make_algorithm
 from master.coupling import couple
 from master.errors import MasterError
-from master.execution import Execution
+from master.execution import Execution, SimulationEnded
 from master.experiment import Experiment, resolve_experiment
 from master.flatten import flatten
 from master.model import ModelCache
@@ -50,6 +50,8 @@ class SimulationResult:
     retried_steps: int = 0  # macro steps redone in sub-steps after a discard
     rows: int = 0
     parallel: list[str] = field(default_factory=list)  # components run in worker processes
+    ended: str | None = None  # why the run ended before stop_time (an FMU asked to), if it did
+    end_time: float | None = None  # the time of the last row, when the run ended early
     data: dict | None = None  # column -> numpy array, when the run had no out_dir
 
 
@@ -60,7 +62,7 @@ def simulate(ssp_path: str | Path, out_dir: str | Path | None = None, *,
              step_multiples: dict[str, int] | None = None, events: str | Path | None = None,
              record: list[str] = (), record_every: int = 1, results_format: str = "csv",
              real_time: float | None = None, rollback: bool = False,
-             parallel: Sequence[str] | None = None,
+             parallel: Sequence[str] | None = None, fmu_stop_time: str = "given",
              progress: Callable[[int], object] | None = None,
              warn: Callable[[str], object] | None = None) -> SimulationResult:
     """Simulate the system of ``ssp_path`` (a .ssp, a .ssd or a folder holding
@@ -81,17 +83,24 @@ def simulate(ssp_path: str | Path, out_dir: str | Path | None = None, *,
     None (default): those the SSD annotates so (``OwnProcess``), when their steps overlap
     the master's (Jacobi without rollback or step multiples) and this machine has a core
     for the master and each of them, else none; ``()``: none.
+    ``fmu_stop_time``: "given" (default, as FMI intends) passes the stop time to
+    ``fmi2SetupExperiment``; "none" passes none (stopTimeDefined false), for FMUs that
+    misuse it (some jump to their stop-time state; libcosim never passes it).
     ``progress(total_steps)`` may return a bar with ``update(n)`` and ``close()``;
     ``warn(message)`` receives warnings (default: the ``master`` logger).
 
     User errors raise ``MasterError`` (one line); FMUs are freed and temporary
     files removed in every case. When a run fails (or is interrupted) after
     recording began, the rows so far are kept as ``results.incomplete.<ext>``
-    and the message says so; ``results.<ext>`` is only ever a complete run.
+    and the message says so; ``results.<ext>`` is only ever a complete run. An FMU that
+    asks to end the simulation (fmi2Discard, then fmi2Terminated) ends it cleanly:
+    ``results.<ext>`` holds the rows up to then, ``SimulationResult.ended`` says who and when.
     """
     began = _time.perf_counter()
     warn = warn or _LOG.warning
     options = _check_options(record_every, real_time)
+    if fmu_stop_time not in ("given", "none"):
+        raise MasterError(f"--fmu-stop-time must be 'given' or 'none' (got {fmu_stop_time!r})")
     with tempfile.TemporaryDirectory(prefix="master-", ignore_cleanup_errors=True) as tmp:
         work = Path(tmp)
         source = open_source(ssp_path, work)
@@ -108,11 +117,11 @@ def simulate(ssp_path: str | Path, out_dir: str | Path | None = None, *,
         try:
             cache = ModelCache(work / "fmus")
             models = [cache.load(c.path, source.display(c.path)) for c in system.components]
-            links, warnings = couple(system, models)
-            wiring = wire(system, models, links)
             start_values = (binding_values(system, models)
                             + named_set_values(list(parameter_sets), source, system, models)
                             + override_values(parameters or {}, system, models))
+            links, warnings = couple(system, models, given_values(start_values))
+            wiring = wire(system, models, links)
             connected = {(link.target, link.target_var.name) for link in links}
             timed = (_events.load_events(events, system, models, experiment, connected)
                      if events is not None else {})
@@ -128,14 +137,16 @@ def simulate(ssp_path: str | Path, out_dir: str | Path | None = None, *,
         recorder = None
         done = False
         try:
-            execution.instantiate(experiment.start_time, max(experiment.stop_time, experiment.end_time))
+            stop = max(experiment.stop_time, experiment.end_time)
+            execution.instantiate(experiment.start_time, stop if fmu_stop_time == "given" else None)
             execution.set_start_values(start_values)
             target = Path(out_dir) if out_dir is not None else work / "results"
             recorder = Recorder(target, columns, results_format)
-            run_steps(execution, algo, experiment, models, recorder,
-                      extra_ops=execution.compile_reads(extra), timed=timed,
-                      record_every=options["record_every"], real_time=options["real_time"],
-                      progress=progress)
+            ended = run_steps(execution, algo, experiment, models, recorder,
+                              extra_ops=execution.compile_reads(extra), timed=timed,
+                              record_every=options["record_every"],
+                              real_time=options["real_time"], progress=progress)
+            end_time = recorder.last_time if ended is not None else None
             results_path = recorder.commit()
             rows, done = recorder.rows, True
             data = None
@@ -159,25 +170,34 @@ def simulate(ssp_path: str | Path, out_dir: str | Path | None = None, *,
             execution.close()
     order = [names[i] for i in getattr(algo, "order", range(len(names)))]
     return SimulationResult(
-        results_path=results_path, steps=experiment.steps, start_time=experiment.start_time,
+        results_path=results_path, steps=ended.k if ended else experiment.steps, start_time=experiment.start_time,
         stop_time=experiment.stop_time, step_size=experiment.step_size,
         wall_time_s=_time.perf_counter() - began, components=names,
         columns=["time", *(c.name for c in columns)],
         parameters=effective_parameters(names, models, start_values), algorithm=algo.name, order=order,
         warnings=warnings, retried_steps=algo.retries, rows=rows,
-        parallel=[n for n in names if n in remote], data=data)
+        parallel=[n for n in names if n in remote], data=data,
+        ended=str(ended) if ended else None, end_time=end_time)
+
+
+def given_values(start_values) -> set[tuple[int, str]]:
+    """``(component index, variable name)`` of the variables given a start value."""
+    return {(v.index, v.variable.name) for v in start_values}
 
 
 def run_steps(execution: Execution, algo, experiment: Experiment, models: list, recorder: Observer,
               *, extra_ops=(), timed: dict | None = None, record_every: int = 1,
-              real_time: float | None = None, progress: Callable[[int], object] | None = None) -> None:
+              real_time: float | None = None, progress: Callable[[int], object] | None = None
+              ) -> SimulationEnded | None:
     """The master's one stepping loop (``simulate`` and ``master.session.Session.run``).
 
     ``execution`` is instantiated and its start values are set. ``algo`` initializes it,
     then steps it from the start to the stop of ``experiment``, applying the ``timed``
     events; ``recorder.observe(t, values)`` gets the row after initialization, every
     ``record_every``-th one and the last (``extra_ops``: reads of recorded variables that
-    are not exchanged). ``progress`` and ``real_time`` as for ``simulate``.
+    are not exchanged). ``progress`` and ``real_time`` as for ``simulate``. Returns the
+    ``SimulationEnded`` of an FMU that asked to end the run early (the rows recorded so far
+    stand), else None.
     """
     timed = timed or {}
     algo.initialize(execution, experiment, models)
@@ -206,9 +226,12 @@ def run_steps(execution: Execution, algo, experiment: Experiment, models: list, 
                 bar.update(1)
             if pace is not None:
                 pace(experiment.time(k + 1))
+    except SimulationEnded as e:
+        return e
     finally:
         if bar is not None:
             bar.close()
+    return None
 
 
 def _at(execution: Execution, timed: dict, k: int) -> None:

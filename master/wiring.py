@@ -46,6 +46,7 @@ class Input:
     source_index: int
     convert: tuple[float, float] | dict | None
     label: str
+    init_only: bool = False  # a parameter: set during initialization, not while stepping
 
 
 @dataclass(frozen=True)
@@ -78,8 +79,13 @@ class Wiring:
     slot_count: int
 
     @property
+    def stepped(self) -> tuple[Input, ...]:
+        """The inputs set after every step (all but the init-only parameters)."""
+        return tuple(i for i in self.inputs if not i.init_only)
+
+    @property
     def writes(self) -> tuple[WriteGroup, ...]:
-        return write_groups(self.inputs)
+        return write_groups(self.stepped)
 
     def slot_of(self, index: int, vr: int, var_type: str) -> int | None:
         """The slot of a connector of component ``index``, if it is exchanged."""
@@ -128,7 +134,7 @@ def wire(system: SystemStructure, models: list[FmuModel], links: list[Link]) -> 
                     continue
                 inputs.append(Input(i, t, link.target_var.valueReference, slot,
                                     slot_of[(link.source, link.source_var.name)], link.source,
-                                    link.convert, link.label))
+                                    link.convert, link.label, link.init_only))
                 slot_of[(i, c.name)] = slot
                 slot += 1
     columns = tuple(Column(f"{comp.name}.{c.name}", slot_of[(i, c.name)], model.variables[c.name].type)
