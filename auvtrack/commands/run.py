@@ -51,7 +51,8 @@ MASTER_ONLY = (("algorithm", "--algorithm gauss-seidel", "jacobi"),
                ("step_multiple", "--step-multiple", []), ("rollback", "--rollback", False),
                ("parameter_set", "--parameter-set", []), ("events", "--events", None),
                ("record", "--record", []), ("real_time", "--real-time", None),
-               ("parallel", "--parallel", None), ("serial", "--serial", False))
+               ("parallel", "--parallel", None), ("serial", "--serial", False),
+               ("fmu_stop_time", "--fmu-stop-time none", "given"))
 
 
 def parse_param(text: str) -> tuple[str, str]:
@@ -118,6 +119,11 @@ def add_parser(sub):
                    "core for each process)")
     r.add_argument("--serial", action="store_true",
                    help="run every FMU in this process, one after the other")
+    r.add_argument("--fmu-stop-time", choices=["given", "none"], default="given",
+                   help="whether fmi2SetupExperiment receives the stop time (default given, as "
+                   "FMI intends); none helps with FMUs that misuse it, e.g. OpenModelica 1.13 "
+                   "FMUs that jump to their stop-time state when given one (libcosim never "
+                   "passes it)")
     r.add_argument("--parameter-set", action="append", default=[], metavar="NAME",
                    help="apply the SSP's parameter set NAME (an .ssv file in the SSP whose "
                    "ssv:ParameterSet name is NAME; names Component.variable), after the SSD's "
@@ -188,11 +194,16 @@ def execute(args) -> int:
                           record=args.record, record_every=args.record_every,
                           results_format=args.format, real_time=args.real_time,
                           rollback=args.rollback, parallel=() if args.serial else args.parallel,
+                          fmu_stop_time=args.fmu_stop_time,
                           progress=_progress_factory(not args.no_progress),
                           warn=lambda message: print(f"auvtrack: warning: {message}", file=sys.stderr))
-    speed = (result.stop_time - result.start_time) / max(result.wall_time_s, 1e-9)
+    if getattr(result, "ended", None):
+        print(f"{result.ended}: results up to t={result.end_time!r}")
+    end = result.end_time if getattr(result, "end_time", None) is not None else result.stop_time
+    speed = (end - result.start_time) / max(result.wall_time_s, 1e-9)
+    rate = f"{speed:.0f}" if speed >= 10 else f"{speed:.2g}"  # a slow run is not "0x"
     print(f"{result.steps} steps of {result.step_size:g} s in {result.wall_time_s:.2f} s "
-          f"({speed:.0f}x real time) -> {result.results_path}")
+          f"({rate}x real time) -> {result.results_path}")
     columns = read_results(result.results_path)
     summary = summarise(columns, result.parameters)
     write_records(args.out, ssp, result, summary,
