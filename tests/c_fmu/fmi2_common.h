@@ -4,7 +4,8 @@
  * VR (fmi2ValueReference), OK and ERROR, and <stdlib.h>; compile_c_fmu (tests/fmu_kit.py)
  * puts this folder on the include path. An FMU that has Integer variables defines
  * FMU_HAS_INTEGER first (and its own fmi2Get/SetInteger), one that reports fmi2Terminated
- * FMU_HAS_BOOLEAN_STATUS (and its own fmi2GetBooleanStatus). */
+ * FMU_HAS_BOOLEAN_STATUS (and its own fmi2GetBooleanStatus), one that reports its last
+ * successful time FMU_HAS_REAL_STATUS (and its own fmi2GetRealStatus). */
 EXPORT const char *fmi2GetTypesPlatform(void) { return "default"; }
 EXPORT const char *fmi2GetVersion(void) { return "2.0"; }
 EXPORT S fmi2SetDebugLogging(C c, int on, size_t n, const char *const cat[])
@@ -34,7 +35,9 @@ UNSUPPORTED(fmi2GetDirectionalDerivative, const VR *u, size_t nu, const VR *z, s
 UNSUPPORTED(fmi2SetRealInputDerivatives, const VR *vr, size_t n, const int *o, const double *v)
 UNSUPPORTED(fmi2GetRealOutputDerivatives, const VR *vr, size_t n, const int *o, double *v)
 UNSUPPORTED(fmi2GetStatus, int k, int *v)
+#ifndef FMU_HAS_REAL_STATUS
 UNSUPPORTED(fmi2GetRealStatus, int k, double *v)
+#endif
 UNSUPPORTED(fmi2GetIntegerStatus, int k, int *v)
 #ifndef FMU_HAS_BOOLEAN_STATUS
 UNSUPPORTED(fmi2GetBooleanStatus, int k, int *v)
