@@ -150,7 +150,7 @@ def system_cases(ssp: Path, stop_time: float) -> tuple[list[Case], dict[str, str
     if libcosim.available():
         request = libcosim.worker_request(ssp, "OUT", stop_time=stop_time)
         cases.append(Case(label, SYSTEM, list(libcosim.WORKER), env=libcosim.worker_environment(),
-                          cwd=str(libcosim.ROOT), request=request))
+                          request=request))
     else:
         unavailable[label] = "libcosimpy is not installed"
     label = "Ecos, ecos simulate"

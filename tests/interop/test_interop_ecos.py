@@ -40,9 +40,11 @@ def run_ecos(ssp, folder, **options) -> subprocess.CompletedProcess:
     return proc
 
 
+@pytest.mark.slow
 def test_paper_run_agrees_with_our_master(paper_ssp, tmp_path):
     """The whole paper run (1440 s, 14400 steps of 0.1 s) in Ecos, beside ours; the vehicle
-    and target trajectories agree within 1e-6 m (and rad) on every one of the 14401 rows."""
+    and target trajectories agree within 1e-6 m (and rad) on every one of the 14401 rows.
+    (Slow: 5.5 s on an idle machine, 40 s while other jobs held both cores.)"""
     folder = tmp_path / "ecos"
     folder.mkdir()
     config = ecos.write_csv_config(folder / "log.xml", TRAJECTORIES)

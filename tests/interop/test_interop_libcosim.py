@@ -73,13 +73,13 @@ def test_full_paper_run_agrees_with_our_master(paper_ssp, tmp_path):
 
 def test_the_libcosim_process_exits_normally(paper_ssp, tmp_path):
     """The child process that runs libcosim (the worker) ends normally, with Python's own
-    finalization and the FMUs' unload-time finalizers, not ``os._exit``: its exit status is
-    0 after its result. (``auvtrack run --engine libcosim`` fails on any other status, so the
-    other tests here need it too.) Until our FMI binary no longer frees pythonfmu's state
-    twice, this can fail with SIGABRT or SIGSEGV at exit (docs/known-issues.md)."""
+    finalization and the FMUs' unload-time code, not ``os._exit``: its exit status is 0
+    after its result. (``auvtrack run --engine libcosim`` fails on any other status, so the
+    other tests here need it too.) With pythonfmu 0.7.0's binary in the FMUs this died of
+    SIGABRT at exit in 4 of 20 runs (docs/interop.md, the host matrix)."""
     request = libcosim.worker_request(paper_ssp, tmp_path / "o", stop_time=5)
     proc = subprocess.run(libcosim.WORKER, input=json.dumps(request), capture_output=True,
-                          text=True, cwd=libcosim.ROOT, env=libcosim.worker_environment(),
+                          text=True, cwd=tmp_path, env=libcosim.worker_environment(),
                           timeout=300)
     status = (signal.Signals(-proc.returncode).name if proc.returncode < 0
               else f"exit status {proc.returncode}")
