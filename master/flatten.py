@@ -264,7 +264,12 @@ def _downstream(node, p: ParameterValue, feeds, leaves):
         for dst, conn in feeds.get(here, ()):
             if dst in seen:  # pragma: no cover - a connector cannot feed itself
                 continue
-            v = apply(conn.transform, value) if conn.transform is not None else value
+            try:
+                v = apply(conn.transform, value) if conn.transform is not None else value
+            except (TypeError, ValueError):
+                raise MasterError(f"{p.origin}: parameter '{p.name}': the transformation of "
+                                  f"connection {conn.label} cannot apply to the ssv:{p.type} "
+                                  f"value {p.value!r}") from None
             if dst in leaves:
                 found.append((dst, v))
             else:

@@ -251,3 +251,33 @@ def test_out_of_scope_on_the_command_line_exits_1_without_traceback(corpus, tmp_
     assert proc.returncode == 1
     assert proc.stderr.count("\n") == 1 and "Traceback" not in proc.stderr
     assert "SystemStructure.ssd:" in proc.stderr and "ssc:Clock" in proc.stderr
+
+
+@pytest.mark.parametrize("options", [{"algorithm": "gauss-seidel"}, {"parallel": ["B"]}],
+                         ids=["gauss-seidel", "worker"])
+def test_parameter_connections_under_gauss_seidel_and_in_a_worker(corpus, tmp_path, options):
+    if "parallel" in options:
+        from master.remote import available
+        if available() is not None:
+            pytest.skip(available())
+    jacobi = run(corpus, "ssp2-parameters", tmp_path / "jacobi")
+    other = run(corpus, "ssp2-parameters", tmp_path / "other", **options)
+    assert Path(other.results_path).read_bytes() == Path(jacobi.results_path).read_bytes()
+
+
+def test_a_session_run_that_an_fmu_ends(corpus):
+    from master.session import Session
+
+    with Session(corpus / "terminate") as session:
+        first, second = session.run(), session.run({"S.g": 3.0})
+    assert first.ended.startswith("component 'S' ended the simulation at t=0.5")
+    assert list(first.columns["time"]) == [0.0, 0.1, 0.2, 0.3, 0.4, 0.5]
+    assert np.allclose(second.columns["S.y"], 3 * second.columns["time"], atol=1e-12)
+
+
+def test_a_transformation_that_cannot_apply_to_a_bound_value(corpus, tmp_path):
+    folder = _edited(corpus, tmp_path, "nested-connectors", '<ssv:Parameter name="U"><ssv:Real value="1"/>',
+                     '<ssv:Parameter name="U"><ssv:String value="x"/>')
+    with pytest.raises(MasterError, match=r"parameter 'U': the transformation of connection U -> "
+                                          r"P\.u cannot apply to the ssv:String value 'x'"):
+        simulate(folder, tmp_path / "out", warn=lambda m: None)

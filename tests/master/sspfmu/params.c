@@ -15,6 +15,7 @@
  */
 #include <stddef.h>
 #include <stdlib.h>
+#include <string.h>
 
 #define EXPORT __attribute__((visibility("default")))
 typedef void *C;
@@ -42,6 +43,14 @@ static void update(Model *m)
     m->r[Y] = m->r[G] * (m->r[T] - m->t0) + m->r[U];
 }
 
+static void defaults(Model *m)
+{
+    memset(m, 0, sizeof *m);
+    m->r[P] = 1.0;
+    m->r[G] = 9.81;
+    update(m);
+}
+
 EXPORT C fmi2Instantiate(const char *name, int type, const char *guid, const char *res,
                          const Callbacks *cb, int visible, int logging)
 {
@@ -49,9 +58,7 @@ EXPORT C fmi2Instantiate(const char *name, int type, const char *guid, const cha
     (void)name; (void)res; (void)cb; (void)visible; (void)logging;
     if (type != 1 || guid == NULL || (m = calloc(1, sizeof *m)) == NULL)
         return NULL;
-    m->r[P] = 1.0;
-    m->r[G] = 9.81;
-    update(m);
+    defaults(m);
     return m;
 }
 EXPORT S fmi2SetupExperiment(C c, int td, double tol, double start, int sd, double stop)
@@ -69,7 +76,7 @@ EXPORT S fmi2SetupExperiment(C c, int td, double tol, double start, int sd, doub
 EXPORT S fmi2EnterInitializationMode(C c) { update(c); return OK; }
 EXPORT S fmi2ExitInitializationMode(C c) { update(c); return OK; }
 EXPORT S fmi2Terminate(C c) { (void)c; return OK; }
-EXPORT S fmi2Reset(C c) { (void)c; return ERROR; }
+EXPORT S fmi2Reset(C c) { defaults(c); return OK; }
 EXPORT S fmi2GetReal(C c, const VR vr[], size_t n, double value[])
 {
     Model *m = c;
