@@ -51,8 +51,7 @@ MASTER_ONLY = (("algorithm", "--algorithm gauss-seidel", "jacobi"),
                ("step_multiple", "--step-multiple", []), ("rollback", "--rollback", False),
                ("parameter_set", "--parameter-set", []), ("events", "--events", None),
                ("record", "--record", []), ("real_time", "--real-time", None),
-               ("parallel", "--parallel", None), ("serial", "--serial", False),
-               ("fmu_stop_time", "--fmu-stop-time none", "given"))
+               ("parallel", "--parallel", None), ("serial", "--serial", False))
 
 
 def parse_param(text: str) -> tuple[str, str]:
@@ -122,8 +121,8 @@ def add_parser(sub):
     r.add_argument("--fmu-stop-time", choices=["given", "none"], default="given",
                    help="whether fmi2SetupExperiment receives the stop time (default given, as "
                    "FMI intends); none helps with FMUs that misuse it, e.g. OpenModelica 1.13 "
-                   "FMUs that jump to their stop-time state when given one (libcosim never "
-                   "passes it)")
+                   "FMUs that jump to their stop-time state when given one (--engine "
+                   "libcosim never passes it)")
     r.add_argument("--parameter-set", action="append", default=[], metavar="NAME",
                    help="apply the SSP's parameter set NAME (an .ssv file in the SSP whose "
                    "ssv:ParameterSet name is NAME; names Component.variable), after the SSD's "
