@@ -1,4 +1,4 @@
-"""A generic FMI 2.0 co-simulation master driven by SSP 1.0 files (built on fmpy).
+"""A generic FMI 2.0 co-simulation master driven by SSP 1.0 and 2.0 files (built on fmpy).
 
 ``simulate`` and ``SimulationResult`` are imported on first use, so that a process
 importing one module of the package (a worker process: ``master.remote``) does not
