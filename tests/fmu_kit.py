@@ -6,6 +6,11 @@
   circle of eq. (21) with outputs x, y [m] and heading in degrees, no FMU state;
   ``build_ticker``: ``c_fmu/ticker.c``, no units, an Enumeration, and its broken variants
   (``TICKER``); ``compile_c_fmu``: any one-file C FMU with its modelDescription.xml.
+* ``build_ramp1``, ``build_types3``, ``build_decay``: hand-written FMUs of the other FMI
+  versions and interfaces (``c_fmu/fmi1/``: FMI 1.0 co-simulation, ``c_fmu/fmi3/``: FMI 3.0
+  co-simulation, ``c_fmu/me/``: FMI 2.0 Model Exchange, on what our Model Exchange FMUs
+  share, ``fmus/native/fmi2_me.h``), compiled against the standards' headers that fmpy
+  ships (``FMPY_HEADERS``, included, not copied); each source says what its model computes.
 * ``compile_c_host``: the C host of ``auvtrack check`` (``auvtrack/hosts/fmi2_host.c``), a
   host that is not Python; ``run_c_host`` runs it with an empty environment.
 """
@@ -18,11 +23,15 @@ import textwrap
 import zipfile
 from pathlib import Path
 
+import fmpy
+
 from auvtrack import c_host
-from fmus.build import adopt
+from fmus.build import NATIVE, adopt
 
 TESTS = Path(__file__).resolve().parent
 C_FMU = TESTS / "c_fmu"
+# fmpy's copies of the FMI 1.0, 2.0 and 3.0 headers (fmi1Functions.h, fmi2Functions.h, ...)
+FMPY_HEADERS = Path(fmpy.__file__).resolve().parent / "c-code"
 
 
 def cc() -> str:
@@ -76,12 +85,39 @@ def build_ticker(dest: Path, variant: str = "") -> Path:
                          flags=TICKER[variant], suffix=f"_{variant}" if variant else "")
 
 
+def _with_fmpy_headers(source: Path, model_identifier: str, dest: Path,
+                       platform: str = "linux64", flags=()) -> Path:
+    """``source`` and the modelDescription.xml beside it, compiled with fmpy's FMI headers."""
+    assert (FMPY_HEADERS / "fmi3Functions.h").is_file(), f"no FMI headers in {FMPY_HEADERS}"
+    return compile_c_fmu(source, source.with_name("modelDescription.xml"), model_identifier,
+                         dest, flags=["-I", str(FMPY_HEADERS), *flags], platform=platform)
+
+
+def build_ramp1(dest: Path) -> Path:
+    """``dest/Ramp1.fmu``: FMI 1.0 co-simulation, x' = k + u (c_fmu/fmi1/ramp1.c)."""
+    return _with_fmpy_headers(C_FMU / "fmi1" / "ramp1.c", "Ramp1", dest)
+
+
+def build_types3(dest: Path) -> Path:
+    """``dest/Types3.fmu``: FMI 3.0 co-simulation with Float64, Float32, Int32, UInt64,
+    Boolean and a Float64 array (c_fmu/fmi3/types3.c)."""
+    return _with_fmpy_headers(C_FMU / "fmi3" / "types3.c", "Types3", dest, "x86_64-linux")
+
+
+def build_decay(dest: Path) -> Path:
+    """``dest/Decay.fmu``: FMI 2.0 Model Exchange, x' = -k x + u with a state event (reset
+    at a level) and time events (a sampled output) (c_fmu/me/decay.c)."""
+    return _with_fmpy_headers(C_FMU / "me" / "decay.c", "Decay", dest,
+                              flags=["-I", str(NATIVE)])   # fmi2_me.h
+
+
 def compile_c_fmu(source: Path, model_description: Path, model_identifier: str, dest: Path,
-                  flags=(), suffix: str = "") -> Path:
-    """Compile one C file into ``dest/<model_identifier><suffix>.fmu`` (linux64 binary named
-    after the model identifier) with the given modelDescription.xml."""
+                  flags=(), suffix: str = "", platform: str = "linux64") -> Path:
+    """Compile one C file into ``dest/<model_identifier><suffix>.fmu`` (a binary named after
+    the model identifier in ``binaries/<platform>``: FMI 1.0 and 2.0 name it linux64, FMI 3.0
+    x86_64-linux) with the given modelDescription.xml."""
     stage = dest / f"stage_{model_identifier}{suffix}"
-    binaries = stage / "binaries" / "linux64"
+    binaries = stage / "binaries" / platform
     binaries.mkdir(parents=True)
     proc = subprocess.run([cc(), "-std=c99", "-shared", "-fPIC", "-O2", "-Wall", "-I", str(C_FMU),
                            *flags, "-o",

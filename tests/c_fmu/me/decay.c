@@ -1,0 +1,177 @@
+/* A test FMU for FMI 2.0 Model Exchange, written from the FMI 2.0 standard; compiled by
+ * tests/fmu_kit.py (build_decay) against fmpy's copy of the standard's headers
+ * (fmpy/c-code/fmi2Functions.h declares every function below, so a wrong signature does
+ * not compile), with what our Model Exchange FMUs share (fmus/native/fmi2_me.h: the modes,
+ * the logger and the functions any of them has). Its purpose is event handling by the
+ * host's solver:
+ *
+ *   x' = -k x + u                      one continuous state, x(start) = start value of x
+ *   state event: x falls to level      x := x_reset, resets += 1 (event indicator x - level)
+ *   time events at start + i period    sample := x (held in between)
+ *
+ * With a constant u < k level, between resets x(t) = u/k + (x_n - u/k) exp(-k (t - t_n)).
+ * Value references: Real 0 x (state, output), 1 der(x), 2 k, 3 level, 4 x_reset, 5 period
+ * (parameters), 6 u (input), 7 sample (output); Integer 8 resets (output).
+ * No FMU state, no directional derivatives (fmi2_me.h). Errors (fmi2Error and a message): a wrong
+ * GUID or co-simulation (no instance), an unknown value reference or one of another type,
+ * setting a calculated variable, a parameter (or x's start) after initialization, a
+ * non-finite Real, parameters with k < 0 or period <= 0, a wrong number of states or event
+ * indicators, a call in a mode the standard does not allow it in.
+ */
+#include <math.h>
+
+#include "fmi2Functions.h"
+#define ME_HAS_INTEGER
+#include "fmi2_me.h"
+
+#define GUID "{3e7c9a1b-5d2f-4a60-b8c4-6d7e8f9a0b04}"
+
+enum { VR_X, VR_DER_X, VR_K, VR_LEVEL, VR_X_RESET, VR_PERIOD, VR_U, VR_SAMPLE, VR_RESETS };
+#define NREAL 8
+static const char *const NAMES[] = {"x", "der(x)", "k", "level", "x_reset", "period", "u",
+                                    "sample", "resets"};
+
+typedef struct {
+    MeBase b;
+    double r[NREAL];        /* the Reals, by value reference */
+    double next_sample;
+    int resets;
+} Model;
+
+static void defaults(Model *m)
+{
+    static const double start[NREAL] = {1.0, 0.0, 1.0, 0.5, 1.0, 0.25, 0.0, 0.0};
+    memcpy(m->r, start, sizeof start);
+    m->next_sample = 0.0;
+    m->resets = 0;
+    m->b.mode = ME_INSTANTIATED;
+}
+
+ME_EXPORT fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid,
+                                        fmi2String resources, const fmi2CallbackFunctions *cb,
+                                        fmi2Boolean visible, fmi2Boolean loggingOn)
+{
+    Model *m = me_instantiate("Decay", GUID, sizeof *m, name, type, guid, cb, loggingOn);
+    (void)resources; (void)visible;
+    if (m)
+        defaults(m);
+    return m;
+}
+
+ME_EXPORT fmi2Status fmi2Reset(fmi2Component c)
+{
+    defaults(c);
+    return fmi2OK;
+}
+
+ME_EXPORT fmi2Status fmi2ExitInitializationMode(fmi2Component c)
+{
+    Model *m = c;
+    if (!me_allowed(&m->b, "fmi2ExitInitializationMode", ME_IN(ME_INITIALIZATION)))
+        return fmi2Error;
+    if (!(m->r[VR_K] >= 0.0) || !(m->r[VR_PERIOD] > 0.0)) {
+        me_fail(&m->b, "fmi2ExitInitializationMode: k must be >= 0 and period > 0 (got k = "
+                "%g, period = %g)", m->r[VR_K], m->r[VR_PERIOD]);
+        return fmi2Error;
+    }
+    m->r[VR_SAMPLE] = m->r[VR_X];
+    m->next_sample = m->b.time + m->r[VR_PERIOD];
+    m->b.mode = ME_EVENT;
+    return fmi2OK;
+}
+
+ME_EXPORT fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *info)
+{
+    Model *m = c;
+    double *r = m->r;
+    if (!me_allowed(&m->b, "fmi2NewDiscreteStates", ME_IN(ME_EVENT)))
+        return fmi2Error;
+    memset(info, 0, sizeof *info);
+    if (r[VR_X] - r[VR_LEVEL] <= 0.0) {           /* the state event */
+        r[VR_X] = r[VR_X_RESET];
+        m->resets += 1;
+        info->valuesOfContinuousStatesChanged = fmi2True;
+    }
+    /* the time event (and any the host stepped over) */
+    while (m->b.time >= m->next_sample - 1e-9 * r[VR_PERIOD]) {
+        r[VR_SAMPLE] = r[VR_X];
+        m->next_sample += r[VR_PERIOD];
+    }
+    info->nextEventTimeDefined = fmi2True;
+    info->nextEventTime = m->next_sample;
+    return fmi2OK;
+}
+
+/* ---- the continuous part --------------------------------------------------------------- */
+
+ME_EXPORT fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t nx)
+{
+    Model *m = c;
+    if (!me_allowed(&m->b, "fmi2SetContinuousStates", ME_IN(ME_CONTINUOUS))
+        || !me_sized(&m->b, "fmi2SetContinuousStates", nx, 1))
+        return fmi2Error;
+    m->r[VR_X] = x[0];
+    return fmi2OK;
+}
+
+static double derivative(const Model *m)
+{
+    return -m->r[VR_K] * m->r[VR_X] + m->r[VR_U];
+}
+
+/* The getters of the continuous part: VALUE is element 0's. */
+#define GETTER(NAME, VALUE)                                                                  \
+    ME_EXPORT fmi2Status NAME(fmi2Component c, fmi2Real v[], size_t n)                       \
+    {                                                                                        \
+        Model *m = c;                                                                        \
+        if (!me_sized(&m->b, #NAME, n, 1))                                                   \
+            return fmi2Error;                                                                \
+        v[0] = (VALUE);                                                                      \
+        return fmi2OK;                                                                       \
+    }
+GETTER(fmi2GetContinuousStates, m->r[VR_X])
+GETTER(fmi2GetNominalsOfContinuousStates, 1.0)
+GETTER(fmi2GetDerivatives, derivative(m))
+GETTER(fmi2GetEventIndicators, m->r[VR_X] - m->r[VR_LEVEL])
+
+/* ---- variables ------------------------------------------------------------------------- */
+
+ME_GETTER(fmi2GetReal, fmi2Real, Model, VR_X, VR_SAMPLE,
+          vr[i] == VR_DER_X ? derivative(m)
+          : vr[i] == VR_SAMPLE && m->b.mode <= ME_INITIALIZATION ? m->r[VR_X] : m->r[vr[i]])
+ME_GETTER(fmi2GetInteger, fmi2Integer, Model, VR_RESETS, VR_RESETS, m->resets)
+
+ME_EXPORT fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
+                                 const fmi2Real v[])
+{
+    Model *m = c;
+    int before = m->b.mode <= ME_INITIALIZATION;
+    if (!me_known(&m->b, "fmi2SetReal", vr, n, VR_X, VR_SAMPLE))
+        return fmi2Error;
+    for (size_t i = 0; i < n; ++i) {
+        if (vr[i] == VR_DER_X || vr[i] == VR_SAMPLE || (vr[i] != VR_U && !before)) {
+            me_fail(&m->b, "fmi2SetReal: %s cannot be set %s", NAMES[vr[i]],
+                    before ? "(it is calculated)" : "after initialization");
+            return fmi2Error;
+        }
+        if (m->b.mode == ME_TERMINATED || !isfinite(v[i])) {
+            me_fail(&m->b, "fmi2SetReal: %s must be finite and the instance not terminated "
+                    "(got %g)", NAMES[vr[i]], v[i]);
+            return fmi2Error;
+        }
+    }
+    for (size_t i = 0; i < n; ++i)
+        m->r[vr[i]] = v[i];
+    return fmi2OK;
+}
+
+ME_EXPORT fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n,
+                                    const fmi2Integer v[])
+{
+    (void)v;
+    if (n == 0)
+        return fmi2OK;
+    me_fail(c, "fmi2SetInteger: %s cannot be set (it is an output)",
+            vr[0] == VR_RESETS ? "resets" : "this value reference");
+    return fmi2Error;
+}
