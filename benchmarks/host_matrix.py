@@ -3,11 +3,11 @@
 Run from the repository root (a measurement, not a test: nothing is asserted, the exit
 status is 0 whenever the table was made):
 
-    .venv/bin/python benchmarks/host_matrix.py                 # build/fmus, 20 runs a cell
+    .venv/bin/python benchmarks/host_matrix.py                 # the default build, 20 runs a cell
     .venv/bin/python benchmarks/host_matrix.py --quick         # 3 runs a cell
     .venv/bin/python benchmarks/host_matrix.py DIR/fmus --runs 50 --json
 
-For each FMU of the folder (default ``build/fmus``), R runs of each host, every run in a
+For each FMU of the folder (default: the default build's), R runs of each host, every run in a
 process of its own, and the exit status of that process recorded:
 
   C host, cwd /            auvtrack/hosts/fmi2_host.c, compiled here (cc -O2 ... -ldl
@@ -262,8 +262,9 @@ def identity(folders: dict[str, Path]) -> dict:
 
 def parse_args(argv=None) -> argparse.Namespace:
     p = argparse.ArgumentParser(prog="host_matrix.py", description=__doc__.split("\n\n")[0])
-    p.add_argument("fmus", nargs="?", type=Path, default=ROOT / "build" / "fmus",
-                   help="folder of the FMUs (default: build/fmus)")
+    p.add_argument("fmus", nargs="?", type=Path,
+                   help="folder of the FMUs (default: the fmus/ of `auvtrack build`'s default "
+                   "folder, built if out of date)")
     count = p.add_mutually_exclusive_group()
     count.add_argument("--runs", type=int, default=20, help="runs a cell (default 20)")
     count.add_argument("--quick", action="store_true", help="3 runs a cell")
@@ -291,6 +292,9 @@ def parse_args(argv=None) -> argparse.Namespace:
             p.error(f"--{name.replace('_', '-')} must be positive (got {getattr(args, name)})")
     if args.stop_time < 10 * args.step_size:   # Ecos divides by a tenth of the step count
         p.error("--stop-time must be at least 10 steps of --step-size")
+    if args.fmus is None:
+        from auvtrack.build import build
+        args.fmus = build().parent / "fmus"
     if args.ssp is None:
         args.ssp = args.fmus.parent / SYSTEM
     return args
