@@ -11,6 +11,8 @@
   co-simulation, ``c_fmu/me/``: FMI 2.0 Model Exchange, on what our Model Exchange FMUs
   share, ``fmus/native/fmi2_me.h``), compiled against the standards' headers that fmpy
   ships (``FMPY_HEADERS``, included, not copied); each source says what its model computes.
+* ``step_model_exchange``: an FMI 2.0 Model Exchange FMU stepped as a co-simulation master
+  steps it, with fmpy's classes (``FMU2Model``, ``CVodeSolver`` or ``ForwardEuler``).
 * ``compile_c_host``: the C host of ``auvtrack check`` (``auvtrack/hosts/fmi2_host.c``), a
   host that is not Python; ``run_c_host`` runs it with an empty environment.
 """
@@ -109,6 +111,86 @@ def build_decay(dest: Path) -> Path:
     at a level) and time events (a sampled output) (c_fmu/me/decay.c)."""
     return _with_fmpy_headers(C_FMU / "me" / "decay.c", "Decay", dest,
                               flags=["-I", str(NATIVE)])   # fmi2_me.h
+
+
+def step_model_exchange(fmu: Path, stop: float, h: float, inputs=lambda t: {}, start=None,
+                        solver: str = "cvode", substeps: int = 1, rtol: float = 1e-10,
+                        outputs=()) -> "np.ndarray":
+    """The rows (t, *outputs) at t = 0, h, 2h, ... of an FMI 2.0 Model Exchange FMU driven
+    as a co-simulation master drives one, with fmpy's classes: FMU2Model, the ``start``
+    values set before initialization, ``inputs(t)`` (name -> value) set at each
+    communication point t and held until the next one, the states integrated by fmpy's
+    CVodeSolver (rtol; reset, i.e. CVodeReInit, after the inputs are set, since they jump)
+    or ForwardEuler (h / substeps), and a state event (a root of an event indicator) or a
+    time event handled in event mode (fmi2NewDiscreteStates until done) on the way."""
+    import numpy as np
+    from fmpy.fmi2 import FMU2Model
+    from fmpy.simulation import ForwardEuler, Input
+    from fmpy.sundials import CVodeSolver
+
+    md = fmpy.read_model_description(str(fmu))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    model = FMU2Model(guid=md.guid, modelIdentifier=md.modelExchange.modelIdentifier,
+                      unzipDirectory=fmpy.extract(str(fmu)), instanceName="me")
+    model.instantiate()
+    model.setupExperiment(startTime=0.0)
+    for name, value in (start or {}).items():
+        model.setReal([vr[name]], [value])
+    model.setReal([vr[n] for n in inputs(0.0)], list(inputs(0.0).values()))
+    model.enterInitializationMode()
+    model.exitInitializationMode()
+
+    def event_mode() -> float:
+        """Discrete states updated; the next time event (inf: none)."""
+        while True:
+            needed, terminate, _, _, defined, next_time = model.newDiscreteStates()
+            assert not terminate, "the FMU asked to terminate"
+            if not needed:
+                return next_time if defined else float("inf")
+
+    next_event = event_mode()
+    model.enterContinuousTimeMode()
+    common = dict(nx=md.numberOfContinuousStates, nz=md.numberOfEventIndicators,
+                  get_x=model.getContinuousStates, set_x=model.setContinuousStates,
+                  get_dx=model.getDerivatives, get_z=model.getEventIndicators,
+                  input=Input(model, md, None))
+    if solver == "cvode":
+        substeps = 1
+        integrator = CVodeSolver(get_nominals=model.getNominalsOfContinuousStates,
+                                 set_time=model.setTime, startTime=0.0, maxStep=h,
+                                 relativeTolerance=rtol, **common)
+    else:
+        integrator = ForwardEuler(**common)
+    t, rows, close = 0.0, [], 1e-9 * h / substeps
+
+    getters = {"Real": model.getReal, "Integer": model.getInteger, "Boolean": model.getBoolean}
+    kinds = {v.name: v.type for v in md.modelVariables}
+
+    def row():
+        rows.append((t, *(getters[kinds[n]]([vr[n]])[0] for n in outputs)))
+
+    row()
+    for k in range(round(stop / h)):
+        values = inputs(t)
+        model.setReal([vr[n] for n in values], list(values.values()))
+        integrator.reset(t)
+        for j in range(1, substeps + 1):
+            target = k * h + j * h / substeps
+            while target - t > close:    # closer than that, CVode refuses to step
+                goal = target if next_event - target > -close else next_event
+                model.setTime(t)         # ForwardEuler evaluates x' at the FMU's time
+                state_event, _, t = integrator.step(t, goal)
+                model.setTime(t)
+                if state_event or next_event - t <= close:
+                    model.enterEventMode()
+                    next_event = event_mode()
+                    model.enterContinuousTimeMode()
+                    integrator.reset(t)
+        t = (k + 1) * h
+        row()
+    model.terminate()
+    model.freeInstance()
+    return np.array(rows)
 
 
 def compile_c_fmu(source: Path, model_description: Path, model_identifier: str, dest: Path,

@@ -2,10 +2,10 @@
  * (tests/c_fmu/me/decay.c). The modes of the standard's state machine for Model Exchange
  * (FMI 2.0, section 3.2.3) and the check that a call is allowed in the current one, the
  * logger, instantiation, and the functions that are the same for any of these FMUs; each
- * FMU writes the rest: fmi2Instantiate (on me_instantiate), fmi2ExitInitializationMode,
- * fmi2NewDiscreteStates, fmi2Reset, the continuous states, derivatives, event indicators
- * and nominals, and fmi2Get/SetReal (and fmi2Get/SetInteger where it defines
- * ME_HAS_INTEGER before including this).
+ * FMU writes the rest: its defaults (ME_INSTANTIATE), fmi2ExitInitializationMode,
+ * fmi2NewDiscreteStates, the continuous states, derivatives, event indicators and
+ * nominals, and fmi2Get/SetReal (and fmi2Get/SetInteger where it defines ME_HAS_INTEGER
+ * before including this).
  *
  * Include after the FMI 2.0 types: the standard's fmi2Functions.h (as fmpy ships it), or
  * fmi2_binary.h, which declares them with the same ABI. Every instance struct begins with
@@ -23,6 +23,8 @@
 #include <string.h>
 
 #ifndef fmi2FunctionTypes_h   /* fmi2_binary.h has the co-simulation types only */
+#define fmi2True 1
+#define fmi2False 0
 typedef struct {
     fmi2Boolean newDiscreteStatesNeeded;
     fmi2Boolean terminateSimulation;
@@ -127,6 +129,26 @@ ME_HELPER void *me_instantiate(const char *model, const char *guid, size_t size,
     return b;
 }
 
+/* fmi2Instantiate and fmi2Reset of MODEL (its name, a string) whose instances are of type
+ * TYPE, for the GUID: a new instance and fmi2Reset are given DEFAULTS(instance). */
+#define ME_INSTANTIATE(MODEL, GUID, TYPE, DEFAULTS)                                          \
+    ME_EXPORT fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, \
+                                            fmi2String resources,                            \
+                                            const fmi2CallbackFunctions *cb,                 \
+                                            fmi2Boolean visible, fmi2Boolean loggingOn)      \
+    {                                                                                        \
+        TYPE *m = me_instantiate(MODEL, GUID, sizeof *m, name, type, guid, cb, loggingOn);   \
+        (void)resources; (void)visible;                                                      \
+        if (m)                                                                               \
+            DEFAULTS(m);                                                                     \
+        return m;                                                                            \
+    }                                                                                        \
+    ME_EXPORT fmi2Status fmi2Reset(fmi2Component c)                                          \
+    {                                                                                        \
+        DEFAULTS((TYPE *)c);                                                                 \
+        return fmi2OK;                                                                       \
+    }
+
 /* ---- the functions that are the same for these FMUs ------------------------------------ */
 
 ME_EXPORT const char *fmi2GetTypesPlatform(void) { return "default"; }
@@ -191,14 +213,15 @@ ME_EXPORT fmi2Status fmi2SetTime(fmi2Component c, fmi2Real time)
 }
 
 /* fmi2Get<T> NAME of the variables FIRST..LAST of type T of instances of type MODEL (m):
- * VALUE is that of vr[i]. */
-#define ME_GETTER(NAME, T, MODEL, FIRST, LAST, VALUE)                                        \
+ * PREPARE runs once, then VALUE is that of vr[i]. */
+#define ME_GETTER(NAME, T, MODEL, FIRST, LAST, PREPARE, VALUE)                               \
     ME_EXPORT fmi2Status NAME(fmi2Component c, const fmi2ValueReference vr[], size_t n,      \
                               T v[])                                                         \
     {                                                                                        \
         MODEL *m = c;                                                                        \
         if (!me_known(c, #NAME, vr, n, FIRST, LAST))                                         \
             return fmi2Error;                                                                \
+        PREPARE;                                                                             \
         for (size_t i = 0; i < n; ++i)                                                       \
             v[i] = (VALUE);                                                                  \
         return fmi2OK;                                                                       \

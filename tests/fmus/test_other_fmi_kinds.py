@@ -3,7 +3,7 @@ standards (tests/c_fmu/fmi1, fmi3, me; fmu_kit compiles them against fmpy's copi
 standards' headers), each checked against its analytic solution, both when fmpy runs it
 (``fmpy.simulate_fmu``) and when fmpy's classes are called one by one, as a master calls
 them (``FMU1Slave``, ``FMU3Slave``, ``FMU2Model`` with fmpy's ``CVodeSolver`` and
-``ForwardEuler``):
+``ForwardEuler``: ``fmu_kit.step_model_exchange``):
 
 * Ramp1, FMI 1.0 co-simulation: x' = k + u, Real/Integer/Boolean outputs;
 * Types3, FMI 3.0 co-simulation: Float64, Float32, Int32, UInt64, Boolean, a Float64[3];
@@ -22,10 +22,8 @@ import pytest
 from fmpy.fmi1 import FMICallException, FMU1Slave
 from fmpy.fmi2 import FMU2Model
 from fmpy.fmi3 import FMU3Slave
-from fmpy.simulation import ForwardEuler, Input
-from fmpy.sundials import CVodeSolver
 
-from fmu_kit import build_decay, build_ramp1, build_types3
+from fmu_kit import build_decay, build_ramp1, build_types3, step_model_exchange
 
 
 @pytest.fixture(scope="module")
@@ -229,55 +227,31 @@ def test_me_decay_in_simulate_fmu_is_the_analytic_solution(fmus):
     assert events["x"][jumps + 1].tolist() == [X_RESET] * 8
 
 
-def run_decay_by_hand(fmu, solver: str, h: float = 0.1, substeps: int = 1, stop: float = 3.0):
-    """x of Decay at t = h, 2h, ... (level 0.1: no state event), with u = 0 until t = 1 and
-    U after, set at the communication points: FMU2Model stepped by fmpy's CVodeSolver (reset
-    after each input change: CVodeReInit) or ForwardEuler (h / substeps)."""
-    md, model = loaded(fmu, FMU2Model)
-    vr = {v.name: v.valueReference for v in md.modelVariables}
-    model.instantiate()
-    model.setupExperiment(startTime=0.0)
-    model.setReal([vr["level"], vr["period"]], [0.1, 100.0])
-    model.enterInitializationMode()
-    model.exitInitializationMode()
-    while model.newDiscreteStates()[0]:
-        pass
-    model.enterContinuousTimeMode()
-    common = dict(nx=1, nz=1, get_x=model.getContinuousStates, set_x=model.setContinuousStates,
-                  get_dx=model.getDerivatives, get_z=model.getEventIndicators,
-                  input=Input(model, md, None))
-    if solver == "cvode":
-        integrator = CVodeSolver(get_nominals=model.getNominalsOfContinuousStates,
-                                 set_time=model.setTime, startTime=0.0, maxStep=h,
-                                 relativeTolerance=1e-10, **common)
-    else:
-        integrator = ForwardEuler(**common)
-    t, rows = 0.0, []
-    for i in range(round(stop / h)):
-        model.setReal([vr["u"]], [0.0 if t < 1.0 - 1e-9 else U])
-        integrator.reset(t)
-        for j in range(substeps):
-            start = i * h + j * h / substeps
-            model.setTime(start)           # ForwardEuler evaluates x' at the FMU's time
-            _, _, t = integrator.step(start, start + h / substeps)
-        model.setTime(t)
-        rows.append((t, model.getReal([vr["x"]])[0]))
-    model.terminate()
-    model.freeInstance()
-    return np.array(rows)
-
-
 def test_me_decay_by_hand_with_cvode_and_euler(fmus):
-    def error(rows):
+    """Stepped as a master steps it (fmu_kit.step_model_exchange): u = 0 until t = 1, then U,
+    set at the communication points; level 0.1 and a long period: no event."""
+    def error(**solver):
+        rows = step_model_exchange(fmus["Decay"], 3.0, 0.1, start={"level": 0.1, "period": 100.0},
+                                   inputs=lambda t: {"u": 0.0 if t < 1.0 - 1e-9 else U},
+                                   outputs=["x"], **solver)
         t = rows[:, 0]
         exact = np.where(t < 1.0, np.exp(-t), U + (math.exp(-1.0) - U) * np.exp(-(t - 1.0)))
         return np.abs(rows[:, 1] - exact).max()
 
-    cvode = error(run_decay_by_hand(fmus["Decay"], "cvode"))
-    assert cvode < 2e-8                                   # measured 2.3e-9
-    euler10 = error(run_decay_by_hand(fmus["Decay"], "euler", substeps=10))
-    euler100 = error(run_decay_by_hand(fmus["Decay"], "euler", substeps=100))
+    assert error() < 2e-8                                  # CVode: measured 2.3e-9
+    euler10, euler100 = error(solver="euler", substeps=10), error(solver="euler", substeps=100)
     assert 1e-3 < euler10 < 3e-3 and 9 < euler10 / euler100 < 11   # first order: 1.8e-3
+
+
+def test_me_decay_by_hand_with_its_events(fmus):
+    rows = step_model_exchange(fmus["Decay"], 3.0, 0.05, start={"k": K},
+                               inputs=lambda t: {"u": U}, outputs=["x", "sample", "resets"])
+    t = rows[:, 0]
+    x, n = decay(t)
+    assert np.abs(rows[:, 1] - x).max() < 3e-8                # measured 1.9e-9
+    assert rows[:, 3].tolist() == n.tolist()
+    sampled = np.floor(t / PERIOD + 1e-9) * PERIOD
+    assert np.abs(rows[:, 2] - decay(sampled)[0]).max() < 3e-8
 
 
 def test_me_refusals(fmus):

@@ -47,22 +47,7 @@ static void defaults(Model *m)
     m->b.mode = ME_INSTANTIATED;
 }
 
-ME_EXPORT fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid,
-                                        fmi2String resources, const fmi2CallbackFunctions *cb,
-                                        fmi2Boolean visible, fmi2Boolean loggingOn)
-{
-    Model *m = me_instantiate("Decay", GUID, sizeof *m, name, type, guid, cb, loggingOn);
-    (void)resources; (void)visible;
-    if (m)
-        defaults(m);
-    return m;
-}
-
-ME_EXPORT fmi2Status fmi2Reset(fmi2Component c)
-{
-    defaults(c);
-    return fmi2OK;
-}
+ME_INSTANTIATE("Decay", GUID, Model, defaults)
 
 ME_EXPORT fmi2Status fmi2ExitInitializationMode(fmi2Component c)
 {
@@ -136,10 +121,10 @@ GETTER(fmi2GetEventIndicators, m->r[VR_X] - m->r[VR_LEVEL])
 
 /* ---- variables ------------------------------------------------------------------------- */
 
-ME_GETTER(fmi2GetReal, fmi2Real, Model, VR_X, VR_SAMPLE,
+ME_GETTER(fmi2GetReal, fmi2Real, Model, VR_X, VR_SAMPLE, (void)0,
           vr[i] == VR_DER_X ? derivative(m)
           : vr[i] == VR_SAMPLE && m->b.mode <= ME_INITIALIZATION ? m->r[VR_X] : m->r[vr[i]])
-ME_GETTER(fmi2GetInteger, fmi2Integer, Model, VR_RESETS, VR_RESETS, m->resets)
+ME_GETTER(fmi2GetInteger, fmi2Integer, Model, VR_RESETS, VR_RESETS, (void)0, m->resets)
 
 ME_EXPORT fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
                                  const fmi2Real v[])
