@@ -7,6 +7,7 @@ import argparse
 import os
 import sys
 
+from auvtrack import interrupt
 from auvtrack.commands import build, check, export, plot, report, run, sweep
 from auvtrack.errors import EXIT_ERROR, EXIT_USAGE, UsageError
 
@@ -52,6 +53,7 @@ def main(argv: list[str] | None = None) -> int:
 
     args = _parser().parse_args(argv)
     command = {c.NAME: c for c in COMMANDS}[args.command]
+    previous = interrupt.install()
     try:
         return command.execute(args)
     except UsageError as e:
@@ -60,9 +62,12 @@ def main(argv: list[str] | None = None) -> int:
     except (MasterError, BuildError, ReportError) as e:
         print(f"auvtrack: error: {e}", file=sys.stderr)
         return EXIT_ERROR
-    except KeyboardInterrupt:
-        print("auvtrack: interrupted", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as e:  # Ctrl-C, SIGTERM, SIGHUP: e says what was kept
+        print(f"auvtrack: interrupted by {interrupt.describe()}" + (f"; {e}" if str(e) else ""),
+              file=sys.stderr)
+        return interrupt.exit_status()
+    finally:
+        interrupt.restore(previous)
 
 
 def entry() -> None:

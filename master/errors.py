@@ -1,4 +1,5 @@
-"""The one exception the master raises for user errors."""
+"""The exceptions the master raises: ``MasterError`` for user errors, ``Interrupted`` for
+an interrupted run that kept its rows so far."""
 
 
 class MasterError(Exception):
@@ -7,3 +8,8 @@ class MasterError(Exception):
 
     def __init__(self, message: str):
         super().__init__(" ".join(str(message).split()))
+
+
+class Interrupted(KeyboardInterrupt):
+    """A KeyboardInterrupt (Ctrl-C, or a stop signal its handler turned into one) that
+    stopped a run which kept something: ``str(e)`` says what, in one line."""

@@ -4,9 +4,19 @@ Rows are written as they come, to a temporary file in the output folder that
 becomes ``results.<ext>`` only on ``commit``. A run that fails after it
 started recording ends with ``keep_incomplete``: the rows so far, readable,
 under ``results.incomplete.<ext>`` (never under the complete name);
-``discard`` removes the file. Opening a recorder removes the results of an
-earlier run in that folder (both names, both formats), so an old file cannot
-pass for this run's.
+``discard`` removes the file. Opening a recorder claims the folder
+(``master.outdir``: one run at a time) and removes the results of an earlier
+run in it (both names, both formats), so an old file cannot pass for this
+run's, and the temporary files a killed run left there.
+
+A write that fails (a full disk, a file-size limit: ENOSPC, EFBIG) raises
+``MasterError`` naming the file; ``rows`` and ``last_time`` then count what the
+file holds, the blocks written before, which ``keep_incomplete`` keeps: a CSV
+file is cut back to its last whole block; a Parquet block is written only when
+the file-size limit and the free space leave room for it and the file's footer
+(estimated from the block's uncompressed size), so that a refused block leaves a
+file that can still be finished (when the disk fills between that check and the
+write, nothing of the Parquet file can be kept).
 
 Blocks: ``observe`` only packs the row (``struct``) into a preallocated block of
 ``rows_per_group`` rows (default 8192, the Parquet row group; for CSV at most 1024;
@@ -18,7 +28,8 @@ length of the run. (Writing blocks in a second thread, beside the simulation,
 was measured and dropped: the thread's many short GIL hand-overs against the
 fmpy/pythonfmu calls of the loop cost the paper run 41-46 us per step of CPU
 time, against 10-19 us for writing in the loop.) After a block failed to be
-written, no later one is (``commit`` raises, ``keep_incomplete`` keeps nothing).
+written, no later one is (``commit`` raises, ``keep_incomplete`` keeps the
+blocks before).
 
 CSV: the header line ``time,<names>`` (written by the ``csv`` module), then one
 line per row: Reals exactly as Python's ``repr`` writes them (shortest
@@ -47,8 +58,10 @@ file larger: 428 against 356 bytes per row).
 from __future__ import annotations
 
 import csv
+import errno
 import io
 import os
+import resource
 import struct
 import tempfile
 from operator import itemgetter
@@ -56,10 +69,12 @@ from pathlib import Path
 from typing import Protocol
 
 from master.errors import MasterError
+from master.outdir import FolderLock
 from master.wiring import Column
 
 FORMATS = ("csv", "parquet")
 RESULTS_STEM = "results"
+_TEMPORARY = ".results-*.tmp"  # the temporary file's name (mkstemp's prefix and suffix)
 _BLOCK_VALUES = 1 << 22   # 32 MB of float64 per block, ~100 MB of CSV text
 # CSV blocks of 1024 rows: inside the recorder as fast per row as 2048-8192, but they slow
 # the simulation around them less (the paper run's loop above the run without recording,
@@ -82,10 +97,12 @@ def _string(v) -> str:
 
 
 class Recorder:
-    """Writes ``time`` and one column per ``Column``, one row per observation."""
+    """Writes ``time`` and one column per ``Column``, one row per observation.
+
+    ``lock=False``: the caller holds the folder's lock for it (another process's)."""
 
     def __init__(self, out_dir: Path, columns: tuple[Column, ...], fmt: str = "csv",
-                 rows_per_group: int = 8192):
+                 rows_per_group: int = 8192, lock: bool = True):
         if fmt not in FORMATS:
             raise MasterError(f"unknown results format {fmt!r}; supported: {', '.join(FORMATS)}")
         self.format, self.columns = fmt, columns
@@ -93,44 +110,75 @@ class Recorder:
         self.rows = 0
         self.last_time: float | None = None
         out = self.path.parent
+        self._lock = FolderLock(out) if lock else None
+        if self._lock is not None:
+            self._lock.acquire()
         try:
-            out.mkdir(parents=True, exist_ok=True)
+            if self._lock is None:
+                out.mkdir(parents=True, exist_ok=True)
             for f in FORMATS:  # an older result must not pass for this run's
                 for incomplete in (False, True):
                     results_path(out, f, incomplete).unlink(missing_ok=True)
-            fd, tmp = tempfile.mkstemp(dir=out, prefix=".results-", suffix=f".{fmt}.tmp")
+            for stale in out.glob(_TEMPORARY):  # left by a killed run
+                stale.unlink(missing_ok=True)
+            fd, tmp = tempfile.mkstemp(dir=out, prefix=_TEMPORARY.split("*")[0],
+                                       suffix=f".{fmt}{_TEMPORARY.split('*')[1]}")
         except OSError as e:
+            self._release()
             raise MasterError(f"cannot write {self.path}: {e.strerror or e}") from None
         self._tmp = Path(tmp)
-        file = os.fdopen(fd, "wb")
+        # CSV blocks go straight to the file (unbuffered), so that a failed write can be cut
+        # back to the last whole block; pyarrow's many small writes go through a buffer
+        file = os.fdopen(fd, "wb", buffering=0 if fmt == "csv" else -1)
         try:
             self._sink = (_CsvSink if fmt == "csv" else _ParquetSink)(file, columns, rows_per_group)
         except BaseException:
             file.close()
             self._tmp.unlink(missing_ok=True)
+            self._release()
             raise
 
     def observe(self, time: float, values: list) -> None:
-        self._sink.write(time, values)
+        try:
+            self._sink.write(time, values)
+        except OSError as e:
+            raise self._write_failed(e) from None
         self.rows += 1
         self.last_time = time
 
+    def _write_failed(self, e: OSError) -> MasterError:
+        """The error for a failed write; from now on ``rows`` and ``last_time`` count what
+        the file holds."""
+        self.rows, self.last_time = self._sink.written, self._sink.written_time
+        limit = " (the file-size limit, ulimit -f)" if e.errno == errno.EFBIG else ""
+        return MasterError(f"cannot write {self.path}: {e.strerror or e}{limit}")
+
     def commit(self) -> Path:
         """Close the file and rename it to ``results.<ext>``."""
-        self._sink.close()
+        try:
+            self._sink.close()
+        except OSError as e:
+            raise self._write_failed(e) from None
         os.replace(self._tmp, self.path)
+        self._release()
         return self.path
 
     def keep_incomplete(self) -> Path | None:
         """Close what was written and rename it ``results.incomplete.<ext>``
-        (None, and nothing left, when no row was written). Never raises."""
+        (None, and nothing left, when no row was written or the file cannot be
+        finished). Never raises."""
         if self.rows == 0:
             self.discard()
             return None
         try:
             self._sink.close()
+            self.rows, self.last_time = self._sink.written, self._sink.written_time
+            if self.rows == 0:  # the one block failed
+                self.discard()
+                return None
             target = results_path(self.path.parent, self.format, incomplete=True)
             os.replace(self._tmp, target)
+            self._release()
             return target
         except Exception:
             self.discard()
@@ -146,6 +194,11 @@ class Recorder:
             self._tmp.unlink()
         except OSError:
             pass
+        self._release()
+
+    def _release(self) -> None:
+        if self._lock is not None:
+            self._lock.release()
 
 
 def _getter(slots: list[int]):
@@ -164,7 +217,8 @@ class _Block:
     array with the fields ``real`` (rows x (1 + Reals), the time first), ``int`` and
     ``bool``. A full block is handed to ``emit`` when the next row comes (on close, a
     partial one). After a block failed to be written, no later one is: the file would
-    have a gap or a part of a block twice."""
+    have a gap or a part of a block twice: ``close`` then finishes the blocks written
+before (``salvage``). ``written`` and ``written_time`` count the rows written out."""
 
     def __init__(self, file, columns: tuple[Column, ...], size: int):
         import numpy as np
@@ -187,6 +241,8 @@ class _Block:
         self.strings: list = [()] * self.size if members["str"] else []
         self._failed: BaseException | None = None
         self._closed = False
+        self.written = 0
+        self.written_time: float | None = None
 
     def write(self, time: float, values: list) -> None:
         if self.n == self.size:   # write the full block first: if that fails, this row is not taken
@@ -206,6 +262,8 @@ class _Block:
             except BaseException as e:
                 self._failed = e
                 raise
+            self.written += self.n
+            self.written_time = float(self.table["real"][self.n - 1][0])
             self.n = 0
 
     def columns(self, kind: str, n: int):
@@ -221,21 +279,26 @@ class _Block:
         raise NotImplementedError
 
     def close(self, flush: bool = True) -> None:
+        """Write the rows left and finish the file; after a failed block, finish the
+        blocks before it. A failure here leaves the file open (for ``close`` again or
+        ``close(flush=False)``, which finishes it ignoring failures)."""
         if self._closed:
             return
+        if flush and self._failed is None:
+            self.flush()
         self._closed = True
         try:
-            if flush:
-                try:
-                    self.flush()
-                except BaseException:
-                    self._finish_quietly()
-                    raise
+            if not flush:
+                self._finish_quietly()
+            elif self._failed is None:
                 self.finish()
             else:
-                self._finish_quietly()
+                self.salvage()
         finally:
             self._file.close()
+
+    def salvage(self) -> None:  # pragma: no cover - the sinks define it
+        raise NotImplementedError
 
     def _finish_quietly(self) -> None:
         """Finish the file ignoring failures (it is discarded)."""
@@ -261,7 +324,14 @@ class _CsvSink(_Block):
         self._width = len(columns) + 1
         header = io.StringIO()
         csv.writer(header, lineterminator="\n").writerow(["time", *(c.name for c in columns)])
-        self._file.write(header.getvalue().encode("utf-8"))
+        self._good = 0  # bytes of whole lines in the file
+        self._write(header.getvalue().encode("utf-8"))
+
+    def _write(self, data) -> None:
+        view = memoryview(data)
+        while view:  # an unbuffered write may take part of it
+            view = view[self._file.write(view):]
+        self._good += len(data)
 
     def emit(self, n: int) -> None:
         np, pa, pc = self._np, self._pa, self._pc
@@ -283,10 +353,11 @@ class _CsvSink(_Block):
             cells[p] = pa.array(_csv_fields([_string(row[j]) for row in self.strings[:n]]), pa.string())
         cells[-1] = pc.binary_join_element_wise(cells[-1], "\n", "")
         lines = pc.binary_join_element_wise(*cells, ",") if len(cells) > 1 else cells[0]
-        self._file.write(_characters(lines, np))
+        self._write(_characters(lines, np))
 
-    def finish(self) -> None:
-        self._file.flush()
+    def salvage(self) -> None:
+        """Cut the file back to its last whole block."""
+        os.ftruncate(self._file.fileno(), self._good)
 
 
 def _characters(strings, np) -> memoryview:
@@ -363,6 +434,8 @@ class _ParquetSink(_Block):
         strings = [c.name for c in columns if c.type == "String"]
         self._writer = pq.ParquetWriter(file, self._schema, compression="zstd",
                                         use_dictionary=strings or False)
+        self._groups = 0
+        self._intact = True  # no write failed inside pyarrow: the file can be finished
 
     def emit(self, n: int) -> None:
         pa = self._pa
@@ -373,7 +446,31 @@ class _ParquetSink(_Block):
                     arrays[p] = pa.array(column, self._schema.field(p).type)
         for j, p in enumerate(self.positions["str"]):
             arrays[p] = pa.array([_string(row[j]) for row in self.strings[:n]], pa.string())
-        self._writer.write_batch(pa.record_batch(arrays, schema=self._schema))
+        batch = pa.record_batch(arrays, schema=self._schema)
+        width = len(self._schema)
+        _check_room(self._file, int(batch.nbytes * 1.05) + 1024 * width      # the row group
+                    + 65536 + (self._groups + 1) * width * 300)               # the footer after it
+        self._intact = False
+        self._writer.write_batch(batch)
+        self._intact = True
+        self._groups += 1
 
     def finish(self) -> None:
         self._writer.close()
+
+    def salvage(self) -> None:
+        """Finish the row groups written, when no write failed inside pyarrow."""
+        if not self._intact:
+            raise OSError(f"a write failed inside the Parquet writer: {self._failed}")
+        self._writer.close()
+
+
+def _check_room(file, need: int) -> None:
+    """OSError (EFBIG, ENOSPC) unless the file may grow by ``need`` bytes: within the
+    process's file-size limit and the file system's free space."""
+    limit = resource.getrlimit(resource.RLIMIT_FSIZE)[0]
+    if limit != resource.RLIM_INFINITY and file.tell() + need > limit:
+        raise OSError(errno.EFBIG, os.strerror(errno.EFBIG))
+    disk = os.fstatvfs(file.fileno())
+    if (disk.f_bfree if os.geteuid() == 0 else disk.f_bavail) * disk.f_frsize < need:
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))

@@ -24,8 +24,9 @@ in a worker process of its own, stepping in parallel with the others, under jaco
 without --rollback or --step-multiple and when the machine has a CPU core for each
 process; --parallel COMP chooses them, --serial runs all in this process. The results are the same either way (docs/master.md, "Parallel FMUs").
 
-A run that fails after it started recording (an FMU error, Ctrl-C) keeps the rows so far as
-OUT/results.incomplete.csv (.parquet); OUT/results.csv is only ever a complete run.
+A run that fails after it started recording (an FMU error, a full disk, Ctrl-C, SIGTERM,
+SIGHUP) keeps the rows so far as OUT/results.incomplete.csv (.parquet); OUT/results.csv is
+only ever a complete run. One run at a time writes into OUT: a second one is refused.
 Events file (--events): TOML, e.g.
   [[event]]
   time = 600.0
@@ -39,7 +40,7 @@ examples:
   auvtrack run --algorithm gauss-seidel --record 'Vehicle.*' --record-every 10 --format parquet
   auvtrack run build/paper.ssp --engine libcosim --out results/libcosim
 exit status: 0 done, 1 error (bad input or a failed FMU), 2 usage, 3 a paper claim failed
-with --strict, 130 interrupted.
+with --strict, 128 + the signal when interrupted (130 Ctrl-C, 143 SIGTERM, 129 SIGHUP).
 
 --engine libcosim runs the SSP unchanged in OSP libcosim (package libcosimpy), in a child
 process: the same results layout without the first row (libcosim records nothing before
@@ -166,6 +167,24 @@ def _progress_factory(enabled: bool):
 
 
 def execute(args) -> int:
+    """The run, holding its output folder (one run at a time: ``master.outdir``); a full
+    disk or a file-size limit while writing into it is one error line."""
+    import errno
+
+    from master import MasterError
+    from master.outdir import FolderLock
+
+    with FolderLock(args.out):
+        try:
+            return _execute(args)
+        except OSError as e:
+            if e.errno not in (errno.ENOSPC, errno.EFBIG, errno.EDQUOT):
+                raise
+            raise MasterError(f"cannot write into {args.out}: {e.strerror}"
+                              + (f" ({e.filename})" if e.filename else "")) from None
+
+
+def _execute(args) -> int:
     from auvtrack import claims
     from auvtrack.api import summarise, write_records
     from master import simulate

@@ -20,7 +20,8 @@ the failure message. OUT/aggregate.csv has one row per grid point (means, standa
 deviations, pass rates); OUT/plots/ the figures.
 
 Running the same command again skips the runs that finished (OUT/runs.jsonl is the
-journal, written as each run finishes); Ctrl-C keeps what finished. A run whose FMU fails
+journal, written as each run finishes); Ctrl-C, SIGTERM and SIGHUP keep what finished.
+One sweep at a time writes into OUT: a second one is refused. A run whose FMU fails
 is recorded as failed with its message; the others go on.
 
 Workers: a dask.distributed LocalCluster with --workers N processes (default: one per
@@ -33,7 +34,8 @@ examples:
   auvtrack sweep ssp/campaigns/example.toml --workers 2 --out results/example
   auvtrack sweep campaign.toml --scheduler tcp://10.0.0.5:8786
 exit status: 0 done (failed runs are rows with status 'failed'), 1 a bad campaign or
-system, 2 usage, 130 interrupted (the finished runs are kept)."""
+system, 2 usage, 128 + the signal when interrupted (130 Ctrl-C, 143 SIGTERM, 129 SIGHUP;
+the finished runs are kept)."""
 
 
 def add_parser(sub):
@@ -63,14 +65,16 @@ def add_parser(sub):
 
 def execute(args) -> int:
     from auvtrack.sweep import CampaignError, load_campaign, run_campaign
+    from master.outdir import FolderLock
 
     try:
         campaign = load_campaign(args.campaign)
         out = args.out or Path("results") / f"sweep_{campaign.name}"
-        result = run_campaign(campaign, out, workers=args.workers, scheduler=args.scheduler,
-                              build_dir=args.build_dir, progress=not args.no_progress,
-                              retry_failed=args.retry_failed, fmt=args.format,
-                              plots=not args.no_plots)
+        with FolderLock(out):  # one sweep at a time in a folder (its journal)
+            result = run_campaign(campaign, out, workers=args.workers, scheduler=args.scheduler,
+                                  build_dir=args.build_dir, progress=not args.no_progress,
+                                  retry_failed=args.retry_failed, fmt=args.format,
+                                  plots=not args.no_plots)
     except CampaignError as e:
         print(f"auvtrack: error: {e}", file=sys.stderr)
         return EXIT_ERROR

@@ -96,8 +96,9 @@ def run(request: dict, report) -> dict:
 
     steps, every = request["steps"], request["record_every"]
     start_ns = ex.status().current_time
+    # the folder's lock is held by the parent process (auvtrack run)
     recorder = Recorder(request["out_dir"], tuple(Column(n, i, t) for i, (n, t) in enumerate(columns)),
-                        request["format"])
+                        request["format"], lock=False)
     done = False
     loop_began = time.perf_counter()
     try:

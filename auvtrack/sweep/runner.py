@@ -115,17 +115,23 @@ def _client(workers: int | None, scheduler: str | None):
     if scheduler:
         client = Client(scheduler, timeout="20s")
         return client, None
-    # Ctrl-C in a terminal reaches every process of the group: the workers start with
-    # SIGINT ignored (inherited), and the client alone stops the sweep and closes them.
+    from auvtrack.interrupt import QUIET, restore
+    from auvtrack.sweep.worker import QuietWorker
+
+    # Ctrl-C in a terminal, and SIGTERM or SIGHUP sent to the process group (timeout,
+    # Slurm), reach every process of the group: the workers start with them ignored
+    # (inherited; a worker the nanny restarts, by QuietWorker), and the client alone stops
+    # the sweep and closes them.
     main = threading.current_thread() is threading.main_thread()
-    previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
+    previous = {s: signal.signal(s, signal.SIG_IGN) for s in QUIET} if main else {}
     try:
         cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
                                processes=True, dashboard_address=None, silence_logs=logging.ERROR)
     finally:
-        if main:
-            signal.signal(signal.SIGINT, previous)
-    return Client(cluster), cluster
+        restore(previous)
+    client = Client(cluster)
+    client.register_plugin(QuietWorker())
+    return client, cluster
 
 
 def run_campaign(campaign: Campaign, out_dir: Path, *, workers: int | None = None,
@@ -135,7 +141,8 @@ def run_campaign(campaign: Campaign, out_dir: Path, *, workers: int | None = Non
     """Run every run of ``campaign`` not yet finished in ``out_dir``; write the tables.
 
     A run whose FMU fails is recorded as failed with the master's message; Ctrl-C
-    (KeyboardInterrupt) stops the sweep after writing the tables of what finished.
+    (KeyboardInterrupt) stops the sweep after writing the tables of what finished, then
+    raises ``master.errors.Interrupted`` saying so.
     """
     began = time.perf_counter()
     metric_names = campaign.metrics or list(_metrics.TRACKING)
@@ -163,17 +170,24 @@ def run_campaign(campaign: Campaign, out_dir: Path, *, workers: int | None = Non
         f"earlier) of {ssp}")
     n_workers = 0
     ran = 0
+    interrupted = False
     try:
         if pending:
             with _scratch_space():
                 ran, n_workers = _submit(pending, ssp_bytes, digest, record, campaign,
                                          metric_names, store, workers, scheduler, progress,
                                          len(specs))
+    except KeyboardInterrupt:
+        interrupted = True
     finally:
         runs_path = store.write_runs(fmt)
         aggregate = store.aggregate()
         aggregate_path = store.write_aggregate(aggregate)
     rows = store.table_rows()
+    if interrupted:
+        from master.errors import Interrupted
+        raise Interrupted(f"{len(rows)} of {len(specs)} runs finished, kept in {runs_path} "
+                          f"(journal {store.journal}); the same command runs the rest")
     figures = []
     if plots:
         from auvtrack.sweep.figures import write_figures

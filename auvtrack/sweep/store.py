@@ -1,8 +1,9 @@
 """The results of a campaign in its output folder.
 
-* ``runs.jsonl``: the journal, one JSON line per finished run, appended and flushed as
-  each run finishes: what a rerun reads to skip finished runs, and what survives a
-  Ctrl-C or a crash of the client;
+* ``runs.jsonl``: the journal, one JSON line per finished run, appended (one write, then
+  synced) as each run finishes: what a rerun reads to skip finished runs, and what
+  survives a Ctrl-C, SIGTERM or a crash of the client (a line that a crash cut short is
+  skipped, and the next line starts on a line of its own);
 * ``runs.parquet`` (or ``runs.csv``): one row per run of the campaign, in campaign order,
   rewritten (atomically) from the journal whenever a sweep ends, also when interrupted;
 * ``aggregate.csv``: per grid point, the number of runs, failures, mean and standard
@@ -29,19 +30,22 @@ class RunStore:
         self.metric_columns = metric_columns
         self.journal = self.out / JOURNAL
         self.rows: dict[str, dict] = {}
+        self._torn = False  # the journal's last line was cut short
         self._read_journal()
 
     def _read_journal(self) -> None:
         if not self.journal.is_file():
             return
         with open(self.journal, encoding="utf-8") as f:
-            for line in f:
-                try:
-                    row = json.loads(line)
-                except ValueError:  # a line cut short by a crash
-                    continue
-                if isinstance(row, dict) and "run_id" in row:
-                    self.rows[row["run_id"]] = row  # a later line wins (a retried run)
+            text = f.read()
+        self._torn = bool(text) and not text.endswith("\n")
+        for line in text.split("\n"):
+            try:
+                row = json.loads(line)
+            except ValueError:  # a line cut short by a crash
+                continue
+            if isinstance(row, dict) and "run_id" in row:
+                self.rows[row["run_id"]] = row  # a later line wins (a retried run)
 
     def finished(self, retry_failed: bool = False) -> set[str]:
         ids = {s.run_id for s in self.specs}
@@ -49,12 +53,20 @@ class RunStore:
                 and (r.get("status") == "ok" or (r.get("status") == "failed" and not retry_failed))}
 
     def add(self, row: dict) -> None:
-        """Append a finished run to the journal (flushed and synced before returning)."""
+        """Append a finished run to the journal (synced before returning): one write, so
+        an interruption (a signal handled between two Python operations) writes the whole
+        line or none of it."""
+        line = ("\n" if self._torn else "") + json.dumps(row, allow_nan=True) + "\n"
+        fd = os.open(self.journal, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
+        try:
+            self._torn = True  # until the line is written whole
+            data = line.encode("utf-8")
+            if os.write(fd, data) == len(data):
+                self._torn = False
+            os.fsync(fd)
+        finally:
+            os.close(fd)
         self.rows[row["run_id"]] = row
-        with open(self.journal, "a", encoding="utf-8") as f:
-            f.write(json.dumps(row, allow_nan=True) + "\n")
-            f.flush()
-            os.fsync(f.fileno())
 
     # --- tables -----------------------------------------------------------------------
 

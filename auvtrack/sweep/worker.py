@@ -8,22 +8,40 @@ thread, ``dask worker --nthreads 1``, to use every core).
 
 At interpreter exit (``atexit``) a worker process that loaded a session closes its
 sessions: it frees the instances and removes the extracted files; then it exits normally.
+Workers of the local cluster ignore Ctrl-C, SIGTERM and SIGHUP (``QuietWorker``).
 """
 from __future__ import annotations
 
 import atexit
 import hashlib
 import os
+import signal
 import tempfile
 import threading
 import time
 from pathlib import Path
+
+from distributed import WorkerPlugin
+
+from auvtrack.interrupt import QUIET
 
 _LOCK = threading.Lock()
 _SESSIONS: dict[tuple, object] = {}
 _FILES: dict[str, Path] = {}
 _TMP: tempfile.TemporaryDirectory | None = None
 _HOOKED = False
+
+
+class QuietWorker(WorkerPlugin):
+    """Makes a worker of the local cluster ignore Ctrl-C, SIGTERM and SIGHUP, which reach
+    the whole process group: the client stops the sweep and closes the workers. Also a
+    worker that the nanny restarts (it does not inherit the client's ignored signals)."""
+
+    name = "auvtrack-quiet"
+
+    def setup(self, worker) -> None:
+        for s in QUIET:
+            signal.signal(s, signal.SIG_IGN)
 
 
 def run_task(ssp: bytes, digest: str, record: tuple[str, ...], spec: dict) -> dict:

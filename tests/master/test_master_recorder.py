@@ -2,14 +2,19 @@
 ``repr`` and the ``csv`` module would write, blocks spanning several flushes, the incomplete and
 discard paths."""
 import csv
+import errno
 import io
 import math
+import re
 import struct
+import subprocess
+import sys
 
 import numpy as np
 import pyarrow.parquet as pq
 import pytest
 
+from master import MasterError
 from master.recorder import Recorder, _repr_texts
 from master.wiring import Column
 
@@ -216,9 +221,12 @@ def test_discard_and_an_empty_incomplete_run_leave_nothing(tmp_path, mixed, fmt)
     rec = record(tmp_path / "a", columns, rows[:25], fmt, 10)
     rec.discard()
     rec.discard()   # twice: still quiet
-    assert list((tmp_path / "a").iterdir()) == []
+    assert not (tmp_path / "a").exists()   # the recorder made the folder: it goes too
     empty = Recorder(tmp_path / "b", columns, fmt)
-    assert empty.keep_incomplete() is None and list((tmp_path / "b").iterdir()) == []
+    assert empty.keep_incomplete() is None and not (tmp_path / "b").exists()
+    (tmp_path / "c").mkdir()
+    Recorder(tmp_path / "c", columns, fmt).discard()
+    assert list((tmp_path / "c").iterdir()) == []   # a folder it did not make stays
 
 
 def test_a_row_that_cannot_be_recorded_is_not_counted(tmp_path):
@@ -234,7 +242,8 @@ def test_a_row_that_cannot_be_recorded_is_not_counted(tmp_path):
 @pytest.mark.parametrize("fmt", ["csv", "parquet"])
 def test_a_block_that_fails_to_be_written_fails_the_recording(tmp_path, monkeypatch, fmt):
     """A full block is written when the next row comes: its failure is raised there (that
-    row is not taken), and no later block is written (the file would have a gap)."""
+    row is not taken) as one MasterError, no later block is written (the file would have
+    a gap), and the blocks before are kept."""
     import master.recorder as recorder
 
     sink = recorder._CsvSink if fmt == "csv" else recorder._ParquetSink
@@ -247,16 +256,89 @@ def test_a_block_that_fails_to_be_written_fails_the_recording(tmp_path, monkeypa
         emit(self, n)
 
     monkeypatch.setattr(sink, "emit", failing)
-    rec = Recorder(tmp_path / "out", (Column("x", 0, "Real"),), fmt, rows_per_group=5)
+    out = tmp_path / "out"
+    rec = Recorder(out, (Column("x", 0, "Real"),), fmt, rows_per_group=5)
     for k in range(10):   # block 1 written at row 6
         rec.observe(k * 0.1, [k / 7])
-    with pytest.raises(OSError, match="No space left"):
+    message = f"^cannot write {re.escape(str(out))}/results\\.{fmt}: No space left on device$"
+    with pytest.raises(MasterError, match=message):
         rec.observe(1.0, [1.0])   # block 2, written at row 11, fails
-    assert rec.rows == 10 and rec.last_time == 0.9 and calls == [5, 5]
-    with pytest.raises(OSError, match="No space left"):
+    assert rec.rows == 5 and rec.last_time == 0.4 and calls == [5, 5]   # what the file holds
+    with pytest.raises(MasterError, match=message):
         rec.observe(1.1, [1.0])   # and stays failed
-    assert rec.keep_incomplete() is None
-    assert list((tmp_path / "out").iterdir()) == [] and calls == [5, 5]
+    kept = rec.keep_incomplete()
+    assert kept == out / f"results.incomplete.{fmt}" and calls == [5, 5]
+    assert sorted(p.name for p in out.iterdir()) == [kept.name]
+    if fmt == "csv":
+        assert kept.read_text() == "time,x\n" + "".join(f"{k * 0.1!r},{k / 7!r}\n" for k in range(5))
+    else:
+        assert pq.read_table(kept).column("time").to_pylist() == [k * 0.1 for k in range(5)]
+
+
+@pytest.mark.parametrize("fmt", ["csv", "parquet"])
+def test_a_write_cut_short_keeps_the_whole_blocks(tmp_path, monkeypatch, fmt):
+    """A write that the file-size limit or a full disk cuts off in the middle of a block:
+    a CSV file is cut back to the blocks before; a Parquet block that would not fit is not
+    begun, so the file can be finished."""
+    import master.recorder as recorder
+
+    out = tmp_path / "out"
+    rec = Recorder(out, (Column("x", 0, "Real"),), fmt, rows_per_group=100)
+    for k in range(100):
+        rec.observe(k * 0.1, [k / 7])
+    rec.observe(10.0, [1.0])   # block 1 written
+    size = rec._tmp.stat().st_size
+    if fmt == "csv":   # the next block's write stops after 100 bytes
+        rec._sink._file = _Short(rec._sink._file, 100)
+    else:
+        monkeypatch.setattr(recorder.resource, "getrlimit", lambda what: (size + 1000, size + 1000))
+    with pytest.raises(MasterError, match=r"File too large \(the file-size limit, ulimit -f\)$"):
+        for k in range(101, 201):
+            rec.observe(k * 0.1, [k / 7])
+    assert rec.rows == 100 and rec.last_time == 9.9
+    kept = rec.keep_incomplete()
+    if fmt == "csv":
+        assert kept.read_text() == "time,x\n" + "".join(f"{k * 0.1!r},{k / 7!r}\n" for k in range(100))
+    else:
+        assert pq.read_table(kept).column("time").to_pylist() == [k * 0.1 for k in range(100)]
+    assert sorted(p.name for p in out.iterdir()) == [kept.name]
+
+
+class _Short:
+    """A raw file whose writes stop for good after ``left`` more bytes (EFBIG)."""
+
+    def __init__(self, file, left: int):
+        self._file, self._left = file, left
+
+    def write(self, data) -> int:
+        if self._left <= 0:
+            raise OSError(errno.EFBIG, "File too large")
+        n = self._file.write(data[:self._left])
+        self._left -= n
+        return n
+
+    def __getattr__(self, name):
+        return getattr(self._file, name)
+
+
+def test_a_stale_temporary_file_goes_and_a_locked_folder_is_refused(tmp_path):
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / ".results-dead1234.csv.tmp").write_text("time\n0.0\n")   # a killed run's
+    (out / "notes.txt").write_text("mine")
+    rec = Recorder(out, (Column("x", 0, "Real"),), "csv")
+    assert sorted(p.name for p in out.iterdir()) == [rec._tmp.name, "notes.txt"]
+    code = ("import sys; from master.recorder import Recorder; from master.wiring import Column\n"
+            "try:\n    Recorder(sys.argv[1], (Column('x', 0, 'Real'),))\n"
+            "except Exception as e:\n    print(type(e).__name__, e)\n")
+    other = subprocess.run([sys.executable, "-c", code, str(out)], capture_output=True, text=True)
+    assert other.stdout == (f"MasterError output folder {out} is in use by another run (it holds "
+                            "the folder's lock); wait for that run to end or choose another "
+                            "folder\n"), other.stderr
+    rec.observe(0.0, [1.0])
+    rec.commit()
+    other = subprocess.run([sys.executable, "-c", code, str(out)], capture_output=True, text=True)
+    assert other.stdout == "" and other.returncode == 0, other.stderr   # free again
 
 
 def test_wide_recordings_get_shorter_blocks(tmp_path, monkeypatch):

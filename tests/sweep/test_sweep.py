@@ -222,8 +222,11 @@ range = [1, 40]
     os.killpg(proc.pid, signal.SIGINT)       # as a terminal's Ctrl-C: every process of the group
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err
-    assert err.strip() == "auvtrack: interrupted"    # the workers ignore it: no tracebacks
     rows = pq.read_table(out / "runs.parquet").to_pylist()
+    # the workers ignore it: no tracebacks, one line
+    assert err == (f"auvtrack: interrupted by SIGINT (Ctrl-C); {len(rows)} of 40 runs finished, "
+                   f"kept in {out}/runs.parquet (journal {out}/runs.jsonl); the same command "
+                   "runs the rest\n")
     assert 2 <= len(rows) < 40 and all(r["status"] == "ok" for r in rows)
     kept = [r["index"] for r in rows]       # whichever runs finished (2 workers: any order)
     assert len(set(kept)) == len(kept) and set(kept) <= set(range(40))
