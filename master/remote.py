@@ -16,8 +16,15 @@ talks to one worker (``serve``), which holds the real FMU2Slave:
   every bound output group into its buffers and signals back; the master reads the
   outputs straight from those buffers. Both sides wait on POSIX process-shared
   semaphores in that memory (``sem_post``/``sem_trywait``/``sem_timedwait`` through
-  ctypes; they also order the memory accesses), spinning first: a hand-over then costs
-  well under a microsecond, and no system call, when each side has a core of its own.
+  ctypes; they also order the memory accesses), spinning first, for as long as spinning
+  recently paid (``_Semaphore.wait``): a hand-over then costs well under a microsecond,
+  and no system call, when each side has a core of its own, and a busy machine is not
+  made busier.
+* When the hand-over does not pay (the machine is busy: the worker's step no longer
+  overlaps the master's work but waits for a core), the FMU moves into the master's
+  process (``localize``: its state serialized in the worker and set in a new instance
+  here; ``master.handover`` decides), and the run goes on serially, with the same
+  results. Only for FMUs that can serialize their state, and only when ``fallback``.
 * Every other call (instantiation, initialization, single gets and sets, FMU states,
   terminate, free) is a request over a socket pair: method name and arguments pickled,
   answered with the result or the FMI status, plus the FMU's log messages since the last
@@ -27,8 +34,9 @@ The worker is ``python -m master.remote SPEC``, started with ``subprocess`` (a f
 interpreter that does not import the master's main module, unlike multiprocessing's
 spawn), as soon as the master knows it is wanted; it imports fmpy meanwhile and loads and
 instantiates the FMU ``load`` names while the master instantiates the others. It
-ignores Ctrl-C (the master handles it and stops the worker) and ends when the master's
-process does (checked whenever it blocks, at least every ``_POLL_S``).
+ignores Ctrl-C, SIGTERM and SIGHUP (the master handles them and stops the worker) and
+ends when the master's process does (checked whenever it blocks, at least every
+``_POLL_S``).
 """
 
 from __future__ import annotations
@@ -42,6 +50,7 @@ import signal
 import socket
 import subprocess
 import sys
+import logging
 import tempfile
 import time
 from collections import deque
@@ -56,6 +65,8 @@ from master.callbacks import callbacks_for
 from master.errors import MasterError
 from master.fmicall import WARNING, buffer_of, exchange_call, raw_function, value_references
 
+_LOG = logging.getLogger("master")
+
 # Shared memory: a header, then the value buffers of the bound groups.
 _TIME = 0            # c_double[2]: t, h of the posted step
 _CONTROL = 16        # c_int32[4]: command, status, failed stage, failed group
@@ -68,7 +79,10 @@ STEP, REQUEST = 1, 2
 _STAGE_SET, _STAGE_STEP, _STAGE_GET = 1, 2, 3
 
 _KEPT_MESSAGES = 1000  # log messages a worker holds between two requests
-_SPIN = 20000        # non-blocking tries before a blocking wait (a few milliseconds)
+_SPIN = 200          # at most this many non-blocking tries before blocking (50-120 us)
+_SOON_S = 100e-6     # a blocking wait that ended sooner: spinning would have caught it
+_BUSY = 224          # c_double: seconds the worker spent in its steps (its clock)
+_clock = time.perf_counter
 _POLL_S = 0.05       # blocking waits check that the other side is alive this often
 
 # the FMU2Slave methods a worker answers as requests (besides its own requests)
@@ -77,6 +91,8 @@ _METHODS = frozenset({
     "reset", "freeInstance", "doStep", "getReal", "getInteger", "getBoolean", "getString",
     "setReal", "setInteger", "setBoolean", "setString", "getBooleanStatus",
 })
+_BEFORE_INITIALIZATION = frozenset({"setupExperiment", "setReal", "setInteger", "setBoolean",
+                                    "setString"})
 
 
 def usable_cores() -> int:
@@ -124,23 +140,37 @@ class _Semaphore:
             raise OSError(ctypes.get_errno(), "sem_init failed")
         self._trywait, self._post = _LIBC.sem_trywait, _LIBC.sem_post
         self._timespec = _Timespec()
+        self._budget = _SPIN
 
     def release(self) -> None:
         self._post(self._address)
 
-    def wait(self, spin: int, alive) -> bool:
-        """Acquire: ``spin`` non-blocking tries, then blocking waits of ``_POLL_S``; False
-        as soon as ``alive()`` is False."""
+    def wait(self, spin: bool, alive) -> bool:
+        """Acquire: when ``spin``, first up to ``_SPIN`` non-blocking tries, as many as
+        recent waits showed worth it (all of them after a wait that spinning caught, half
+        as many after one it did not, twice as many after a blocking wait that ended
+        within ``_SOON_S``); then blocking waits of ``_POLL_S``. False as soon as
+        ``alive()`` is False.
+
+        On a busy machine the other side is often waiting for a core, not working:
+        spinning for it then only takes the core it waits for (a fixed 20000 tries made
+        the paper run 3-15 times slower than one process alone, docs/performance.md)."""
         trywait, address = self._trywait, self._address
-        for _ in range(spin):
+        budget = self._budget if spin else 0
+        for _ in range(budget):
             if not trywait(address):
+                self._budget = _SPIN
                 return True
+        began = _clock()
         ts = self._timespec
         while True:
             deadline = time.time() + _POLL_S
             ts.tv_sec = int(deadline)
             ts.tv_nsec = int((deadline - ts.tv_sec) * 1e9)
             if not _LIBC.sem_timedwait(address, ctypes.byref(ts)):
+                if spin:
+                    soon = _clock() - began < _SOON_S
+                    self._budget = min(_SPIN, 2 * budget + 8) if soon else budget // 2
                 return True
             if not alive():
                 return False
@@ -154,6 +184,7 @@ class _Shared:
         self.time = (c_double * 2).from_buffer(memory, _TIME)
         self.control = (c_int32 * 4).from_buffer(memory, _CONTROL)
         self.pending = (c_int8 * _MAX_SETS).from_buffer(memory, _PENDING)
+        self.busy = c_double.from_buffer(memory, _BUSY)
         self.go = _Semaphore(memory, _GO, create)
         self.done = _Semaphore(memory, _DONE, create)
 
@@ -180,15 +211,18 @@ class RemoteFmu:
 
     ``sink`` receives the FMU's log messages (``add(instance, status, message)``, bytes as
     fmpy's callback gives them). ``spin``: whether waits spin before blocking (only
-    sensible when the master and its workers each have a core)."""
+    sensible when the master and its workers each have a core). ``fallback``: the FMU may
+    move into the master's process when the hand-over does not pay (``localize``)."""
 
-    def __init__(self, instanceName: str, sink=None, spin: bool = True, label: str = ""):
+    def __init__(self, instanceName: str, sink=None, spin: bool = True, label: str = "",
+                 fallback: bool = False):
         """Start the worker process; it imports what it needs meanwhile and loads the FMU
         that ``load`` names. ``label`` (e.g. the run's folder) goes into the worker's
         command line, to tell workers apart in ``ps``."""
         self.name = instanceName
         self.sink = sink
-        self._spin = _SPIN if spin else 0
+        self._spin = spin
+        self.fallback = fallback
         self._size = _SIZE
         fd = _shared_file(self._size)
         self._memory = mmap.mmap(fd, self._size)
@@ -202,9 +236,12 @@ class RemoteFmu:
         env["PYTHONPATH"] = os.pathsep.join(
             p for p in (package_root, env.get("PYTHONPATH")) if p)
         try:
+            # a session of its own: signals to the master's process group (Ctrl-C, kill
+            # -TERM -PGID, timeout) reach the master only, which stops the worker
             self._process = subprocess.Popen(
                 [sys.executable, "-m", "master.remote", repr(spec)], env=env,
-                pass_fds=(fd, theirs.fileno()), stdin=subprocess.DEVNULL)
+                pass_fds=(fd, theirs.fileno()), stdin=subprocess.DEVNULL,
+                start_new_session=True)
         except OSError as e:
             ours.close()
             raise MasterError(f"component '{instanceName}': cannot start a worker process "
@@ -221,13 +258,27 @@ class RemoteFmu:
         self._loading = False  # a load was sent; its answer is not read yet
         self._loaded = None
         self._closed = False
+        self._local: _Worker | None = None  # the FMU, moved into this process (localize)
+        self._stepped = False  # the posted step already ended (localize waited for it)
+        self._replay: list[tuple[str, tuple]] | None = []  # calls until initialization
+        self._made: list[tuple[str, tuple]] | None = None  # ... once it began: for localize
+        self._binds: list[tuple] = []
+        self._watch = None  # a master.handover.Watch while the FMU may still move here
 
-    def load(self, *, guid: str, unzipDirectory: str, modelIdentifier: str) -> None:
+    def load(self, *, guid: str, unzipDirectory: str, modelIdentifier: str,
+             serializable: bool = False) -> None:
         """Let the worker load and instantiate the FMU (FMU2Slave's arguments) while the
-        master goes on; ``wait_loaded`` reports the outcome."""
+        master goes on; ``wait_loaded`` reports the outcome. ``serializable``: the FMU
+        can get, set and serialize its state (a condition of ``fallback``)."""
         if self._loaded is None and not self._loading:
-            self._send("load", ({"guid": guid, "unzipDirectory": unzipDirectory,
-                                 "modelIdentifier": modelIdentifier},))
+            self._fmu = {"guid": guid, "unzipDirectory": unzipDirectory,
+                         "modelIdentifier": modelIdentifier}
+            self.fallback = self.fallback and serializable
+            if self.fallback:
+                from master.handover import Watch
+
+                self._watch = Watch(lambda: self._shared.busy.value)
+            self._send("load", (self._fmu,))
             self._loading = True
 
     # --- requests over the socket pair ---------------------------------------------------------
@@ -264,7 +315,16 @@ class RemoteFmu:
 
     def _request(self, method: str, *args):
         """Ask the worker to run ``method``; its result, or FMICallException / MasterError."""
+        if self._local is not None:
+            return self._answer(self._local.answer(method, args))
         self._finish_load()  # its answer comes first
+        if self._replay is not None:  # until initialization: what localize repeats
+            if method in _BEFORE_INITIALIZATION:
+                self._replay.append((method, args))
+            elif method == "enterInitializationMode":
+                self._replay.append((method, args))
+                self._replay.append(("exitInitializationMode", ()))
+                self._replay, self._made = None, self._replay
         self._send(method, args)
         return self._answer(self._receive(method))
 
@@ -283,7 +343,7 @@ class RemoteFmu:
             self.sink.add(instance, status, message)
 
     def _alive(self) -> bool:
-        return self._process.poll() is None
+        return self._local is not None or self._process.poll() is None
 
     def _gone(self, when: str) -> MasterError:
         try:
@@ -346,6 +406,7 @@ class RemoteFmu:
         self._used += 8 * n
         buffer = buffer_of(kind, n, self._memory, offset)
         group = self._request("bind", direction, kind, list(vrs), offset)
+        self._binds.append((direction, kind, list(vrs), offset))
         if direction == "Get":
             self._labels[(_STAGE_GET, group)] = label
             return self._get_function(group), None, n, buffer
@@ -386,20 +447,37 @@ class RemoteFmu:
         return call
 
     def post(self, t: float, h: float) -> None:
-        """Start fmi2DoStep(t, h) in the worker (after its pending sets)."""
+        """Start fmi2DoStep(t, h) in the worker (after its pending sets); once the FMU is
+        local, ``join`` runs it."""
         shared = self._shared
         shared.time[0] = t
         shared.time[1] = h
         shared.control[0] = STEP
         self._in_flight = True
-        shared.go.release()
+        if self._local is None:
+            shared.go.release()
 
     def join(self) -> tuple[int, str]:
         """Wait for the posted step: (worst status, the FMI function that had it)."""
         self._in_flight = False
+        if self._stepped:  # localize waited for it
+            self._stepped = False
+            return self._outcome()
+        if self._local is not None:
+            self._local.step()
+            return self._outcome()
+        began = time.perf_counter()
         if not self._shared.done.wait(self._spin, self._alive):
             self._broken = True
             raise self._gone("during fmi2DoStep")
+        outcome = self._outcome()
+        if self._watch is not None and self._watch.joined(time.perf_counter() - began):
+            self._watch = None
+            if outcome[0] <= WARNING:
+                self.localize()
+        return outcome
+
+    def _outcome(self) -> tuple[int, str]:
         control = self._shared.control
         status = control[1]
         if status <= WARNING:
@@ -407,14 +485,68 @@ class RemoteFmu:
             return status, "fmi2DoStep"
         return status, self._labels.get((control[2], control[3]), "fmi2DoStep")
 
+    # --- falling back to the master's process ---------------------------------------------
+
+    def localize(self) -> bool:
+        """Move the FMU into the master's process: a step already posted ends in the
+        worker; then a new instance here, made as the worker's was (experiment set-up,
+        the values set before initialization, initialization), gets the worker's FMU
+        state (serialized there) and the same buffers, and the worker frees its
+        instance and ends. False (the worker goes on) when any of it fails."""
+        if self._local is not None or self._broken or not self._alive() or self._made is None:
+            return False
+        posted = self._in_flight
+        if posted:  # the step posted runs to its end in the worker; join gives its outcome
+            if not self._shared.done.wait(self._spin, self._alive):
+                self._broken = True
+                raise self._gone("during fmi2DoStep")
+            self._in_flight, self._stepped = False, True
+        try:
+            return self._move()
+        finally:
+            self._in_flight = posted
+
+    def _move(self) -> bool:
+        local = _Worker(self._memory, self.name)
+        cwd = os.getcwd()
+        try:
+            state = self._request("serialize")
+            try:
+                loaded = local.load(self._fmu)
+            finally:  # fmpy stays in the FMU's binaries folder when the library fails to load
+                os.chdir(cwd)
+            if loaded is not True or local.instantiated is not None:
+                raise MasterError("cannot load the FMU here")
+            for method, args in self._made:
+                local.handle(method, args)
+            local.restore(state)
+            for bind in self._binds:
+                local.bind(*bind)
+        except Exception:  # noqa: BLE001 - the worker goes on as before
+            local.discard()
+            self._watch = None
+            return False
+        try:
+            self._request("freeInstance")
+        except Exception:  # noqa: BLE001 - the worker's instance is no longer used
+            pass
+        self.close()
+        self._local, self._closed, self._watch = local, False, None
+        self.fallback = False
+        _LOG.info("component '%s' moved into the master's process: the hand-over with its "
+                  "worker did not pay (a busy machine)", self.name)
+        return True
+
     # --- end ------------------------------------------------------------------------------
 
     def close(self) -> None:
         """Stop the worker (it frees nothing more: free the instance before); never raises;
-        again: nothing."""
+        again: nothing. A localized FMU: nothing (its instance was freed before)."""
         if self._closed:
             return
         self._closed = True
+        if self._local is not None:
+            return
         process = self._process
         if self._alive() and not self._broken:
             try:
@@ -561,9 +693,32 @@ class _Worker:
             return self.fmu.setFMUstate(self.states[args[0]])
         if method == "freeFMUstate":
             return self.fmu.freeFMUstate(self.states.pop(args[0]))
+        if method == "serialize":
+            state = self.fmu.getFMUstate()
+            try:
+                return self.fmu.serializeFMUstate(state)
+            finally:
+                self.fmu.freeFMUstate(state)
         if method in _METHODS:
             return getattr(self.fmu, method)(*args)
         raise ValueError(f"unknown request {method!r}")
+
+
+    def restore(self, serialized: bytes) -> None:
+        """Set the FMU state ``serialized`` (by another instance of the same FMU)."""
+        state = self.fmu.deSerializeFMUstate(serialized)
+        try:
+            self.fmu.setFMUstate(state)
+        finally:
+            self.fmu.freeFMUstate(state)
+
+    def discard(self) -> None:
+        """Free the instance, if there is one (never raises)."""
+        if self.fmu is not None and self.instantiated is None:
+            try:
+                self.fmu.freeInstance()
+            except Exception:  # noqa: BLE001
+                pass
 
 
 class _Failed(Exception):
@@ -573,7 +728,8 @@ class _Failed(Exception):
 def serve(spec: dict) -> None:
     """A worker process's main loop (``python -m master.remote SPEC``, started by
     ``RemoteFmu``)."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    for stop in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):  # sent to the process group
+        signal.signal(stop, signal.SIG_IGN)                    # too: the master stops us
     parent = os.getppid()
     memory = mmap.mmap(spec["memory"], spec["size"])
     conn = Connection(spec["conn"])
@@ -584,9 +740,12 @@ def serve(spec: dict) -> None:
     def alive() -> bool:
         return os.getppid() == parent
 
+    busy, clock = shared.busy, time.perf_counter
     while shared.go.wait(spin, alive):
         if control[0] == STEP:
+            began = clock()
             worker.step()
+            busy.value += clock() - began
             shared.done.release()
             continue
         try:

@@ -13,7 +13,7 @@ from typing import Callable, Sequence
 from master import events as _events
 from master.algorithm import make_algorithm
 from master.coupling import couple
-from master.errors import MasterError
+from master.errors import Interrupted, MasterError
 from master.execution import Execution, SimulationEnded
 from master.experiment import Experiment, resolve_experiment
 from master.flatten import flatten
@@ -113,7 +113,9 @@ def simulate(ssp_path: str | Path, out_dir: str | Path | None = None, *,
                                    overlap=algo.name == "jacobi" and not rollback and algo.uniform)
         spin = usable_cores() > len(remote)
         # worker processes start now: they import fmpy while the FMUs are extracted here
-        workers = {name: RemoteFmu(name, spin=spin, label=str(work)) for name in sorted(remote)}
+        # the annotated ones (not those named) may fall back to this process on a busy machine
+        workers = {name: RemoteFmu(name, spin=spin, label=str(work), fallback=parallel is None)
+                   for name in sorted(remote)}
         try:
             cache = ModelCache(work / "fmus")
             models = [cache.load(c.path, source.display(c.path)) for c in system.components]
@@ -160,10 +162,11 @@ def simulate(ssp_path: str | Path, out_dir: str | Path | None = None, *,
                 raise
             raise MasterError(f"{e} (results up to t={last!r} kept in {kept})") from None
         except KeyboardInterrupt:
-            if recorder is not None:
-                recorder.keep_incomplete()
-                recorder = None
-            raise
+            kept = recorder.keep_incomplete() if recorder is not None else None
+            if kept is None:
+                raise
+            last, recorder = recorder.last_time, None
+            raise Interrupted(f"results up to t={last!r} kept in {kept}") from None
         finally:
             if recorder is not None and not done:
                 recorder.discard()

@@ -78,8 +78,10 @@ class Slave:
             self.fmu = RemoteFmu(self.name, self.log, spin=self.spin,
                                  label=str(self.model.unzipdir))
         md = self.model.description
+        cs = md.coSimulation
         self.fmu.load(guid=md.guid, unzipDirectory=str(self.model.unzipdir),
-                      modelIdentifier=self.model.model_identifier)
+                      modelIdentifier=self.model.model_identifier,
+                      serializable=bool(cs and cs.canGetAndSetFMUstate and cs.canSerializeFMUstate))
 
     def instantiate(self, start_time: float, stop_time: float) -> None:
         """Load the binary, instantiate (logging on) and set up the experiment."""

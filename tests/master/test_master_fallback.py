@@ -1,0 +1,153 @@
+"""A worker whose hand-over does not pay (a busy machine) moves its FMU into the master's
+process mid-run, with the same results bit for bit (master.remote.localize,
+master.handover); the adaptive spinning of the hand-over (issue 17)."""
+from __future__ import annotations
+
+import mmap
+
+import psutil
+import pytest
+
+import master.handover as handover
+import master.remote as remote
+import master.simulation as simulation
+from master import simulate
+from master.remote import available
+
+pytestmark = pytest.mark.skipif(available() is not None, reason=str(available()))
+
+STOP = 100.0  # 1000 macro steps
+
+
+@pytest.fixture
+def made(monkeypatch):
+    """Every RemoteFmu simulate starts, and the worker processes they had."""
+    seen = []
+
+    class Recorded(remote.RemoteFmu):
+        def __init__(self, *args, **kwargs):
+            super().__init__(*args, **kwargs)
+            self.worker_process = psutil.Process(self._process.pid)
+            seen.append(self)
+    monkeypatch.setattr(simulation, "RemoteFmu", Recorded)
+    return seen
+
+
+@pytest.fixture(scope="module")
+def serial_results(paper_ssp, tmp_path_factory):
+    out = tmp_path_factory.mktemp("serial")
+    simulate(paper_ssp, out, stop_time=STOP, parallel=(), warn=lambda m: None)
+    return (out / "results.csv").read_bytes()
+
+
+class Bar:
+    """A progress bar calling ``at(k)`` after macro step k."""
+
+    def __init__(self, at):
+        self.at, self.k = at, 0
+
+    def __call__(self, total):
+        return self
+
+    def update(self, n):
+        self.k += n
+        self.at(self.k)
+
+    def close(self):
+        pass
+
+
+@pytest.mark.parametrize("when", ["watched", "posted"])
+def test_an_fmu_moved_into_the_master_gives_the_same_results(paper_ssp, tmp_path, made,
+                                                             serial_results, monkeypatch, when):
+    """'watched': the watch finds that the worker does not pay (as on a busy machine) and
+    the FMU moves after a step; 'posted': it moves while its next step is posted (the
+    step then runs in the worker)."""
+    if when == "watched":
+        monkeypatch.setattr(handover, "WINDOW", 50)
+        monkeypatch.setattr(handover, "RATIO", 0.0)   # the worker never pays
+        bar = None
+    else:
+        bar = Bar(lambda k: k == 300 and made[0].localize())
+    result = simulate(paper_ssp, tmp_path / "out", stop_time=STOP, warn=lambda m: None,
+                      progress=bar)
+    assert result.parallel == ["Estimator"]
+    fmu = made[0]
+    assert fmu._local is not None                     # moved
+    assert not fmu.worker_process.is_running() or fmu.worker_process.status() == "zombie"
+    assert fmu._watch is None                         # watching ended with the move
+    assert (tmp_path / "out" / "results.csv").read_bytes() == serial_results
+
+
+def test_a_worker_that_pays_stays(paper_ssp, tmp_path, made, serial_results, monkeypatch):
+    monkeypatch.setattr(handover, "WINDOW", 50)
+    monkeypatch.setattr(handover, "RATIO", 1e9)       # the worker always pays
+    simulate(paper_ssp, tmp_path / "out", stop_time=STOP, warn=lambda m: None)
+    fmu = made[0]
+    assert fmu._local is None and len(fmu._watch.windows) == 19   # 1000 steps / 50 - 1
+    assert all(w > 0 and 0 <= j <= w and b > 0 for w, j, b in fmu._watch.windows)
+    assert (tmp_path / "out" / "results.csv").read_bytes() == serial_results
+
+
+def test_a_component_named_for_a_worker_stays_there(paper_ssp, tmp_path, made, monkeypatch):
+    monkeypatch.setattr(handover, "WINDOW", 50)
+    monkeypatch.setattr(handover, "RATIO", 0.0)
+    simulate(paper_ssp, tmp_path / "out", stop_time=STOP, parallel=["Estimator"],
+             warn=lambda m: None)
+    assert made[0]._local is None and made[0]._watch is None
+
+
+def test_a_move_that_fails_leaves_the_worker_stepping(paper_ssp, tmp_path, made,
+                                                      serial_results, monkeypatch):
+    def broken(self, serialized):
+        raise RuntimeError("no")
+    monkeypatch.setattr(remote._Worker, "restore", broken)
+    monkeypatch.setattr(handover, "WINDOW", 50)
+    monkeypatch.setattr(handover, "RATIO", 0.0)
+    simulate(paper_ssp, tmp_path / "out", stop_time=STOP, warn=lambda m: None)
+    assert made[0]._local is None and made[0]._watch is None   # tried once
+    assert (tmp_path / "out" / "results.csv").read_bytes() == serial_results
+
+
+def test_the_watch_compares_the_wall_time_with_the_serial_cost(monkeypatch):
+    monkeypatch.setattr(handover, "WINDOW", 2)
+    busy, clock = [0.0], [0.0]
+    watch = handover.Watch(lambda: busy[0], lambda: clock[0])
+
+    def window(wall, waited, worker):
+        """Two steps taking ``wall`` s in all, waiting ``waited``, the worker ``worker``."""
+        results = []
+        for _ in range(2):
+            clock[0] += wall / 2
+            busy[0] += worker / 2
+            results.append(watch.joined(waited / 2))
+        return results[-1]
+
+    assert watch.joined(0.0) is False                          # the first step starts it
+    assert window(1.0, 0.2, 0.6) is False       # serial would cost 0.8 + 0.6: the worker pays
+    assert window(1.5, 1.0, 0.6) is False       # 0.5 + 0.6 < 1.5: the first bad window
+    assert window(1.0, 0.2, 0.6) is False       # paid again: the count starts anew
+    assert window(1.5, 1.0, 0.6) is False
+    assert window(1.2, 0.6, 0.6) is True        # 0.6 + 0.6 <= 1.2: two bad windows in a row
+    assert watch.windows[0] == pytest.approx((1.0, 0.2, 0.6))
+
+
+def test_spinning_backs_off_when_it_does_not_pay(monkeypatch):
+    memory = mmap.mmap(-1, 4096)
+    sem = remote._Semaphore(memory, 0, True)
+    alive = lambda: True  # noqa: E731
+    sem.release()
+    assert sem.wait(True, alive) and sem._budget == remote._SPIN      # caught by spinning
+    monkeypatch.setattr(remote, "_POLL_S", 0.001)
+    ticks = iter(range(10 ** 6))
+    monkeypatch.setattr(remote, "_clock", lambda: next(ticks))  # every wait is long
+    monkeypatch.setattr(remote._LIBC, "sem_timedwait", lambda address, ts: 0)
+    budgets = []
+    for _ in range(4):
+        sem.wait(True, alive)   # spins in vain, then blocks "long"
+        budgets.append(sem._budget)
+    assert budgets == [remote._SPIN // 2, remote._SPIN // 4, remote._SPIN // 8, remote._SPIN // 16]
+    monkeypatch.setattr(remote, "_clock", lambda: 0.0)   # a blocking wait ending at once
+    sem.wait(True, alive)
+    assert sem._budget == 2 * (remote._SPIN // 16) + 8
+    assert sem.wait(False, alive) and sem._budget == 2 * (remote._SPIN // 16) + 8  # spin off: kept
