@@ -2,7 +2,8 @@
 
 Layout of ``BUILD_DIR`` (by default the per-user cache folder, ``auvtrack.paths``)::
 
-    fmus/<Name>.fmu          our FMUs (the five of the paper and EkfEstimator), for other tools
+    fmus/<Name>.fmu          our FMUs (the five of the paper, EkfEstimator, and VehicleME: the
+                             Vehicle as Model Exchange), for other tools
     paper/                   the SSP as a folder: SystemStructure.ssd, .ssv, resources/*.fmu
     paper.ssp                the same as an SSP archive
     paper_ekf/, paper_ekf.ssp  the same with the EKF in the Estimator's place

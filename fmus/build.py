@@ -15,13 +15,17 @@ whole process::
     binaries/linux64/<model>.so             our FMI binary (fmus/native/fmi2_entry.c)
     binaries/linux64/auvtrack_python.so     its Python side (fmus/native/fmi2_python.c)
 
+Beside them, ``VehicleME.fmu``: the Vehicle as an FMI 2.0 Model Exchange FMU in C
+(``fmus/vehicle_me.py``, ``fmus/native/vehicle_me.c``), no Python in it.
+
 The ``from components...``, ``from fmus...`` and ``from pythonfmu...`` lines of the bundled
 files are rewritten to the bundle package. The FMUs declare canGetAndSetFMUstate and
 canSerializeFMUstate. The linux64 binary is ours (docs/design.md, "Our FMI binary"): the
 one a wheel carries (``PREBUILT``, compiled when the wheel was built) when it matches these
 sources and this Python, else compiled here with the system C compiler against this
 Python's headers; pythonfmu's binary is not shipped for linux64 (its win64 one is left as
-pythonfmu made it). The FMU's Python is written into its resources at build time.
+pythonfmu made it). The FMU's Python is written into its resources at build time. VehicleME's
+binary is likewise the wheel's when it matches its sources, else compiled here.
 
 Run it in a fresh process (as ``auvtrack build`` does): pythonfmu imports each slave module
 while building.
@@ -67,6 +71,10 @@ FMU_OPTIONS = {"canGetAndSetFMUstate": True, "canSerializeFMUstate": True}
 NATIVE = HERE / "native"
 ENTRY, RUNTIME, HEADER = "fmi2_entry.c", "fmi2_python.c", "fmi2_binary.h"
 RUNTIME_LIBRARY = "auvtrack_python.so"  # AUVTRACK_RUNTIME_LIBRARY in fmi2_binary.h
+# VehicleME (fmus/vehicle_me.py): its C sources and its binary
+ME_MODEL = "VehicleME"
+ME_SOURCES = ("vehicle_me.c", "fmi2_me.h", "vehicle_me_layout.h", HEADER)
+ME_LIBRARY = f"{ME_MODEL}.so"
 # the packages whose imports are redirected into the digest package
 BUNDLED = ("components", "fmus", "pythonfmu")
 _IMPORT = re.compile(r"^(\s*)(from|import)\s+(%s)\b" % "|".join(BUNDLED), re.MULTILINE)
@@ -147,10 +155,10 @@ def _alias_pythonfmu(package: str) -> None:
                 f"pythonfmu.{src.stem}")
 
 
-def _compile(cc: str, source: str, dest: Path, flags: list[str]) -> Path:
+def _compile(cc: str, source: str, dest: Path, flags: list[str], libraries=()) -> Path:
     proc = subprocess.run([cc, "-shared", "-fPIC", "-O2", "-fvisibility=hidden",
                            "-Wall", "-Werror=implicit-function-declaration",
-                           *flags, "-o", str(dest), str(NATIVE / source)],
+                           *flags, "-o", str(dest), str(NATIVE / source), *libraries],
                           capture_output=True, text=True)
     if proc.returncode != 0:
         errors = [line for line in proc.stderr.splitlines() if "error" in line]
@@ -159,12 +167,17 @@ def _compile(cc: str, source: str, dest: Path, flags: list[str]) -> Path:
     return dest
 
 
-def compile_binaries(dest: Path) -> tuple[Path, Path]:
-    """Compile our FMI binary for this Python: (the FMI library, its Python runtime)."""
+def _cc() -> str:
     cc = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
     if not cc:
         raise FmuBuildError("no C compiler found (cc or $CC): the FMU binary is compiled "
                             "at build time; install one, e.g. 'apt-get install gcc'")
+    return cc
+
+
+def compile_binaries(dest: Path) -> tuple[Path, Path]:
+    """Compile our FMI binary for this Python: (the FMI library, its Python runtime)."""
+    cc = _cc()
     include = sysconfig.get_paths()["include"]
     if not (Path(include) / "Python.h").is_file():
         raise FmuBuildError(f"no Python.h in {include}: the FMU binary is compiled against "
@@ -174,6 +187,11 @@ def compile_binaries(dest: Path) -> tuple[Path, Path]:
                      [version, "-Wl,-z,defs", "-ldl", "-lpthread"])
     runtime = _compile(cc, RUNTIME, dest / RUNTIME_LIBRARY, [version, f"-I{include}"])
     return entry, runtime
+
+
+def compile_me_binary(dest: Path) -> Path:
+    """Compile VehicleME's binary (no Python in it): ``dest/VehicleME.so``."""
+    return _compile(_cc(), ME_SOURCES[0], dest / ME_LIBRARY, ["-Wl,-z,defs"], ["-lm"])
 
 
 def python_configuration(guid: str) -> str:
@@ -222,23 +240,49 @@ def native_digest() -> str:
                         f"python {sys.version_info.major}.{sys.version_info.minor}\n")
 
 
+def me_digest() -> str:
+    """The digest of VehicleME's C sources."""
+    return files_digest([(name, NATIVE / name) for name in ME_SOURCES])
+
+
+ME_STAMP = f"{ME_MODEL}.digest"
+
+
 def write_prebuilt(dest: Path) -> None:
-    """Compile the binary into ``dest`` (a wheel's fmus/native/prebuilt) with its digest."""
+    """Compile the binaries into ``dest`` (a wheel's fmus/native/prebuilt), each with its
+    digest: ours for this Python (``digest``) and VehicleME's (``VehicleME.digest``)."""
     dest.mkdir(parents=True, exist_ok=True)
     compile_binaries(dest)
     (dest / "digest").write_text(native_digest() + "\n")
+    compile_me_binary(dest)
+    (dest / ME_STAMP).write_text(me_digest() + "\n")
+
+
+def _prebuilt_or_compiled(stamp: str, digest: str, names: tuple[str, ...], compile_into):
+    """The wheel's binaries ``names`` when ``PREBUILT/stamp`` holds ``digest`` (they were
+    compiled from these sources), else ``compile_into(a new temporary folder)``."""
+    stamp_file = PREBUILT / stamp
+    if stamp_file.is_file() and stamp_file.read_text().strip() == digest:
+        return tuple(PREBUILT / name for name in names)
+    folder = Path(tempfile.mkdtemp(prefix="auvtrack_binary_"))
+    atexit.register(shutil.rmtree, folder, True)
+    return compile_into(folder)
 
 
 @functools.lru_cache(maxsize=None)
 def _compiled() -> tuple[Path, Path]:
     """Our binary for this Python: the wheel's, when it was compiled from these sources
     for this Python, else compiled now (once per process)."""
-    stamp = PREBUILT / "digest"
-    if stamp.is_file() and stamp.read_text().strip() == native_digest():
-        return PREBUILT / "fmi2_entry.so", PREBUILT / RUNTIME_LIBRARY
-    folder = Path(tempfile.mkdtemp(prefix="auvtrack_binary_"))
-    atexit.register(shutil.rmtree, folder, True)
-    return compile_binaries(folder)
+    return _prebuilt_or_compiled("digest", native_digest(), ("fmi2_entry.so", RUNTIME_LIBRARY),
+                                 compile_binaries)
+
+
+@functools.lru_cache(maxsize=None)
+def _compiled_me() -> Path:
+    """VehicleME's binary: the wheel's when compiled from these sources, else compiled now."""
+    [binary] = _prebuilt_or_compiled(ME_STAMP, me_digest(), (ME_LIBRARY,),
+                                     lambda folder: (compile_me_binary(folder),))
+    return binary
 
 
 def adopt(fmu: Path) -> Path:
@@ -256,8 +300,11 @@ def bundle_package(digest: str, model: str) -> str:
 
 
 def build_fmus(dest: Path) -> dict[str, Path]:
-    """Build every FMU into ``dest``; returns model name -> .fmu path."""
+    """Build every FMU into ``dest`` (the pythonfmu ones, then VehicleME); returns model name
+    -> .fmu path."""
     from pythonfmu.builder import FmuBuilder
+
+    from fmus import vehicle_me     # imports pythonfmu: not at module level (setup.py)
 
     dest.mkdir(parents=True, exist_ok=True)
     digest = code_digest()
@@ -275,6 +322,7 @@ def build_fmus(dest: Path) -> dict[str, Path]:
                                        project_files=[bundle], **FMU_OPTIONS)
             install_binary(Path(fmu), entry, runtime)
             built[model] = Path(fmu)
+    built[ME_MODEL] = vehicle_me.build_fmu(dest / f"{ME_MODEL}.fmu", _compiled_me())
     return built
 
 

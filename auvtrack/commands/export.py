@@ -83,7 +83,9 @@ def readme(fmus: list[Path]) -> str:
 
 Exported by `auvtrack export`. FMI 2.0 co-simulation FMUs (pythonfmu 0.7.0 with our FMI
 binary) and SSP 1.0 archives of the AUV target-tracking scenario; the interfaces are in
-the project's `docs/interface.md`.
+the project's `docs/interface.md`. `VehicleME.fmu` is the Vehicle as an FMI 2.0 Model
+Exchange FMU (in C, no Python; the host integrates it with its own solver, e.g.
+`fmpy.simulate_fmu` with CVode), with the Vehicle's interface but `internal_step`.
 
 | file | what |
 |---|---|
@@ -97,7 +99,7 @@ The macro step (0.1 s) is in the SSD's `DefaultExperiment` as an OSP
 
 ## What the FMUs need at run time
 
-Each FMU runs Python inside the host process. These were built with:
+Each co-simulation FMU runs Python inside the host process. These were built with:
 
 * Python {env.get("version", "?")} at `{env.get("home", "?")}`, loaded from
   `{env.get("libpython", "?")}` in a host that is not Python; a Python host must run

@@ -47,7 +47,8 @@ def test_the_wheel_is_a_platform_wheel_with_the_binary(installed):
                cwd=venv).stdout
     prebuilt = Path(site.strip()) / "native" / "prebuilt"
     assert {p.name for p in prebuilt.iterdir()} == {"fmi2_entry.so", "auvtrack_python.so",
-                                                      "digest"}
+                                                      "digest", "VehicleME.so",
+                                                      "VehicleME.digest"}
 
 
 @pytest.mark.slow
@@ -80,7 +81,8 @@ def test_installed_commands_run_from_an_empty_folder_without_a_compiler(installe
     assert files_under(home) == set()
     assert files_under(tmp) == set(), sorted(files_under(tmp))
     built_by = run([str(venv / "bin" / "python"), "-c", "import fmus.build as b; "
-                    "print(b._compiled()[0])"], env=env, cwd=work).stdout
-    assert "/native/prebuilt/" in built_by       # the wheel's binary, not a compiled one
+                    "print(b._compiled()[0], b._compiled_me())"], env=env, cwd=work).stdout
+    assert built_by.count("/native/prebuilt/") == 2   # the wheel's binaries, not compiled
+    assert (built / "fmus" / "VehicleME.fmu").is_file()
     # beside our cache folder only matplotlib's own (its font list, in the user cache)
     assert set(os.listdir(cache)) <= {"auvtrack", "matplotlib"}

@@ -30,10 +30,10 @@ def test_export_writes_fmus_ssps_and_a_readme(build_dir, tmp_path):
     dest = tmp_path / "export"
     proc = run("export", dest, "--build-dir", build_dir)
     assert proc.returncode == 0, proc.stderr
-    assert "exported 6 FMUs, 2 .ssp files and README.md" in proc.stdout
+    assert "exported 7 FMUs, 2 .ssp files and README.md" in proc.stdout
     names = sorted(p.name for p in (dest / "fmus").iterdir())
     assert names == ["Controller.fmu", "EkfEstimator.fmu", "Estimator.fmu", "Sonar.fmu",
-                     "Target.fmu", "Vehicle.fmu"]
+                     "Target.fmu", "Vehicle.fmu", "VehicleME.fmu"]
     for ssp in ("paper.ssp", "paper_ekf.ssp"):
         assert (dest / ssp).read_bytes() == (build_dir / ssp).read_bytes()
         with zipfile.ZipFile(dest / ssp) as zf:
@@ -41,6 +41,7 @@ def test_export_writes_fmus_ssps_and_a_readme(build_dir, tmp_path):
     readme = (dest / "README.md").read_text()
     for topic in ("FMPy", "simulate_fmu", "python -m fmpy.gui", "simulate_ssp", "libcosim",
                   "ecos simulate", "OMSimulator", "C host", "exit normally", sys.base_prefix,
+                  "Vehicle as an FMI 2.0 Model",
                   "numpy", "filterpy"):
         assert topic in readme, topic
     assert "_exit" not in readme    # hosts need no os._exit / _exit any more
