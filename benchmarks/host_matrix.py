@@ -98,11 +98,21 @@ def compile_host(dest: Path) -> Path:
     return exe
 
 
+def _is_co_simulation(fmu: Path) -> bool:
+    """Whether an FMU is FMI 2.0 co-simulation (the hosts here are; VehicleME is not)."""
+    from fmpy import read_model_description
+    try:
+        md = read_model_description(str(fmu), validate=False)
+    except Exception:  # noqa: BLE001 - not an FMU: the host will say so
+        return True
+    return md.fmiVersion == "2.0" and md.coSimulation is not None
+
+
 def find_fmus(folder: Path) -> dict[str, Path]:
     if not folder.is_dir():
         raise MatrixError(f"{folder}: no such folder (build the FMUs: "
                           ".venv/bin/auvtrack build --build-dir build)")
-    found = {p.stem: p for p in folder.glob("*.fmu")}
+    found = {p.stem: p for p in folder.glob("*.fmu") if _is_co_simulation(p)}
     if not found:
         raise MatrixError(f"{folder}: no .fmu files in it (build them: "
                           ".venv/bin/auvtrack build --build-dir build)")
