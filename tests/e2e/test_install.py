@@ -86,3 +86,23 @@ def test_installed_commands_run_from_an_empty_folder_without_a_compiler(installe
     assert (built / "fmus" / "VehicleME.fmu").is_file()
     # beside our cache folder only matplotlib's own (its font list, in the user cache)
     assert set(os.listdir(cache)) <= {"auvtrack", "matplotlib"}
+
+
+@pytest.mark.slow
+def test_pipx_install_of_the_checkout_gives_a_working_command(tmp_path):
+    """The README's `pipx install /path/to/auvtrack`: its own environment, the command on
+    PIPX_BIN_DIR, run from an empty folder."""
+    run([sys.executable, "-m", "venv", str(tmp_path / "tools")])
+    run([str(tmp_path / "tools" / "bin" / "python"), "-m", "pip", "install", "-q", "pipx"])
+    env = dict(os.environ, PIPX_HOME=str(tmp_path / "pipx"), PIPX_BIN_DIR=str(tmp_path / "bin"))
+    run([str(tmp_path / "tools" / "bin" / "pipx"), "install", "--python", sys.executable,
+         str(ROOT)], env=env)
+    work = tmp_path / "work"
+    work.mkdir()
+    env = {"PATH": str(tmp_path / "bin"), "HOME": str(tmp_path / "home"),
+           "XDG_CACHE_HOME": str(tmp_path / "cache"), "LANG": "C.UTF-8"}
+    version = run([str(tmp_path / "bin" / "auvtrack"), "--version"], env=env, cwd=work)
+    assert version.stdout.startswith("auvtrack ")
+    run([str(tmp_path / "bin" / "auvtrack"), "run", "--stop-time", "5", "--no-progress",
+         "--no-report"], env=env, cwd=work)
+    assert (work / "results" / "results.csv").is_file()
