@@ -58,7 +58,10 @@ def times(path: Path) -> list[float]:
 def test_a_stop_signal_ends_a_run_like_ctrl_c(paper_ssp, tmp_path, how):
     sig = signal.Signals[how.split()[0]]
     out = tmp_path / "out"
-    proc = start_run(paper_ssp, out, tmp_path / "tmp", "--stop-time", 20000)
+    # --parallel: the Estimator stays in its worker process even where the hand-over does
+    # not pay (a busy machine would otherwise move it into the master, and no child is left)
+    proc = start_run(paper_ssp, out, tmp_path / "tmp", "--stop-time", 20000,
+                     "--parallel", "Estimator")
     wait_recording(out, proc)
     children = descendants(proc)
     assert children, "the Estimator's worker process"
