@@ -80,7 +80,7 @@ class _FixedStep:
         n = len(execution.slaves)
         self.schedule = Schedule(tuple(self._multiples.get(i, 1) for i in range(n)), experiment.steps)
         self.stateless = [s.name for s, m in zip(execution.slaves, models)
-                          if not m.description.coSimulation.canGetAndSetFMUstate]
+                          if not m.can_get_state]
         self.rollback = self.rollback_requested and not self.stateless
         self.workers = any(s.remote for s in execution.slaves)
         self.prepare(models)

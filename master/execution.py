@@ -68,13 +68,17 @@ class Execution:
     @classmethod
     def create(cls, names: list[str], models: list, wiring: Wiring,
                remote: frozenset[str] = frozenset(), spin: bool = True,
-               workers: dict | None = None) -> "Execution":
+               workers: dict | None = None, solvers: dict | None = None) -> "Execution":
         """Slaves for ``names``; those in ``remote`` each in a worker process of its own
         (``master.remote``), whose waits spin first when ``spin``; ``workers``: such
-        processes already started (``RemoteFmu`` by name), which the slaves take over."""
+        processes already started (``RemoteFmu`` by name), which the slaves take over;
+        ``solvers``: the Model Exchange components' ``master.me.Solver`` by name."""
         log, workers = FmuLog(), workers or {}
-        return cls([Slave(n, m, log, remote=n in remote, spin=spin, worker=workers.get(n))
-                    for n, m in zip(names, models)], wiring)
+        slaves = [Slave(n, m, log, remote=n in remote, spin=spin, worker=workers.get(n))
+                  for n, m in zip(names, models)]
+        for s in slaves:
+            s.solver = (solvers or {}).get(s.name)
+        return cls(slaves, wiring)
 
     # --- life cycle -------------------------------------------------------------
 

@@ -55,11 +55,12 @@ _MEMORY_FORMAT = {"Real": "d", "Integer": "i", "Boolean": "i"}
 
 
 def values_of(buf, kind: str):
-    """A function returning ``buf``'s values as a list (through a memoryview, which
-    converts them in one C loop; Strings element by element)."""
+    """A function returning ``buf``'s values as a list (through a memoryview of the
+    buffer's own element type, which converts them in one C loop; Strings element by
+    element)."""
     if kind not in _MEMORY_FORMAT:
         return lambda: buf[:]
-    return memoryview(buf).cast("B").cast(_MEMORY_FORMAT[kind]).tolist
+    return memoryview(buf).cast("B").cast(buf._type_._type_).tolist  # "d", "i"; "l": 64-bit
 
 
 def buffer_of(kind: str, n: int, memory=None, offset: int = 0):

@@ -15,17 +15,36 @@ from master.package import check_members
 
 @dataclass(frozen=True)
 class FmuModel:
-    """An extracted FMI 2.0 co-simulation FMU and its model description."""
+    """An extracted co-simulation FMU and its model description (FMI 1.0 and 3.0: the
+    scalar view the master uses, ``master.fmi3``; ``scalars`` maps its value references)."""
 
     path: Path
     display: str
     unzipdir: Path
     description: ModelDescription
     variables: dict[str, ModelVariable]
+    fmi_version: str = "2.0"
+    scalars: dict | None = None
+    interface: str = "CoSimulation"  # or "ModelExchange" (FMI 2.0, ``master.me``)
 
     @property
     def model_identifier(self) -> str:
-        return self.description.coSimulation.modelIdentifier
+        return self._interface_description.modelIdentifier
+
+    @property
+    def _interface_description(self):
+        md = self.description
+        return md.coSimulation if self.interface == "CoSimulation" else md.modelExchange
+
+    @property
+    def adapted(self) -> bool:
+        """Whether the FMU runs behind an adapter (``master.adapter``): all but FMI 2.0
+        co-simulation."""
+        return self.fmi_version != "2.0" or self.interface != "CoSimulation"
+
+    @property
+    def can_get_state(self) -> bool:
+        return bool(self._interface_description.canGetAndSetFMUstate)
 
 
 class ModelCache:
@@ -35,16 +54,19 @@ class ModelCache:
         self._workdir = workdir
         self._models: dict[Path, FmuModel] = {}
 
-    def load(self, path: Path, display: str) -> FmuModel:
-        key = path.resolve()
+    def load(self, path: Path, display: str, implementation: str = "any") -> FmuModel:
+        """``implementation``: the SSD's (any, CoSimulation, ModelExchange)."""
+        key = (path.resolve(), implementation)
         if key not in self._models:
             unzipdir = self._workdir / f"fmu{len(self._models)}"
-            self._models[key] = load_model(path, display, unzipdir)
+            self._models[key] = load_model(path, display, unzipdir, implementation)
         return self._models[key]
 
 
-def load_model(path: Path, display: str, unzipdir: Path) -> FmuModel:
-    """Extract the FMU at ``path`` into ``unzipdir`` and read its model description."""
+def load_model(path: Path, display: str, unzipdir: Path, implementation: str = "any") -> FmuModel:
+    """Extract the FMU at ``path`` into ``unzipdir`` and read its model description; its
+    co-simulation interface unless it has none or ``implementation`` is ModelExchange
+    (FMI 2.0 only)."""
     try:
         with zipfile.ZipFile(path) as archive:
             check_members(archive, display)
@@ -56,10 +78,27 @@ def load_model(path: Path, display: str, unzipdir: Path) -> FmuModel:
         description = fmpy.read_model_description(unzipdir, validate=False)
     except Exception as e:  # fmpy raises plain Exceptions with readable text
         raise MasterError(f"{display}: cannot read the FMU: {e}") from None
-    if description.fmiVersion != "2.0":
-        raise MasterError(f"{display}: FMI {description.fmiVersion} FMUs are not supported "
-                          "(only FMI 2.0)")
-    if description.coSimulation is None:
-        raise MasterError(f"{display}: the FMU does not support co-simulation")
+    version = description.fmiVersion
+    if version not in ("1.0", "2.0", "3.0"):
+        raise MasterError(f"{display}: FMI {version} FMUs are not supported "
+                          "(FMI 1.0, 2.0 and 3.0)")
+    interface = "CoSimulation"
+    if implementation == "ModelExchange" or description.coSimulation is None:
+        if description.modelExchange is None or version != "2.0":
+            if implementation == "ModelExchange":
+                why = ", no Model Exchange interface" if description.modelExchange is None else ""
+                raise MasterError(f"{display}: implementation 'ModelExchange': only FMI 2.0 Model "
+                                  f"Exchange is supported (the FMU: FMI {version}{why})")
+            raise MasterError(f"{display}: the FMU supports neither co-simulation nor FMI 2.0 "
+                              "Model Exchange")
+        interface = "ModelExchange"
+    if implementation == "CoSimulation" and description.coSimulation is None:
+        raise MasterError(f"{display}: implementation 'CoSimulation': the FMU has no "
+                          "co-simulation interface")
+    scalars = None
+    if version == "3.0":
+        from master.fmi3 import scalar_description
+
+        description, scalars = scalar_description(description, display)
     variables = {v.name: v for v in description.modelVariables}
-    return FmuModel(path, display, unzipdir, description, variables)
+    return FmuModel(path, display, unzipdir, description, variables, version, scalars, interface)

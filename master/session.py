@@ -41,6 +41,7 @@ from master.errors import MasterError
 from master.execution import Execution
 from master.experiment import Experiment, resolve_experiment
 from master.flatten import flatten
+from master.me import solvers_for
 from master.model import ModelCache
 from master.package import open_source
 from master.parameters import binding_values, effective_parameters, named_set_values, override_values
@@ -126,7 +127,8 @@ class Session:
             self.source = open_source(ssp_path, work)
             self.system = flatten(load_ssd(self.source))
             cache = ModelCache(work / "fmus")
-            self.models = [cache.load(c.path, self.source.display(c.path)) for c in self.system.components]
+            self.models = [cache.load(c.path, self.source.display(c.path), c.implementation)
+                           for c in self.system.components]
             self._bindings = binding_values(self.system, self.models)
             links, self.warnings = couple(self.system, self.models, given_values(self._bindings))
             self.wiring = wire_system = wire(self.system, self.models, links)
@@ -136,6 +138,9 @@ class Session:
             self._log = _SessionLog()
             self._execution = Execution([Slave(n, m, self._log) for n, m in zip(self.names, self.models)],
                                         wire_system)
+            for s, solver in zip(self._execution.slaves, map(
+                    solvers_for(self.system.components, self.models).get, self.names)):
+                s.solver = solver
             default = self.system.experiment
             start = default.start_time if default.start_time is not None else 0.0
             self._setup = (start, default.stop_time)

@@ -21,6 +21,7 @@ from master.model import ModelCache
 from master.package import open_source
 from master.parameters import binding_values, effective_parameters, named_set_values, override_values
 from master.recorder import Observer, Recorder
+from master.me import solvers_for
 from master.remote import RemoteFmu, usable_cores
 from master.results import read_results
 from master.remote import available as remote_available
@@ -63,6 +64,7 @@ def simulate(ssp_path: str | Path, out_dir: str | Path | None = None, *,
              record: list[str] = (), record_every: int = 1, results_format: str = "csv",
              real_time: float | None = None, rollback: bool = False,
              parallel: Sequence[str] | None = None, fmu_stop_time: str = "given",
+             solvers: Sequence[str] = (),
              progress: Callable[[int], object] | None = None,
              warn: Callable[[str], object] | None = None) -> SimulationResult:
     """Simulate the system of ``ssp_path`` (a .ssp, a .ssd or a folder holding
@@ -83,6 +85,8 @@ def simulate(ssp_path: str | Path, out_dir: str | Path | None = None, *,
     None (default): those the SSD annotates so (``OwnProcess``), when their steps overlap
     the master's (Jacobi without rollback or step multiples) and this machine has a core
     for the master and each of them, else none; ``()``: none.
+    ``solvers``: ``COMP=METHOD[:rtol=R,max-step=S]`` for Model Exchange components
+    (``master.me``; after the SSD's ``Solver`` annotations; default CVode, rtol 1e-6).
     ``fmu_stop_time``: "given" (default, as FMI intends) passes the stop time to
     ``fmi2SetupExperiment``; "none" passes none (stopTimeDefined false), for FMUs that
     misuse it (some jump to their stop-time state; libcosim never passes it).
@@ -118,7 +122,7 @@ def simulate(ssp_path: str | Path, out_dir: str | Path | None = None, *,
                    for name in sorted(remote)}
         try:
             cache = ModelCache(work / "fmus")
-            models = [cache.load(c.path, source.display(c.path)) for c in system.components]
+            models = [cache.load(c.path, source.display(c.path), c.implementation) for c in system.components]
             start_values = (binding_values(system, models)
                             + named_set_values(list(parameter_sets), source, system, models)
                             + override_values(parameters or {}, system, models))
@@ -129,7 +133,8 @@ def simulate(ssp_path: str | Path, out_dir: str | Path | None = None, *,
                      if events is not None else {})
             columns, extra = select_columns(list(record), system, models, wiring)
             execution = Execution.create(names, models, wiring, remote=remote, spin=spin,
-                                         workers=workers)
+                                         workers=workers,
+                                         solvers=solvers_for(system.components, models, solvers))
         except BaseException:
             for worker in workers.values():
                 worker.close()

@@ -15,6 +15,7 @@ from collections import deque
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave
 
+from master.adapter import adapted
 from master.callbacks import callbacks_for
 from master.errors import MasterError
 from master.fmicall import buffer_of, exchange_call
@@ -64,6 +65,7 @@ class Slave:
         self.fmu = worker  # fmpy's FMU2Slave, or a master.remote.RemoteFmu (``worker``)
         if worker is not None:
             worker.sink = log
+        self.solver = None  # a Model Exchange FMU's master.me.Solver (None: the default)
         self.state = "new"  # new, instantiated, initializing, initialized, terminated
         self.status = "ok"  # ok, or the worst failure seen: discard, error, fatal
 
@@ -72,6 +74,11 @@ class Slave:
         FMU; the others: nothing."""
         if not self.remote:
             return
+        if self.model.adapted:
+            kind = (f"FMI {self.model.fmi_version}" if self.model.interface == "CoSimulation"
+                    else "Model Exchange")
+            raise MasterError(f"component '{self.name}': {kind} FMUs run in the master's "
+                              "process only (no worker process, --parallel)")
         if self.fmu is None:
             from master.remote import RemoteFmu
 
@@ -93,9 +100,12 @@ class Slave:
             else:
                 cwd = os.getcwd()
                 try:
-                    self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=str(self.model.unzipdir),
-                                         modelIdentifier=self.model.model_identifier,
-                                         instanceName=self.name)
+                    if self.model.adapted:
+                        self.fmu = adapted(self.model, self.name, self.log, self.solver)
+                    else:
+                        self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=str(self.model.unzipdir),
+                                             modelIdentifier=self.model.model_identifier,
+                                             instanceName=self.name)
                 finally:  # fmpy stays in the FMU's binaries folder when the library fails to load
                     os.chdir(cwd)
         except MasterError:
@@ -123,7 +133,7 @@ class Slave:
     def exchange(self, direction: str, kind: str, vrs):
         """(function, component, n, buffer) to call fmi2``direction````kind`` (Get or Set
         of Real, ...) of ``vrs`` as ``function(component, vrs, n, buffer)`` every step."""
-        if self.remote:
+        if self.remote or self.model.adapted:
             return self.fmu.exchange(direction, kind, vrs)
         function, component, n = exchange_call(self.fmu, f"fmi2{direction}{kind}", len(vrs))
         return function, component, n, buffer_of(kind, len(vrs))

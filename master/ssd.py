@@ -78,7 +78,8 @@ class Component:
     ``path`` the resolved FMU file, ``parameters`` the values of its own
     parameter bindings in binding order (later ones win). ``own_process``: the SSD asks
     (annotation ``org.auvtrack.master``, element ``OwnProcess``) that the FMU run in a
-    worker process of its own, in parallel with the others."""
+    worker process of its own, in parallel with the others; ``solver``: the attributes of
+    its ``Solver`` element (a Model Exchange FMU's integration, ``master.me``)."""
 
     name: str
     source: str
@@ -87,6 +88,8 @@ class Component:
     parameters: tuple[ParameterValue, ...]
     line: int
     own_process: bool = False
+    solver: tuple[tuple[str, str], ...] | None = None  # Model Exchange: master:Solver's attributes
+    implementation: str = "any"  # the SSD's: any, CoSimulation, ModelExchange
 
     def connector(self, name: str) -> Connector | None:
         return next((c for c in self.connectors if c.name == name), None)
@@ -243,18 +246,22 @@ def _component(e, source: SspSource, display: str, expanding: tuple[str, ...]):
                           "SSPs are not supported (write the system inline as a nested ssd:System)")
     if kind != FMU_TYPE:
         raise MasterError(f"{where}: component '{name}': type '{kind}' is not supported")
-    if e.get("implementation", "any") not in ("any", "CoSimulation"):
+    implementation = e.get("implementation", "any")
+    if implementation not in ("any", "CoSimulation", "ModelExchange"):
         raise MasterError(f"{where}: component '{name}': implementation "
-                          f"'{e.get('implementation')}' is not supported (only CoSimulation)")
+                          f"'{implementation}' is not supported (only CoSimulation, ModelExchange)")
     path = _resolve(href, source, f"{where}: component '{name}'")
     if not path.is_file():
         raise MasterError(f"{where}: component '{name}': no such FMU: {source.display(path)}")
     bindings = _bindings(e, f"component '{name}'", source, display)
-    own_process = any(a.get("type") == MASTER_ANNOTATION
-                      and a.find(qname(MASTER_NS, "OwnProcess")) is not None
-                      for a in e.iterfind(f"{_d('Annotations')}/{_c('Annotation')}"))
+    ours = [a for a in e.iterfind(f"{_d('Annotations')}/{_c('Annotation')}")
+            if a.get("type") == MASTER_ANNOTATION]
+    own_process = any(a.find(qname(MASTER_NS, "OwnProcess")) is not None for a in ours)
+    solver = next((tuple(sorted(x.attrib.items())) for a in ours
+                   for x in a.iterfind(qname(MASTER_NS, "Solver"))), None)
     return Component(name, e.get("source"), path, _connectors(e, f"component '{name}'", display),
-                     tuple(v for b in bindings for v in b.values), e.sourceline, own_process)
+                     tuple(v for b in bindings for v in b.values), e.sourceline, own_process,
+                     solver, implementation)
 
 
 def _referenced_system(e, ident: str, source: SspSource, display: str,

@@ -52,7 +52,8 @@ MASTER_ONLY = (("algorithm", "--algorithm gauss-seidel", "jacobi"),
                ("step_multiple", "--step-multiple", []), ("rollback", "--rollback", False),
                ("parameter_set", "--parameter-set", []), ("events", "--events", None),
                ("record", "--record", []), ("real_time", "--real-time", None),
-               ("parallel", "--parallel", None), ("serial", "--serial", False))
+               ("parallel", "--parallel", None), ("serial", "--serial", False),
+               ("solver", "--solver", []))
 
 
 def parse_param(text: str) -> tuple[str, str]:
@@ -117,6 +118,11 @@ def add_parser(sub):
                    "components the SSD annotates so, e.g. the paper's Estimator, under "
                    "jacobi without --rollback or --step-multiple, when the machine has a CPU "
                    "core for each process)")
+    r.add_argument("--solver", action="append", default=[], metavar="COMP=METHOD[:OPTS]",
+                   help="how the master integrates Model Exchange component COMP: cvode "
+                   "(default) or euler, options rtol=R (default 1e-6) and max-step=S (default "
+                   "the step), e.g. Vehicle=cvode:rtol=1e-8; wins over the SSD's Solver "
+                   "annotation (repeatable)")
     r.add_argument("--serial", action="store_true",
                    help="run every FMU in this process, one after the other")
     r.add_argument("--fmu-stop-time", choices=["given", "none"], default="given",
@@ -212,7 +218,7 @@ def _execute(args) -> int:
                           record=args.record, record_every=args.record_every,
                           results_format=args.format, real_time=args.real_time,
                           rollback=args.rollback, parallel=() if args.serial else args.parallel,
-                          fmu_stop_time=args.fmu_stop_time,
+                          fmu_stop_time=args.fmu_stop_time, solvers=args.solver,
                           progress=_progress_factory(not args.no_progress),
                           warn=lambda message: print(f"auvtrack: warning: {message}", file=sys.stderr))
     if getattr(result, "ended", None):

@@ -1,0 +1,107 @@
+"""FMU2Slave's interface, as the master calls it, over an FMU of another FMI version.
+
+The master's code paths are written for fmpy's ``FMU2Slave`` (``master.execution``,
+``master.initialization``); an FMI 1.0 or 3.0 co-simulation FMU takes part through an
+adapter that offers the same calls (``master.fmi1``, ``master.fmi3``), so the FMI 2.0
+path stays as it is. What an adapter gives:
+
+* ``get<Family>(vrs)`` / ``set<Family>(vrs, values)`` for the FMI 2.0 families Real,
+  Integer, Boolean, String (``master.wiring``), on the model's scalar view
+  (``master.model``: FMI 3.0 types and array elements mapped onto those families);
+* ``exchange(direction, family, vrs)``: the hot-path call ``(function, None, n, buffer)``
+  as ``Slave.exchange`` returns it (Integers in 64-bit buffers: FMI 3.0 has UInt64);
+* ``fmi2DoStep(component, t, h, new_step)`` returning the status (``raw_function`` calls
+  it like fmpy's C function) and the life-cycle calls (``setupExperiment``,
+  ``enterInitializationMode``, ...). A failure raises fmpy's ``FMICallException``.
+"""
+
+from __future__ import annotations
+
+from ctypes import c_char_p, c_double, c_int, c_int64
+
+from fmpy.fmi1 import FMICallException
+
+_BUFFER = {"Real": c_double, "Integer": c_int64, "Boolean": c_int, "String": c_char_p}
+
+
+class Adapter:
+    """The shared part: the per-family get/set and the hot-path exchange."""
+
+    component = None  # the adapters' own functions ignore the component argument
+
+    @property
+    def _functions(self) -> dict:
+        """What ``master.fmicall.raw_function`` takes as the C functions: fmi2DoStep,
+        returning the status."""
+        return {"fmi2DoStep": self.fmi2DoStep}
+
+    def __init__(self, name: str, slave):
+        self.name = name
+        self._slave = slave  # fmpy's FMU1Slave or FMU3Slave
+        self.start_time, self.stop_time, self.tolerance = 0.0, None, None
+
+    # --- to be given by a version --------------------------------------------------------
+    def get(self, family: str, vrs: list[int]) -> list: raise NotImplementedError
+    def set(self, family: str, vrs: list[int], values: list) -> None: raise NotImplementedError
+    def restarted(self) -> None: """After a reset: the version's own flags back to new."""
+
+    # --- life cycle, alike in fmpy's classes -------------------------------------------------
+    def reset(self):
+        self._slave.reset()
+        self.restarted()
+
+    def terminate(self): self._slave.terminate()
+    def freeInstance(self): self._slave.freeInstance()
+    def freeLibrary(self): self._slave.freeLibrary()
+
+    # --- FMU2Slave's calls -----------------------------------------------------------------
+    def setupExperiment(self, tolerance=None, startTime=0.0, stopTime=None):
+        self.tolerance, self.start_time, self.stop_time = tolerance, startTime, stopTime
+
+    def getReal(self, vrs): return self.get("Real", list(vrs))
+    def getInteger(self, vrs): return self.get("Integer", list(vrs))
+    def getBoolean(self, vrs): return self.get("Boolean", list(vrs))
+    def getString(self, vrs): return self.get("String", list(vrs))
+    def setReal(self, vrs, values): self.set("Real", list(vrs), list(values))
+    def setInteger(self, vrs, values): self.set("Integer", list(vrs), list(values))
+    def setBoolean(self, vrs, values): self.set("Boolean", list(vrs), list(values))
+    def setString(self, vrs, values): self.set("String", list(vrs), list(values))
+
+    def exchange(self, direction: str, family: str, vrs):
+        """``(function, None, n, buffer)``: ``function(None, vrs, n, buffer)`` gets or sets
+        ``vrs`` through ``buffer`` and returns the status (0, or the failure's)."""
+        vrs = list(vrs)
+        buf = (_BUFFER[family] * len(vrs))()
+        get, put = self.get, self.set
+
+        def read(_c, _vrs, _n, buffer):
+            try:
+                buffer[:] = get(family, vrs)
+                return 0
+            except FMICallException as e:
+                return e.status
+
+        def write(_c, _vrs, _n, buffer):
+            try:
+                put(family, vrs, buffer[:])
+                return 0
+            except FMICallException as e:
+                return e.status
+        return (read if direction == "Get" else write), None, len(vrs), buf
+
+
+def adapted(model, name: str, log, solver=None) -> Adapter:
+    """The adapter of ``model``'s FMI version and interface for instance ``name``: FMI 1.0
+    or 3.0 co-simulation, or FMI 2.0 Model Exchange integrated by ``solver``
+    (``master.me.Solver``)."""
+    if model.interface == "ModelExchange":
+        from master.me import MeSlave
+
+        return MeSlave(model, name, log, solver)
+    if model.fmi_version == "1.0":
+        from master.fmi1 import Fmi1Slave
+
+        return Fmi1Slave(model, name, log)
+    from master.fmi3 import Fmi3Slave
+
+    return Fmi3Slave(model, name, log)

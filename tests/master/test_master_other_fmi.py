@@ -1,0 +1,182 @@
+"""FMI 1.0 and FMI 3.0 co-simulation FMUs in the master (issue 15), checked against their
+analytic solutions: Types3 (FMI 3.0: Float64, Float32, Int32, UInt64, Boolean, a
+Float64[3] array, FMU state) and Ramp1 (FMI 1.0), built by ``fmu_kit``, in SSP systems
+of their own, beside each other and beside FMI 2.0 FMUs, under Jacobi and Gauss-Seidel.
+
+With the inputs held over each step of h: Types3 integrates x' = k * enable + u exactly,
+Ramp1 x' = k + u. A (Types3, k = 2, x0 = 1, u = 0): x_A(t) = 1 + 2 t, v = (x, 2x, 3x),
+y = float32(0.5 x), count = n, ticks = n (2^32 + 1). B (Types3, enable false, x0 = 0.5)
+is fed u = x_A, increment = count_A, gain = v_A[3]: under Jacobi (inputs of t_k)
+x_B(t_n) = 0.5 + sum_k h x_A(t_k) = 0.5 + t_n + t_n (t_n - h), count_B = n (n - 1) / 2;
+under Gauss-Seidel (A steps first, inputs of t_k+1) x_B = 0.5 + t_n + t_n (t_n + h),
+count_B = n (n + 1) / 2.
+"""
+from __future__ import annotations
+
+import shutil
+
+import numpy as np
+import pytest
+
+import fmu_kit
+import master
+from master.errors import MasterError
+from master.session import Session
+from mastertest_kit import component, read_csv, ssd
+
+H, STOP = 0.1, 1.0
+N = np.arange(11)
+T = N * H
+
+A = [("x", "output", "Real"), ("count", "output", "Integer"), ("v[1]", "output", "Real"),
+     ("v[2]", "output", "Real"), ("v[3]", "output", "Real"), ("y", "output", "Real"),
+     ("ticks", "output", "Integer")]
+B = [("u", "input", "Real"), ("increment", "input", "Integer"), ("gain", "input", "Real"),
+     ("x", "output", "Real"), ("count", "output", "Integer"), ("y", "output", "Real")]
+R = [("u", "input", "Real"), ("x", "output", "Real"), ("steps", "output", "Integer"),
+     ("positive", "output", "Boolean")]
+
+
+def conn(start: str, end: str, suppress: bool = False) -> str:
+    (se, sc), (ee, ec) = start.split("."), end.split(".")
+    extra = ' suppressUnitConversion="true"' if suppress else ""
+    return (f'<ssd:Connection startElement="{se}" startConnector="{sc}" endElement="{ee}" '
+            f'endConnector="{ec}"{extra}/>')
+
+
+@pytest.fixture(scope="module")
+def kit(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("other_fmi_fmus")
+    return {"Types3": fmu_kit.build_types3(folder), "Ramp1": fmu_kit.build_ramp1(folder)}
+
+
+def folder_with(tmp_path, kit, components, connections, name="sys"):
+    folder = tmp_path / name
+    folder.mkdir()
+    for fmu in kit.values():
+        shutil.copy(fmu, folder)
+    (folder / "SystemStructure.ssd").write_text(
+        ssd(components, connections, stop=str(STOP), step=str(H)))
+    return folder / "SystemStructure.ssd"
+
+
+@pytest.fixture
+def types3_system(tmp_path, kit):
+    return folder_with(tmp_path, kit, [
+        component("A", "", "Types3.fmu", connectors=A),
+        component("B", "", "Types3.fmu", connectors=B,
+                  inline=[("enable", "Boolean", "false"), ("x0", "Real", "0.5")])],
+        [conn("A.x", "B.u", suppress=True), conn("A.count", "B.increment"),
+         conn("A.v[3]", "B.gain")])
+
+
+def check_types3(data, algorithm):
+    xa = 1 + 2 * T
+    np.testing.assert_allclose(data["A.x"], xa, rtol=1e-15, atol=1e-15)
+    for i in (1, 2, 3):  # one column per array element
+        np.testing.assert_allclose(data[f"A.v[{i}]"], i * xa, rtol=1e-15)
+    np.testing.assert_array_equal(data["A.y"], np.float32(0.5) * xa.astype(np.float32))
+    assert data["A.count"].tolist() == N.tolist()
+    assert [int(v) for v in data["A.ticks"]] == [n * (2 ** 32 + 1) for n in N]  # UInt64
+    lead = -H if algorithm == "jacobi" else H
+    np.testing.assert_allclose(data["B.x"], 0.5 + T + T * (T + lead), rtol=1e-14)
+    count = N * (N - 1) // 2 if algorithm == "jacobi" else N * (N + 1) // 2
+    assert data["B.count"].tolist() == count.tolist()
+    # y = gain x in single precision (gain: Float64 -> Float32), read before the new gain
+    # is set under Jacobi (gain = 3 x_A(t_n-1)), after it under Gauss-Seidel (3 x_A(t_n))
+    gain = np.float32(3 * (np.concatenate([[xa[0]], xa[:-1]]) if algorithm == "jacobi" else xa))
+    np.testing.assert_array_equal(data["B.y"], gain * data["B.x"].astype(np.float32))
+
+
+@pytest.mark.parametrize("algorithm", ["jacobi", "gauss-seidel"])
+def test_fmi3_types_arrays_and_algorithms_against_analytic(types3_system, algorithm):
+    result = master.simulate(types3_system, algorithm=algorithm)
+    check_types3(result.data, algorithm)
+
+
+def test_fmi3_rollback_saves_state_and_keeps_the_result(types3_system):
+    plain = master.simulate(types3_system).data
+    saved = master.simulate(types3_system, rollback=True).data   # FMU state every step
+    for name in plain:
+        np.testing.assert_array_equal(saved[name], plain[name], err_msg=name)
+
+
+def test_fmi3_step_multiples(types3_system):
+    # B steps every 2 macro steps over 2h, from the inputs of that moment
+    data = master.simulate(types3_system, step_multiples={"B": 2}).data
+    even = T[::2]
+    expected = 0.5 + np.concatenate([[0.0], np.cumsum(2 * H * (1 + 2 * even[:-1]))])
+    np.testing.assert_allclose(data["B.x"][::2], expected, rtol=1e-14)
+    np.testing.assert_allclose(data["B.x"][1::2], expected[:-1], rtol=1e-14)  # held
+
+
+def test_fmi3_results_file_names_array_elements(types3_system, tmp_path):
+    out = tmp_path / "out"
+    master.simulate(types3_system, out)
+    header, rows = read_csv(out / "results.csv")
+    assert header[:8] == ["time", "A.x", "A.count", "A.v[1]", "A.v[2]", "A.v[3]", "A.y",
+                          "A.ticks"]
+    assert rows[-1][header.index("A.ticks")] == str(10 * (2 ** 32 + 1))
+
+
+def test_fmi3_and_fmi1_in_a_session_run_twice_alike(types3_system):
+    with Session(types3_system) as session:
+        first, second = session.run(), session.run()
+    for name in first.columns:
+        np.testing.assert_array_equal(first.columns[name], second.columns[name], err_msg=name)
+    check_types3(first.columns, "jacobi")
+
+
+def test_fmi3_in_a_worker_process_is_refused_in_one_line(types3_system):
+    with pytest.raises(MasterError) as e:
+        master.simulate(types3_system, parallel=["B"])
+    assert "\n" not in str(e.value)
+    assert "component 'B': FMI 3.0" in str(e.value)
+
+
+# -- FMI 1.0 ------------------------------------------------------------------------------
+
+@pytest.fixture
+def ramp_system(tmp_path, kit):
+    # R1 (k = 0.5, x0 = 1): x = 1 + 0.5 t; R2 (k = 1, x0 = 0) fed u = x_R1; T3 (Types3,
+    # k = 0, enable true) fed u = x_R1 too: FMI 1.0 -> FMI 1.0 and FMI 1.0 -> FMI 3.0
+    return folder_with(tmp_path, kit, [
+        component("R1", "", "Ramp1.fmu", connectors=R[1:]),
+        component("R2", "", "Ramp1.fmu", connectors=R, inline=[("k", "Real", "1"),
+                                                               ("x0", "Real", "0")]),
+        component("T3", "", "Types3.fmu", connectors=[("u", "input", "Real"),
+                                                       ("x", "output", "Real")],
+                  inline=[("k", "Real", "0"), ("x0", "Real", "0")])],
+        [conn("R1.x", "R2.u"), conn("R1.x", "T3.u", suppress=True)], name="ramps")
+
+
+@pytest.mark.parametrize("algorithm", ["jacobi", "gauss-seidel"])
+def test_fmi1_ramps_against_analytic(ramp_system, algorithm):
+    data = master.simulate(ramp_system, algorithm=algorithm).data
+    x1 = 1 + 0.5 * T
+    np.testing.assert_allclose(data["R1.x"], x1, rtol=1e-15)
+    assert data["R1.steps"].tolist() == N.tolist()
+    assert data["R1.positive"].tolist() == [True] * len(N)
+    # sum over the steps of h (u held): sum_k h (1 + 0.5 t_k') with t_k' = t_k (Jacobi) or
+    # t_k+1 (Gauss-Seidel): T + 0.25 T (T -+ h)
+    lead = -H if algorithm == "jacobi" else H
+    integral = T + 0.25 * T * (T + lead)
+    np.testing.assert_allclose(data["R2.x"], T + integral, rtol=1e-14)   # k t + integral
+    np.testing.assert_allclose(data["T3.x"], integral, rtol=1e-14, atol=1e-15)
+
+
+def test_fmi1_rollback_asked_for_runs_without_fmu_state(ramp_system):
+    # no FMU state in FMI 1.0: rollback is off for the system, the run itself goes on
+    data = master.simulate(ramp_system, rollback=True).data
+    np.testing.assert_allclose(data["R1.x"], 1 + 0.5 * T, rtol=1e-15)
+
+
+def test_fmi1_beside_fmi2(tmp_path, kit, fmus):
+    # an FMI 2.0 co-simulation integrator (x' = u) fed by the FMI 1.0 ramp
+    ssd_path = folder_with(tmp_path, kit, [
+        component("R1", "", "Ramp1.fmu", connectors=R[1:]),
+        component("I", "integrator")], [conn("R1.x", "I.u", suppress=True)], name="mixed")
+    shutil.copy(fmus["integrator"], ssd_path.parent / "integrator.fmu")
+    data = master.simulate(ssd_path).data
+    np.testing.assert_allclose(data["I.u"], 1 + 0.5 * T, rtol=1e-15)
+    assert data["I.x"][-1] == pytest.approx(np.sum(H * (1 + 0.5 * T[:-1])), rel=1e-12)
