@@ -30,8 +30,6 @@ from dataclasses import dataclass, replace
 
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Model
-from fmpy.simulation import ForwardEuler, Input
-from fmpy.sundials import CVodeSolver
 
 from master.adapter import Adapter
 from master.errors import MasterError
@@ -153,6 +151,9 @@ class MeSlave(Adapter):
                 return
 
     def _make_integrator(self, t: float, h: float):
+        from fmpy.simulation import ForwardEuler, Input  # imported only when needed
+        from fmpy.sundials import CVodeSolver
+
         md, model = self._md, self._slave
         max_step = self.solver.max_step or h
         common = dict(nx=md.numberOfContinuousStates, nz=md.numberOfEventIndicators,
