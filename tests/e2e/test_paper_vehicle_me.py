@@ -6,6 +6,8 @@ co-simulation Vehicle's run."""
 from __future__ import annotations
 
 import shutil
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -54,3 +56,20 @@ def test_vehicle_me_meets_the_paper_claims(build_dir, tmp_path, algorithm):
     failed = [c for c in summary.claims if c.passed is not True]
     assert not failed, failed
     assert np.abs(columns["Vehicle.x"] - cs["Vehicle.x"]).max() < 1e-2
+
+
+def test_the_solver_option_on_the_command_line(build_dir, tmp_path):
+    ssd = me_variant(build_dir, tmp_path / "paper_me")
+
+    def run(*options):
+        return subprocess.run([sys.executable, "-m", "auvtrack.cli", "run", str(ssd),
+                               "--stop-time", "5", "--out", str(tmp_path / "out"),
+                               "--no-progress", "--no-report", "--serial", *options],
+                              capture_output=True, text=True)
+    done = run("--solver", "Vehicle=cvode:rtol=1e-8,max-step=0.05")
+    assert done.returncode == 0, done.stderr
+    refused = run("--solver", "Target=cvode")
+    assert refused.returncode == 1
+    assert refused.stderr.strip().splitlines()[-1].endswith(
+        "--solver 'Target=cvode': component 'Target' is not a Model Exchange FMU (those here: "
+        "Vehicle)")
