@@ -119,12 +119,22 @@ def test_fmi3_results_file_names_array_elements(types3_system, tmp_path):
     assert rows[-1][header.index("A.ticks")] == str(10 * (2 ** 32 + 1))
 
 
-def test_fmi3_and_fmi1_in_a_session_run_twice_alike(types3_system):
+def test_fmi3_in_a_session_runs_twice_alike(types3_system):
     with Session(types3_system) as session:
         first, second = session.run(), session.run()
     for name in first.columns:
         np.testing.assert_array_equal(first.columns[name], second.columns[name], err_msg=name)
     check_types3(first.columns, "jacobi")
+
+
+def test_fmi3_events_change_an_input_and_an_array_element_reads_after(types3_system, tmp_path):
+    # A.u (unconnected) = 1 from t = 0.5 and A.enable false from then: x_A' = 2 then 1
+    events = tmp_path / "events.toml"
+    events.write_text('[[event]]\ntime = 0.5\nset = { "A.u" = 1.0, "A.enable" = false }\n')
+    data = master.simulate(types3_system, events=events, warn=lambda w: None).data
+    expected = np.where(T <= 0.5, 1 + 2 * T, 2.0 + (T - 0.5))
+    np.testing.assert_allclose(data["A.x"], expected, rtol=1e-14)
+    np.testing.assert_allclose(data["A.v[2]"], 2 * expected, rtol=1e-14)
 
 
 def test_fmi3_in_a_worker_process_is_refused_in_one_line(types3_system):
@@ -163,6 +173,14 @@ def test_fmi1_ramps_against_analytic(ramp_system, algorithm):
     integral = T + 0.25 * T * (T + lead)
     np.testing.assert_allclose(data["R2.x"], T + integral, rtol=1e-14)   # k t + integral
     np.testing.assert_allclose(data["T3.x"], integral, rtol=1e-14, atol=1e-15)
+
+
+def test_fmi1_in_a_session_runs_twice_alike(ramp_system):
+    with Session(ramp_system) as session:   # fmiResetSlave between the runs
+        first, second = session.run(), session.run()
+    for name in first.columns:
+        np.testing.assert_array_equal(first.columns[name], second.columns[name], err_msg=name)
+    np.testing.assert_allclose(first.columns["R1.x"], 1 + 0.5 * T, rtol=1e-15)
 
 
 def test_fmi1_rollback_asked_for_runs_without_fmu_state(ramp_system):
