@@ -198,3 +198,18 @@ def test_fmi1_beside_fmi2(tmp_path, kit, fmus):
     data = master.simulate(ssd_path).data
     np.testing.assert_allclose(data["I.u"], 1 + 0.5 * T, rtol=1e-15)
     assert data["I.x"][-1] == pytest.approx(np.sum(H * (1 + 0.5 * T[:-1])), rel=1e-12)
+
+
+def test_fmi3_state_restored_by_a_rollback(tmp_path, kit, fmus):
+    # the FMI 2.0 stepper discards steps longer than 0.03 s: every macro step of 0.1 s is
+    # restored (Types3's FMU state too) and redone in 4 sub-steps; Types3's count
+    # (one per step taken) is then 4 n, its x still exact
+    path = folder_with(tmp_path, kit, [
+        component("A", "", "Types3.fmu", connectors=A[:2]),
+        component("S", "stepper", inline=[("max_step", "Real", "0.03"), ("u", "Real", "1.0")])],
+        [], name="rollback")
+    shutil.copy(fmus["stepper"], path.parent / "stepper.fmu")
+    result = master.simulate(path, rollback=True, warn=lambda w: None)
+    assert result.retried_steps == 10
+    assert result.data["A.count"].tolist() == (4 * N).tolist()
+    np.testing.assert_allclose(result.data["A.x"], 1 + 2 * T, rtol=1e-15)
