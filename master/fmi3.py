@@ -31,8 +31,7 @@ FAMILY = {"Float32": "Real", "Float64": "Real", "Boolean": "Boolean", "String": 
           "Enumeration": "Enumeration",
           **{t: "Integer" for t in ("Int8", "UInt8", "Int16", "UInt16", "Int32", "UInt32",
                                     "Int64", "UInt64")}}
-_PARSE = {"Real": float, "Integer": int, "Enumeration": int,
-          "Boolean": lambda s: s in ("true", "1"), "String": str}
+_CALL = {"Enumeration": "Int64"}  # FMI 3.0 gets and sets enumerations as Int64
 
 
 def _elements(shape) -> list[tuple[int, str]]:
@@ -154,10 +153,14 @@ class Fmi3Slave(Adapter):
             self._plans[key] = [(kind, r, o[-1], p) for kind, (r, o, p) in groups.items()]
         return self._plans[key]
 
+    def _read(self, kind: str, real_vrs: list[int], n: int) -> list:
+        values = getattr(self._slave, f"get{_CALL.get(kind, kind)}")(real_vrs, n)
+        return [v.encode() for v in values] if kind == "String" else values  # as FMI 2.0's
+
     def get(self, family, vrs):
         out = [None] * len(vrs)
         for kind, real_vrs, n, picks in self._plan(vrs):
-            values = getattr(self._slave, f"get{kind}")(real_vrs, n)
+            values = self._read(kind, real_vrs, n)
             for pos, offset in picks:
                 out[pos] = values[offset]
         return out
@@ -167,10 +170,12 @@ class Fmi3Slave(Adapter):
             if n == len(real_vrs):  # scalars only
                 new = [None] * n
             else:  # array elements: the others keep their values
-                new = getattr(self._slave, f"get{kind}")(real_vrs, n)
+                new = self._read(kind, real_vrs, n)
             for pos, offset in picks:
                 new[offset] = values[pos]
-            getattr(self._slave, f"set{kind}")(real_vrs, new)
+            if kind == "String":  # fmpy encodes str
+                new = [v.decode() if isinstance(v, bytes) else v for v in new]
+            getattr(self._slave, f"set{_CALL.get(kind, kind)}")(real_vrs, new)
 
     def getFMUstate(self): return self._slave.getFMUState()
     def setFMUstate(self, state): self._slave.setFMUState(state)
