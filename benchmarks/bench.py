@@ -5,6 +5,7 @@ Run from the repository root (not a test; nothing here is asserted):
     .venv/bin/python benchmarks/bench.py --quick      # smoke run, about a minute
     .venv/bin/python benchmarks/bench.py              # the figures of docs/performance.md
     .venv/bin/python benchmarks/bench.py --memory     # also the 24 h Parquet memory check
+    .venv/bin/python benchmarks/bench.py --only busy  # the default against --serial, busy machine
 
 Every measurement runs in a fresh process (``--worker``), the variants interleaved and
 repeated; medians with min and max are printed. The variants on the paper scenario:
@@ -73,9 +74,26 @@ class _Clock:
         pass
 
 
+class _Moves:
+    """Notes when the master moves a worker's FMU into its own process (master.remote; at
+    the instantiation, before the loop's clock starts: a time below zero)."""
+
+    def __init__(self):
+        import logging
+
+        self.at = None
+        handler = logging.Handler(logging.INFO)
+        handler.emit = lambda record: (self.at is None and "in the master's process"
+                                       in record.getMessage()
+                                       and setattr(self, "at", time.perf_counter()))
+        logging.getLogger("master").addHandler(handler)
+        logging.getLogger("master").setLevel(logging.INFO)
+
+
 def worker_master(spec: dict) -> dict:
     """(a) and (a0): ``auvtrack run SSP`` in this process, its progress bar replaced by a clock."""
     clock = _Clock()
+    moves = _Moves()
     args = ["run", spec["ssp"], "--out", spec["out"], "--no-report", "--no-progress",
             "--stop-time", repr(spec["stop"])]
     if not spec.get("record", True):
@@ -104,7 +122,8 @@ def worker_master(spec: dict) -> dict:
         peak = _peak_mb()
     last = _last_row(Path(spec["out"]), spec.get("format") or "csv")
     return {"loop": clock.loop_end - clock.loop_start, "start_wall": clock.loop_start_wall,
-            "peak_mb": peak, "workers_mb": _children_peak_mb(), "final": last}
+            "peak_mb": peak, "workers_mb": _children_peak_mb(), "final": last,
+            "moved_after": None if moves.at is None else moves.at - clock.loop_start}
 
 
 def _last_row(out: Path, fmt: str) -> dict | None:
@@ -317,6 +336,7 @@ def launch(kind: str, spec: dict) -> dict:
     result = json.loads(lines[-1][6:])
     if "start_wall" in result:
         result["startup"] = result["start_wall"] - started
+    result["total"] = time.time() - started
     return result
 
 
@@ -429,6 +449,46 @@ def paper_section(ssp: Path, work: Path, repeats: int, stop: float,
         print(f"final values {n} vs a ({len(shared)} shared columns): "
               f"{'identical' if shared and same else 'DIFFERENT' if shared else 'n/a'}")
     return {"median": med, "runs": runs}
+
+
+def busy_section(ssp: Path, work: Path, repeats: int, stop: float, hogs: int = 2) -> None:
+    """The default (the Estimator in a worker process) against ``--serial``, alternating,
+    on the machine as it is and with ``hogs`` CPU-bound processes competing for the cores
+    (issue 17: the default must not cost more than 1.15x ``--serial`` on a busy machine
+    and must save at least 15 % on a quiet one). Loop and whole-process times; whether
+    and when the worker's FMU moved into the master's process."""
+    h = 0.1
+    base = {"ssp": str(ssp), "stop": stop, "h": h}
+    cases = {"a": ("master", {**base, "out": str(work / "busy_a")}),
+             "as": ("master", {**base, "out": str(work / "busy_as"), "serial": True})}
+    for label, n in (("as it is", 0), (f"{hogs} CPU-bound processes competing", hogs)):
+        load = os.getloadavg()[0]
+        hog = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(n)]
+        try:
+            runs = run_interleaved(cases, repeats, "busy")
+        finally:
+            for p in hog:
+                p.kill()
+                p.wait()
+        print(f"\n== busy machine: paper scenario 0..{stop:g} s, {repeats} alternating runs "
+              f"each, machine {label} (load average {load:.2f} before, "
+              f"{os.getloadavg()[0]:.2f} after) ==", flush=True)
+        print(f"{'':3} {'loop wall s  median [min, max]':34} {'whole run s  median [min, max]':34}"
+              f" moved into the master")
+        med = {}
+        for name, rs in runs.items():
+            loops, totals = good(rs, "loop"), good(rs, "total")
+            med[name] = (statistics.median(loops) if loops else None,
+                         statistics.median(totals) if totals else None)
+            moved = [r.get("moved_after") for r in rs if "error" not in r]
+            when = ", ".join("-" if m is None else f"{m:.2f} s" for m in moved)
+            print(f"{name:3} {fmt(loops):34} {fmt(totals):34} {when if name == 'a' else ''}")
+            print(f"{'':3} each run's loop: {', '.join(f'{x:.2f}' for x in loops)}")
+        (la, ta), (ls, ts) = med["a"], med["as"]
+        if la and ls:
+            print(f"ratio a/as (medians): loop {la / ls:.3f}, whole run {ta / ts:.3f}")
+            print_targets([(f"a/as {'<= 1.15, busy' if n else '<= 0.85, quiet'} (loop)", la, ls,
+                            1.15 if n else 0.85, "max")])
 
 
 def print_targets(rows) -> None:
@@ -576,8 +636,13 @@ def main() -> None:
                         help="the paper.ssp of another build (e.g. of an earlier commit): the "
                              "paper section also runs its FMUs, interleaved, and prints the "
                              "ratios of ours to its")
-    parser.add_argument("--only", action="append", choices=["paper", "scaling", "length", "memory"],
+    parser.add_argument("--only", action="append",
+                        choices=["paper", "scaling", "length", "memory", "busy"],
                         help="run only these sections (repeatable)")
+    parser.add_argument("--busy", action="store_true",
+                        help="also the busy-machine section: the default against --serial, "
+                             "alternating, as the machine is and with 2 CPU-bound processes "
+                             "competing (several minutes)")
     parser.add_argument("--memory", action="store_true",
                         help="also the 24 h (86400 s) Parquet memory check (several minutes)")
     args = parser.parse_args()
@@ -585,7 +650,8 @@ def main() -> None:
         run_worker(args.worker[0], json.loads(args.worker[1]))
         return
     repeats = args.repeats or (1 if args.quick else 5)
-    sections = args.only or (["paper", "scaling", "length"] + (["memory"] if args.memory else []))
+    sections = args.only or (["paper", "scaling", "length"] + (["memory"] if args.memory else [])
+                             + (["busy"] if args.busy else []))
     work = Path(tempfile.mkdtemp(prefix="auvtrack-bench-"))
     try:
         if args.ssp:
@@ -604,6 +670,8 @@ def main() -> None:
                            [36.0, 144.0, 576.0] if args.quick else [360.0, 1440.0, 5760.0])
         if "memory" in sections:
             memory_section(ssp, work, 14400.0 if args.quick else 86400.0)
+        if "busy" in sections:
+            busy_section(ssp, work, repeats, 144.0 if args.quick else 1440.0)
     finally:
         shutil.rmtree(work, ignore_errors=True)
 

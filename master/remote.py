@@ -223,6 +223,10 @@ class RemoteFmu:
         self.sink = sink
         self._spin = spin
         self.fallback = fallback
+        if fallback:
+            from master.handover import Usage
+
+            self._usage = Usage()  # the others' CPU use from now to the instantiation
         self._size = _SIZE
         fd = _shared_file(self._size)
         self._memory = mmap.mmap(fd, self._size)
@@ -366,6 +370,26 @@ class RemoteFmu:
         if self._loaded is not True:
             raise Exception(self._loaded or "the FMU was not loaded")
 
+    def crowded(self) -> bool:
+        """With ``fallback``, before the FMU is instantiated: True when other processes
+        kept more than ``master.handover.BUSY_CORES`` cores busy since the worker started
+        (no core is to spare for it); the worker is then stopped, whatever it is doing (it
+        holds nothing yet), and the caller instantiates the FMU in its own process."""
+        if not self.fallback or self._loaded is not None or self._closed:
+            return False
+        from master.handover import BUSY_CORES
+
+        others = self._usage.others(self._process.pid)
+        if others is None or others <= BUSY_CORES:
+            return False
+        self._loading, self._closed, self.fallback, self._watch = False, True, False, None
+        self._process.kill()
+        self._process.wait()
+        self._conn.close()
+        _LOG.info("component '%s' runs in the master's process: other processes kept %.1f "
+                  "cores busy", self.name, others)
+        return True
+
     def instantiate(self, callbacks=None, loggingOn: bool = True) -> None:
         """The worker instantiated the FMU when it started (logging on, its own callbacks,
         whose messages come to ``sink``); this reports how that went."""
@@ -502,22 +526,31 @@ class RemoteFmu:
                 raise self._gone("during fmi2DoStep")
             self._in_flight, self._stepped = False, True
         try:
-            return self._move()
+            moved = self._take_over(self._made, self._request("serialize"))
+        except Exception:  # noqa: BLE001 - the worker goes on as before
+            self._watch, moved = None, False
         finally:
             self._in_flight = posted
+        if not moved:
+            return False
+        _LOG.info("component '%s' moved into the master's process: the hand-over with its "
+                  "worker did not pay (a busy machine)", self.name)
+        return True
 
-    def _move(self) -> bool:
+    def _take_over(self, made: list, state: bytes) -> bool:
+        """A new instance of the FMU here, ``made`` by those calls, given the FMU state
+        ``state`` (serialized) and the worker's buffers, takes the worker's place; the
+        worker frees its instance and ends. False (the worker goes on) if it fails."""
         local = _Worker(self._memory, self.name)
         cwd = os.getcwd()
         try:
-            state = self._request("serialize")
             try:
                 loaded = local.load(self._fmu)
             finally:  # fmpy stays in the FMU's binaries folder when the library fails to load
                 os.chdir(cwd)
             if loaded is not True or local.instantiated is not None:
                 raise MasterError("cannot load the FMU here")
-            for method, args in self._made:
+            for method, args in made:
                 local.handle(method, args)
             local.restore(state)
             for bind in self._binds:
@@ -533,8 +566,6 @@ class RemoteFmu:
         self.close()
         self._local, self._closed, self._watch = local, False, None
         self.fallback = False
-        _LOG.info("component '%s' moved into the master's process: the hand-over with its "
-                  "worker did not pay (a busy machine)", self.name)
         return True
 
     # --- end ------------------------------------------------------------------------------

@@ -184,7 +184,7 @@ def simulate(ssp_path: str | Path, out_dir: str | Path | None = None, *,
         columns=["time", *(c.name for c in columns)],
         parameters=effective_parameters(names, models, start_values), algorithm=algo.name, order=order,
         warnings=warnings, retried_steps=algo.retries, rows=rows,
-        parallel=[n for n in names if n in remote], data=data,
+        parallel=[s.name for s in execution.slaves if s.remote], data=data,
         ended=str(ended) if ended else None, end_time=end_time)
 
 

@@ -94,6 +94,8 @@ class Slave:
         """Load the binary, instantiate (logging on) and set up the experiment."""
         md = self.model.description
         try:
+            if self.remote and self.fmu is not None and self.fmu.crowded():
+                self.fmu, self.remote = None, False  # no core to spare: in this process
             if self.remote:
                 self.start()
                 self.fmu.wait_loaded()

@@ -4,6 +4,8 @@ master.handover); the adaptive spinning of the hand-over (issue 17)."""
 from __future__ import annotations
 
 import mmap
+import os
+import time
 
 import psutil
 import pytest
@@ -21,7 +23,9 @@ STOP = 100.0  # 1000 macro steps
 
 @pytest.fixture
 def made(monkeypatch):
-    """Every RemoteFmu simulate starts, and the worker processes they had."""
+    """Every RemoteFmu simulate starts, and the worker processes they had; the start-up
+    never finds the machine busy (unless a test says otherwise)."""
+    monkeypatch.setattr(handover, "BUSY_CORES", 1e9)
     seen = []
 
     class Recorded(remote.RemoteFmu):
@@ -38,6 +42,11 @@ def serial_results(paper_ssp, tmp_path_factory):
     out = tmp_path_factory.mktemp("serial")
     simulate(paper_ssp, out, stop_time=STOP, parallel=(), warn=lambda m: None)
     return (out / "results.csv").read_bytes()
+
+
+def steps_per_window(monkeypatch, n: int) -> None:
+    monkeypatch.setattr(handover, "WINDOW_STEPS", n)
+    monkeypatch.setattr(handover, "WINDOW_S", 0.0)
 
 
 class Bar:
@@ -64,7 +73,7 @@ def test_an_fmu_moved_into_the_master_gives_the_same_results(paper_ssp, tmp_path
     the FMU moves after a step; 'posted': it moves while its next step is posted (the
     step then runs in the worker)."""
     if when == "watched":
-        monkeypatch.setattr(handover, "WINDOW", 50)
+        steps_per_window(monkeypatch, 50)
         monkeypatch.setattr(handover, "RATIO", 0.0)   # the worker never pays
         bar = None
     else:
@@ -80,17 +89,18 @@ def test_an_fmu_moved_into_the_master_gives_the_same_results(paper_ssp, tmp_path
 
 
 def test_a_worker_that_pays_stays(paper_ssp, tmp_path, made, serial_results, monkeypatch):
-    monkeypatch.setattr(handover, "WINDOW", 50)
-    monkeypatch.setattr(handover, "RATIO", 1e9)       # the worker always pays
+    steps_per_window(monkeypatch, 50)
+    monkeypatch.setattr(handover, "RATIO", 1e9)       # the worker always pays,
+    monkeypatch.setattr(handover, "STALL", 2.0)       # however busy the machine
     simulate(paper_ssp, tmp_path / "out", stop_time=STOP, warn=lambda m: None)
     fmu = made[0]
     assert fmu._local is None and len(fmu._watch.windows) == 19   # 1000 steps / 50 - 1
-    assert all(w > 0 and 0 <= j <= w and b > 0 for w, j, b in fmu._watch.windows)
+    assert all(w > 0 and 0 <= j <= w and b > 0 for w, j, b, _ in fmu._watch.windows)
     assert (tmp_path / "out" / "results.csv").read_bytes() == serial_results
 
 
 def test_a_component_named_for_a_worker_stays_there(paper_ssp, tmp_path, made, monkeypatch):
-    monkeypatch.setattr(handover, "WINDOW", 50)
+    steps_per_window(monkeypatch, 50)
     monkeypatch.setattr(handover, "RATIO", 0.0)
     simulate(paper_ssp, tmp_path / "out", stop_time=STOP, parallel=["Estimator"],
              warn=lambda m: None)
@@ -102,7 +112,7 @@ def test_a_move_that_fails_leaves_the_worker_stepping(paper_ssp, tmp_path, made,
     def broken(self, serialized):
         raise RuntimeError("no")
     monkeypatch.setattr(remote._Worker, "restore", broken)
-    monkeypatch.setattr(handover, "WINDOW", 50)
+    steps_per_window(monkeypatch, 50)
     monkeypatch.setattr(handover, "RATIO", 0.0)
     simulate(paper_ssp, tmp_path / "out", stop_time=STOP, warn=lambda m: None)
     assert made[0]._local is None and made[0]._watch is None   # tried once
@@ -110,16 +120,18 @@ def test_a_move_that_fails_leaves_the_worker_stepping(paper_ssp, tmp_path, made,
 
 
 def test_the_watch_compares_the_wall_time_with_the_serial_cost(monkeypatch):
-    monkeypatch.setattr(handover, "WINDOW", 2)
-    busy, clock = [0.0], [0.0]
-    watch = handover.Watch(lambda: busy[0], lambda: clock[0])
+    steps_per_window(monkeypatch, 2)
+    busy, clock, stall = [0.0], [0.0], [0.0]
+    watch = handover.Watch(lambda: busy[0], lambda: clock[0], lambda: stall[0])
 
-    def window(wall, waited, worker):
-        """Two steps taking ``wall`` s in all, waiting ``waited``, the worker ``worker``."""
+    def window(wall, waited, worker, stalled=0.0):
+        """Two steps taking ``wall`` s in all, waiting ``waited``, the worker ``worker``,
+        some task waiting for a CPU ``stalled`` of the time."""
         results = []
         for _ in range(2):
             clock[0] += wall / 2
             busy[0] += worker / 2
+            stall[0] += stalled * wall / 2
             results.append(watch.joined(waited / 2))
         return results[-1]
 
@@ -129,7 +141,44 @@ def test_the_watch_compares_the_wall_time_with_the_serial_cost(monkeypatch):
     assert window(1.0, 0.2, 0.6) is False       # paid again: the count starts anew
     assert window(1.5, 1.0, 0.6) is False
     assert window(1.2, 0.6, 0.6) is True        # 0.6 + 0.6 <= 1.2: two bad windows in a row
-    assert watch.windows[0] == pytest.approx((1.0, 0.2, 0.6))
+    assert watch.windows[0] == pytest.approx((1.0, 0.2, 0.6, 0.0))
+    watch = handover.Watch(lambda: busy[0], lambda: clock[0], lambda: stall[0])
+    watch.joined(0.0)
+    assert window(1.0, 0.2, 0.6, stalled=0.05) is False   # the machine has a core to spare
+    assert window(1.0, 0.2, 0.6, stalled=0.5) is False    # tasks waited for a CPU half the time
+    assert window(1.0, 0.2, 0.6, stalled=0.5) is True
+    watch = handover.Watch(lambda: busy[0], lambda: clock[0], lambda: None)   # no PSI
+    watch.joined(0.0)
+    assert window(1.0, 0.2, 0.6) is False and watch.windows[0][3] is None
+
+
+@pytest.mark.parametrize("busy", [True, False])
+def test_a_busy_start_up_instantiates_the_fmu_in_the_master(paper_ssp, tmp_path, made,
+                                                          serial_results, monkeypatch, busy):
+    """Other processes kept the cores busy while the worker started: the worker ends and
+    the FMU is instantiated in the master's process, as with --serial."""
+    monkeypatch.setattr(handover.Usage, "others", lambda self, pid: 1.5 if busy else 0.0)
+    monkeypatch.setattr(handover, "BUSY_CORES", 0.5)
+    monkeypatch.setattr(handover, "STALL", 2.0)
+    monkeypatch.setattr(handover, "RATIO", 1e9)
+    result = simulate(paper_ssp, tmp_path / "out", stop_time=STOP, warn=lambda m: None)
+    fmu = made[0]
+    assert result.parallel == ([] if busy else ["Estimator"])
+    assert fmu._local is None and (fmu._watch is None) == busy
+    if busy:   # the worker stopped before it did anything; the FMU ran as with --serial
+        assert not fmu.worker_process.is_running() or fmu.worker_process.status() == "zombie"
+    assert (tmp_path / "out" / "results.csv").read_bytes() == serial_results
+
+
+def test_the_machine_clocks_read_proc():
+    stall, busy, own = handover.cpu_stall(), handover.machine_busy(), handover.process_cpu(os.getpid())
+    if None in (stall, busy, own):
+        pytest.skip("no /proc/pressure/cpu or /proc/stat here")
+    assert 0 <= stall <= handover.cpu_stall() and 0 < own <= busy
+    usage = handover.Usage()
+    assert usage.others(os.getpid()) is None   # too soon to tell
+    time.sleep(0.15)
+    assert 0 <= usage.others(os.getpid()) <= os.cpu_count()
 
 
 def test_spinning_backs_off_when_it_does_not_pay(monkeypatch):
