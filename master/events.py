@@ -17,7 +17,6 @@ variables the FMU lets change between steps qualify: parameters declared
 from __future__ import annotations
 
 import csv
-import sys
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -28,11 +27,7 @@ from master.experiment import Experiment
 from master.flatten import SystemStructure
 from master.model import FmuModel
 from master.parameters import parse_value
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
+from master.tomlio import read_toml
 
 
 @dataclass(frozen=True)
@@ -107,10 +102,7 @@ def _communication_point(time, experiment: Experiment, origin: str) -> int:
 
 
 def _read_toml(path: Path, display: str):
-    try:
-        doc = tomllib.loads(path.read_text(encoding="utf-8"))
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
-        raise MasterError(f"{display}: not valid TOML: {e}") from None
+    doc = read_toml(path, display)
     unknown = set(doc) - {"event"}
     if unknown or not isinstance(doc.get("event", []), list):
         raise MasterError(f"{display}: expected only [[event]] tables (found {', '.join(sorted(unknown)) or 'event'})")

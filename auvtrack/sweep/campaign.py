@@ -39,14 +39,14 @@ import hashlib
 import itertools
 import json
 import math
-import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
+from master.errors import MasterError
+from master.tomlio import read_toml
+
+
+MAX_RUNS = 1_000_000  # runs in one campaign (at 0.1 s each about 14 h on 2 cores)
 
 
 class CampaignError(Exception):
@@ -156,9 +156,9 @@ def load_campaign(path: str | Path) -> Campaign:
     if not path.is_file():
         raise CampaignError(f"no such file: {where}")
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
-        raise CampaignError(f"{where}: not valid TOML: {e}") from None
+        data = read_toml(path, where)
+    except MasterError as e:
+        raise CampaignError(str(e)) from None
     unknown = set(data) - _SECTIONS
     if unknown:
         raise CampaignError(f"{where}: unknown section(s) {', '.join(sorted(unknown))} "
@@ -189,6 +189,10 @@ def load_campaign(path: str | Path) -> Campaign:
     dup = sorted({n for n in names if names.count(n) > 1})
     if dup:
         raise CampaignError(f"{where}: {', '.join(dup)} set in more than one section")
+    total = math.prod(len(v) for v in c.grid.values()) * max(c.draws, 1) * max(len(c.seeds), 1)
+    if total > MAX_RUNS:
+        raise CampaignError(f"{where}: {total} runs (grid points x draws x seeds); at most "
+                            f"{MAX_RUNS} in one campaign")
     return c
 
 
@@ -199,8 +203,8 @@ def _load_random(c: Campaign, table: dict, where: str) -> None:
         if draws:
             raise CampaignError(f"{where}: [random] draws = {draws} but no parameter to draw")
         return
-    if isinstance(draws, bool) or not isinstance(draws, int) or draws < 1:
-        raise CampaignError(f"{where}: [random] needs draws = N (an integer >= 1)")
+    if isinstance(draws, bool) or not isinstance(draws, int) or not 1 <= draws <= MAX_RUNS:
+        raise CampaignError(f"{where}: [random] needs draws = N (an integer, 1 to {MAX_RUNS})")
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise CampaignError(f"{where}: [random] seed must be an integer >= 0")
     c.draws, c.random_seed = draws, seed
@@ -244,8 +248,9 @@ def _load_seeds(c: Campaign, table: dict, where: str) -> None:
     if "range" in table:
         r = table["range"]
         if (not isinstance(r, list) or len(r) != 2 or not all(type(x) is int for x in r)
-                or r[0] > r[1]):
-            raise CampaignError(f"{where}: [seeds] range must be [first, last], integers, first <= last")
+                or not 0 <= r[1] - r[0] < MAX_RUNS):
+            raise CampaignError(f"{where}: [seeds] range must be [first, last], integers, first "
+                                f"<= last, at most {MAX_RUNS} seeds")
         c.seeds = list(range(r[0], r[1] + 1))
     else:
         v = table["values"]
@@ -282,8 +287,10 @@ def _values(value, at: str) -> list:
     """A list of values, or { from, to, num } (evenly spaced, both ends included)."""
     if isinstance(value, dict):
         if set(value) != {"from", "to", "num"} or not _is_number(value["from"]) \
-                or not _is_number(value["to"]) or type(value["num"]) is not int or value["num"] < 1:
-            raise CampaignError(f"{at}: expected a list or {{ from = a, to = b, num = n }}")
+                or not _is_number(value["to"]) or type(value["num"]) is not int \
+                or not 1 <= value["num"] <= MAX_RUNS:
+            raise CampaignError(f"{at}: expected a list or {{ from = a, to = b, num = n }} "
+                                f"(n from 1 to {MAX_RUNS})")
         a, b, n = float(value["from"]), float(value["to"]), value["num"]
         return [a + (b - a) * i / (n - 1) if n > 1 else a for i in range(n)]
     if not isinstance(value, list) or not value:

@@ -85,6 +85,13 @@ values = [3, 4]
     ("[grid]\n\"A.b\" = [1]\n[parameters]\n\"A.b\" = 2\n", "more than one section"),
     ("[campaign]\nalgorithm = \"rk4\"\n", "algorithm 'rk4'"),
     ("not toml = = \n", "not valid TOML"),
+    # found by tests/fuzz: each of these took all memory (the loader made every run)
+    ("[seeds]\nvariables = [\"A.s\"]\nrange = [1, 1000000000000000000000]\n", "at most 1000000 seeds"),
+    ("[grid]\n\"A.b\" = { from = 0, to = 1, num = 1000000000000 }\n", "n from 1 to 1000000"),
+    ("[random]\ndraws = 100000000000\n\"A.b\" = { uniform = [0, 1] }\n", "1 to 1000000"),
+    ("[grid]\n\"A.b\" = { from = 0, to = 1, num = 1000 }\n\"A.c\" = { from = 0, to = 1, num = 1001 }\n",
+     "1001000 runs (grid points x draws x seeds); at most 1000000"),
+    ("[grid]\n\"A.b\" = " + "[" * 5000 + "1" + "]" * 5000 + "\n", "nested too deeply"),
 ])
 def test_bad_campaign_files(tmp_path, text, message):
     with pytest.raises(CampaignError, match=None) as e:
