@@ -133,6 +133,11 @@ def worker_environment() -> dict:
 
 
 def _stop(proc: subprocess.Popen) -> None:
+    from auvtrack import interrupt
+
+    stop = interrupt.received()
+    if stop != signal.SIGINT:    # SIGTERM or SIGHUP may have come to this process alone
+        proc.send_signal(stop)   # (the worker ignores a second one)
     try:
         proc.wait(timeout=10)        # it got the same Ctrl-C and keeps its rows
     except subprocess.TimeoutExpired:

@@ -166,6 +166,9 @@ def _parameter_groups(variables: dict) -> dict:
 
 
 def main() -> int:
+    from auvtrack import interrupt
+
+    interrupt.install()                 # SIGTERM, SIGHUP: as Ctrl-C, the rows so far kept
     request = json.loads(sys.stdin.read())
     sys.stdout.flush()
     channel = os.fdopen(os.dup(1), "w", buffering=1)

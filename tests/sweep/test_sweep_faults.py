@@ -1,0 +1,100 @@
+"""`auvtrack sweep` stopped or hurt from outside: SIGTERM to its process group (as
+`timeout` sends it) keeps every finished run and a rerun does exactly the rest; a Dask
+worker process killed mid-sweep loses no run (issue 17)."""
+from __future__ import annotations
+
+import json
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pyarrow.parquet as pq
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+RUNS = 40
+
+
+def campaign(tmp_path: Path, ssp) -> Path:
+    path = tmp_path / "c.toml"
+    path.write_text(f"""
+[campaign]
+ssp = "{ssp}"
+stop_time = 120.0
+[seeds]
+variables = ["Sonar.seed"]
+range = [1, {RUNS}]
+""")
+    return path
+
+
+def sweep(path: Path, out: Path, **kwargs):
+    return subprocess.Popen([sys.executable, "-m", "auvtrack.cli", "sweep", str(path), "--workers",
+                             "2", "--out", str(out), "--no-progress", "--no-plots"], cwd=ROOT,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **kwargs)
+
+
+def journal(out: Path) -> list[dict]:
+    path = out / "runs.jsonl"
+    lines = path.read_text().splitlines() if path.is_file() else []
+    return [json.loads(line) for line in lines if line.strip()]
+
+
+def wait_for_runs(out: Path, proc, n: int) -> list[dict]:
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline:
+        assert proc.poll() is None, proc.communicate()
+        rows = journal(out)
+        if len(rows) >= n:
+            return rows
+        time.sleep(0.1)
+    raise AssertionError(f"fewer than {n} runs finished")
+
+
+@pytest.mark.slow
+def test_sigterm_keeps_the_finished_runs_and_a_rerun_does_the_rest(paper_ssp, tmp_path):
+    path, out = campaign(tmp_path, paper_ssp), tmp_path / "out"
+    proc = sweep(path, out, start_new_session=True)
+    wait_for_runs(out, proc, 3)
+    os.killpg(proc.pid, signal.SIGTERM)          # the whole group, as `timeout` does
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 128 + signal.SIGTERM, err
+    rows = pq.read_table(out / "runs.parquet").to_pylist()
+    assert err == (f"auvtrack: interrupted by SIGTERM; {len(rows)} of {RUNS} runs finished, "
+                   f"kept in {out}/runs.parquet (journal {out}/runs.jsonl); the same command "
+                   "runs the rest\n")
+    assert 3 <= len(rows) < RUNS and all(r["status"] == "ok" for r in rows)
+    kept = {r["run_id"] for r in journal(out)}
+    assert kept == {r["run_id"] for r in rows}   # the table is the journal
+    proc = sweep(path, out)
+    stdout, err = proc.communicate(timeout=300)
+    assert proc.returncode == 0, err
+    assert f"{RUNS - len(rows)} runs in " in stdout and f"({len(rows)} finished earlier)" in stdout
+    done = journal(out)
+    assert len(done) == RUNS and len({r["run_id"] for r in done}) == RUNS   # each run once
+    rows = pq.read_table(out / "runs.parquet").to_pylist()
+    assert sorted(r["index"] for r in rows) == list(range(RUNS))
+    assert all(r["status"] == "ok" for r in rows)
+
+
+@pytest.mark.slow
+def test_a_killed_worker_loses_no_run(paper_ssp, tmp_path):
+    path, out = campaign(tmp_path, paper_ssp), tmp_path / "out"
+    proc = sweep(path, out)
+    first = wait_for_runs(out, proc, 2)
+    pid = int(first[0]["worker"].rsplit(":", 1)[1])
+    os.kill(pid, signal.SIGKILL)                 # one Dask worker process, mid-sweep
+    stdout, err = proc.communicate(timeout=300)
+    assert proc.returncode == 0, err
+    assert re.search(rf"{RUNS} runs in .* \(0 finished earlier\); {RUNS} ok, 0 failed", stdout), stdout
+    rows = pq.read_table(out / "runs.parquet").to_pylist()
+    assert sorted(r["index"] for r in rows) == list(range(RUNS))     # each run once
+    assert all(r["status"] == "ok" for r in rows)
+    done = journal(out)
+    assert len(done) == RUNS and len({r["run_id"] for r in done}) == RUNS
+    workers = {r["worker"] for r in done}
+    assert len(workers) >= 2 and any(int(w.rsplit(":", 1)[1]) != pid for w in workers)
