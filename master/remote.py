@@ -734,7 +734,6 @@ class _Worker:
             return getattr(self.fmu, method)(*args)
         raise ValueError(f"unknown request {method!r}")
 
-
     def restore(self, serialized: bytes) -> None:
         """Set the FMU state ``serialized`` (by another instance of the same FMU)."""
         state = self.fmu.deSerializeFMUstate(serialized)
@@ -759,8 +758,10 @@ class _Failed(Exception):
 def serve(spec: dict) -> None:
     """A worker process's main loop (``python -m master.remote SPEC``, started by
     ``RemoteFmu``)."""
-    for stop in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):  # sent to the process group
-        signal.signal(stop, signal.SIG_IGN)                    # too: the master stops us
+    # a signal to the whole job (systemd's control group, Slurm) reaches this process too:
+    # the master handles it and stops us
+    for stop in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+        signal.signal(stop, signal.SIG_IGN)
     parent = os.getppid()
     memory = mmap.mmap(spec["memory"], spec["size"])
     conn = Connection(spec["conn"])

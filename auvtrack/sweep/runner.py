@@ -179,6 +179,7 @@ def run_campaign(campaign: Campaign, out_dir: Path, *, workers: int | None = Non
                                          len(specs))
     except KeyboardInterrupt:
         interrupted = True
+        store.reload()  # the journal is the record: a run may have reached it just now
     finally:
         runs_path = store.write_runs(fmt)
         aggregate = store.aggregate()

@@ -31,9 +31,12 @@ class RunStore:
         self.journal = self.out / JOURNAL
         self.rows: dict[str, dict] = {}
         self._torn = False  # the journal's last line was cut short
-        self._read_journal()
+        self.reload()
 
-    def _read_journal(self) -> None:
+    def reload(self) -> None:
+        """The finished runs as the journal holds them (after an interruption, a line may
+        be there whose row ``add`` did not keep yet)."""
+        self.rows.clear()
         if not self.journal.is_file():
             return
         with open(self.journal, encoding="utf-8") as f:

@@ -106,12 +106,13 @@ def cases(build_dir, tmp_path):
 
 
 def assert_clean(proc: subprocess.CompletedProcess) -> None:
-    """Exit 0, or 1/2 with exactly one error line (warnings aside); never a traceback."""
+    """Exit 0 (its lines on stderr all auvtrack's: warnings, failed runs of a sweep), or 1/2
+    with exactly one error line (warnings aside); never a traceback."""
     assert proc.returncode in (0, 1, 2), (proc.returncode, proc.stderr[-3000:])
     lines = [ln for ln in proc.stderr.splitlines() if not ln.startswith("auvtrack: warning: ")]
     assert "Traceback" not in proc.stderr + proc.stdout, proc.stderr[-3000:]
     if proc.returncode == 0:
-        assert lines == [], proc.stderr[-3000:]
+        assert all(ln.startswith("auvtrack: ") for ln in lines), proc.stderr[-3000:]
     else:
         assert len(lines) == 1 and lines[0].startswith("auvtrack: error: "), proc.stderr[-3000:]
 
