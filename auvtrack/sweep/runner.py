@@ -126,7 +126,10 @@ def _client(workers: int | None, scheduler: str | None):
     previous = {s: signal.signal(s, signal.SIG_IGN) for s in QUIET} if main else {}
     try:
         cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
-                               processes=True, dashboard_address=None, silence_logs=logging.ERROR)
+                               processes=True, silence_logs=logging.ERROR,
+                               # its HTTP server (/health, even without a dashboard) on a
+                               # free loopback port: the default 8787 may be taken
+                               dashboard_address="127.0.0.1:0")
     finally:
         restore(previous)
     client = Client(cluster)

@@ -263,7 +263,7 @@ def test_worker_processes_exit_cleanly(paper_ssp):
     record = tuple(metrics.recorded_variables(["distance_min"]))
     spec = {"run_id": "x", "parameters": {}, "stop_time": 1.0, "step": 0.1,
             "algorithm": "jacobi", "metrics": ["distance_min"]}
-    cluster = LocalCluster(n_workers=2, threads_per_worker=1, dashboard_address=None,
+    cluster = LocalCluster(n_workers=2, threads_per_worker=1, dashboard_address="127.0.0.1:0",
                            silence_logs=logging.CRITICAL)
     client = Client(cluster)
     try:
