@@ -150,16 +150,22 @@ def evaluate(columns: dict[str, np.ndarray], limits: Limits = Limits()) -> Summa
     return s
 
 
+def _shown(value: float, digits: int) -> str:
+    """A figure with ``digits`` decimals, or n/a when the run does not define it (NaN:
+    e.g. nothing after the settling time in a short run)."""
+    return "n/a" if math.isnan(value) else f"{value:.{digits}f}"
+
+
 def format_summary(s: Summary) -> str:
     """The human-readable summary printed at the end of a run."""
+    after = f"after {scenario.SETTLING_TIME:g} s"
     lines = [
-        f"distance AUV-target: {s.distance_min:.2f} .. {s.distance_max:.2f} m "
-        f"(after {scenario.SETTLING_TIME:g} s: {s.settled_distance_min:.2f} .. "
-        f"{s.settled_distance_max:.2f} m)",
-        f"heading error after {scenario.SETTLING_TIME:g} s: |psi_e| <= "
-        f"{s.settled_heading_error_max_deg:.3f} deg",
-        f"target position RMSE after {scenario.SETTLING_TIME:g} s: estimate {s.ukf_rmse:.3f} m, "
-        f"raw sonar fix {s.raw_fix_rmse:.3f} m ({s.pings} valid pings)",
+        f"distance AUV-target: {_shown(s.distance_min, 2)} .. {_shown(s.distance_max, 2)} m "
+        f"({after}: {_shown(s.settled_distance_min, 2)} .. "
+        f"{_shown(s.settled_distance_max, 2)} m)",
+        f"heading error {after}: |psi_e| <= {_shown(s.settled_heading_error_max_deg, 3)} deg",
+        f"target position RMSE {after}: estimate {_shown(s.ukf_rmse, 3)} m, "
+        f"raw sonar fix {_shown(s.raw_fix_rmse, 3)} m ({s.pings} valid pings)",
         "paper claims:",
     ]
     for claim in s.claims:

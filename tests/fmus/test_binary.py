@@ -169,8 +169,9 @@ def other_python() -> str | None:
     for exe in filter(None, candidates):
         out = subprocess.run([exe, "-c", "import sys; print('%d.%d' % sys.version_info[:2])"],
                              capture_output=True, text=True)
-        if out.returncode == 0 and out.stdout.strip() not in (mine, "") \
-                and out.stdout.strip() >= "3.8":
+        version = out.stdout.strip()
+        if out.returncode == 0 and version and version != mine \
+                and tuple(map(int, version.split("."))) >= (3, 8):
             return exe
     return None
 
