@@ -32,7 +32,11 @@ PYTHONPATH, which the master's FMU worker processes inherit), or another checkou
 ``--baseline-master``; the parent checks where ``master`` and ``auvtrack`` came from.
 
 Loop time is the simulation loop only (after instantiation and initialization); start-up
-is process start to the first step; memory is the process's peak RSS.
+is process start to the first step; memory is the process's peak RSS. Against another
+master, each round's ratio is also given in CPU time of the master's process over the loop
+(``time.process_time``): for the ``--serial`` variants that is all the loop's work, and it
+moves less than wall time when other processes share the cores (for a and a0 it leaves
+out the Estimator's worker).
 """
 from __future__ import annotations
 
@@ -75,10 +79,12 @@ class _Clock:
     def factory(self, total):
         self.loop_start = time.perf_counter()
         self.loop_start_wall = time.time()
+        self.cpu_start = time.process_time()
         return self
 
     def update(self, n):
         self.loop_end = time.perf_counter()
+        self.cpu_end = time.process_time()
 
     def close(self):
         pass
@@ -142,6 +148,7 @@ def worker_master(spec: dict) -> dict:
         peak = _peak_mb()
     last = _last_row(Path(spec["out"]), spec.get("format") or "csv")
     return {"loop": clock.loop_end - clock.loop_start, "start_wall": clock.loop_start_wall,
+            "loop_cpu": clock.cpu_end - clock.cpu_start,
             "peak_mb": peak, "workers_mb": _children_peak_mb(), "final": last,
             "moved_after": None if moves.at is None else moves.at - clock.loop_start}
 
@@ -497,9 +504,12 @@ def paper_section(ssp: Path, work: Path, repeats: int, stop: float,
         print(f"ours / master of {label} ({checkout}), same FMUs: the ratio of the "
               "medians, then of each round's two runs (next to each other) median [min, max]")
         for n in (n for n in MASTER_BOUND if n in variants):
-            pairs = [x["loop"] / y["loop"] for x, y in zip(runs[n], runs[f"{n}@{label}"])
-                     if "error" not in x and "error" not in y]
-            print(f"  {n:4} {ratio(n, f'{n}@{label}'):>6}   per round {fmt(pairs)}")
+            both = [(x, y) for x, y in zip(runs[n], runs[f"{n}@{label}"])
+                    if "error" not in x and "error" not in y]
+            pairs = [x["loop"] / y["loop"] for x, y in both]
+            cpu = [x["loop_cpu"] / y["loop_cpu"] for x, y in both]
+            print(f"  {n:4} {ratio(n, f'{n}@{label}'):>6}   per round {fmt(pairs)}   "
+                  f"master process CPU per round {fmt(cpu)}")
     for n in (n for n in runs if n.split("@")[0] in MASTER_BOUND) if masters else ():
         print(f"{n:{width}} each run's loop: {', '.join(f'{x:.2f}' for x in good(runs[n], 'loop'))}")
     moved = {n: [r.get("moved_after") is not None for r in rs if "error" not in r]
