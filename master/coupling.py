@@ -55,6 +55,11 @@ def couple(system: SystemStructure, models: list[FmuModel], given=frozenset()
     index = {c.name: i for i, c in enumerate(system.components)}
     for comp, model in zip(system.components, models):
         _check_connectors(system, comp, model)
+    for (element, connector), declared, where in system.carried:
+        var = models[index[element]].variables[connector]  # there: connectors are checked
+        if declared != var.type and not {declared, var.type} <= set(_NUMBERED):
+            raise MasterError(f"{where}: declared {declared} but it carries the {var.type} "
+                              f"'{element}.{connector}'")
     units = [fmu_units(m.description) for m in models]
     links = [_link(system, conn, index, models, units) for conn in system.connections]
     return links, unconnected_warnings(system, models, links, given)

@@ -73,7 +73,10 @@ class FlatConnection:
 
 @dataclass(frozen=True)
 class SystemStructure:
-    """A flat SSP system: FMU components in SSD order and their connections."""
+    """A flat SSP system: FMU components in SSD order and their connections; ``carried``:
+    ``(FMU connector, declared type, "file:line: ...")`` of each typed system connector or
+    signal dictionary entry that a component's variable flows into (each to be checked
+    against that variable's type)."""
 
     name: str
     display: str
@@ -82,6 +85,7 @@ class SystemStructure:
     experiment: DefaultExperiment
     units: dict[str, UnitDef]
     enumerations: dict[str, dict[str, int]] = field(default_factory=dict)
+    carried: tuple[tuple[tuple[str, str], str, str], ...] = ()
 
 
 def _join(path: str, name: str) -> str:
@@ -94,17 +98,21 @@ def flatten(doc: SsdDocument) -> SystemStructure:
     leaves: set[tuple[str, str]] = set()
     incoming: dict[tuple[str, str], tuple[tuple[str, str], Connection, str]] = {}
     systems: list[tuple[str, System]] = []
+    typed: dict[tuple[str, str], tuple[str, str]] = {}  # node -> (declared type, where)
     display = doc.display
 
     def walk(system: System, path: str, scopes: tuple) -> None:
         scopes = ((path, system.dictionaries),) + scopes  # innermost first
         by_name = {e.name: e for e in system.elements}
+        typed.update(((path, c.name), (c.type, f"{display}:{c.line}: system '{system.name}': "
+                                       f"connector '{c.name}'"))
+                     for c in system.connectors if c.type is not None)
         buses = {}
         for e in system.elements:
             if isinstance(e, System):
                 walk(e, _join(path, e.name), scopes)
             elif isinstance(e, DictionaryReference):
-                buses[e.name] = _bus(e, scopes, display)
+                buses[e.name] = _bus(e, scopes, display, typed)
             else:
                 name = _join(path, e.name)
                 components.append(replace(e, name=name))
@@ -136,13 +144,17 @@ def flatten(doc: SsdDocument) -> SystemStructure:
              enumerate((c, k) for c in components for k in c.connectors)}
     flat.sort(key=lambda f: order[f.target])
     components = _apply_system_bindings(components, systems, incoming, leaves)
+    carried = [(chain[0], *typed[node]) for node in typed
+               if (chain := _trace(node, incoming, leaves)) is not None]
     return SystemStructure(doc.name, display, tuple(components), tuple(flat), doc.experiment,
-                           doc.units, doc.enumerations)
+                           doc.units, doc.enumerations, tuple(carried))
 
 
-def _bus(ref: DictionaryReference, scopes, display: str) -> dict[str, tuple[str, str]]:
+def _bus(ref: DictionaryReference, scopes, display: str, typed: dict
+         ) -> dict[str, tuple[str, str]]:
     """connector name -> the signal node (``#path/dictionary``, entry) of a dictionary
-    reference, the dictionary looked up from the innermost system outwards."""
+    reference, the dictionary looked up from the innermost system outwards; each node's
+    entry type is noted in ``typed`` (node -> (type, where))."""
     what = f"signal dictionary reference '{ref.name}'"
     path, found = next(((p, d[ref.dictionary]) for p, d in scopes if ref.dictionary in d),
                        (None, None))
@@ -159,6 +171,8 @@ def _bus(ref: DictionaryReference, scopes, display: str) -> dict[str, tuple[str,
         if c.type is not None and c.type != entry:
             raise MasterError(f"{where}: declared {c.type}, the dictionary entry is {entry}")
         nodes[c.name] = (f"#{_join(path, ref.dictionary)}", c.name)
+        typed[nodes[c.name]] = (entry, f"{found.origin}: entry '{c.name}' of signal dictionary "
+                                       f"'{ref.dictionary}'")
     return nodes
 
 
@@ -215,8 +229,9 @@ def _direction(ends, where: str) -> tuple[tuple[str, str], tuple[str, str]]:
 
 
 def _trace(node, incoming, leaves):
-    """Follow a component input back through system connectors to a component
-    output: ``(source node, connections from the target back)``, or None."""
+    """Follow a component input (or a system connector or signal) back through system
+    connectors to a component output: ``(source node, connections from ``node`` back)``,
+    or None."""
     hops, seen = [], {node}
     while node in incoming:
         node, conn, _ = incoming[node]

@@ -39,6 +39,35 @@ def test_nested_systems_with_system_connectors_and_prefixed_system_bindings(fmus
     assert kit.column(r.results_path, "I.x") == [0.0, 1.6, 3.2]
 
 
+def _inner(u_type: str, y_type: str) -> str:
+    """System Inner: its connectors u -> G -> y, typed ``u_type`` and ``y_type``."""
+    return kit.system("Inner", [kit.component("G", "gain")],
+                      [kit.connection("Inner.u", "G.u").replace('startElement="Inner" ', ""),
+                       kit.connection("G.y", "Inner.y").replace('endElement="Inner" ', "")],
+                      connectors=[("u", "input", u_type), ("y", "output", y_type)])
+
+
+@pytest.mark.parametrize("u_type, y_type, words", [
+    ("Boolean", "Real", "system 'Inner': connector 'u': declared Boolean but it carries the "
+                        "Real 'Src.y'$"),
+    ("Real", "Integer", "system 'Inner': connector 'y': declared Integer but it carries the "
+                        "Real 'Inner.G.y'$"),
+])
+def test_a_system_connector_declared_another_type_than_it_carries(fmus, tmp_path, u_type, y_type,
+                                                                  words):
+    comps = [kit.component("Src", "source"), _inner(u_type, y_type), kit.component("I", "integrator")]
+    with pytest.raises(MasterError, match=r"SystemStructure\.ssd:\d+: " + words):
+        run(fmus, tmp_path, comps, [kit.connection("Src.y", "Inner.u"),
+                                    kit.connection("Inner.y", "I.u")])
+
+
+def test_a_system_output_that_feeds_nothing_is_checked_too(fmus, tmp_path):
+    comps = [kit.component("Src", "source"), _inner("Real", "String")]
+    with pytest.raises(MasterError, match=r"connector 'y': declared String but it carries the "
+                                          r"Real 'Inner\.G\.y'$"):
+        run(fmus, tmp_path, comps, [kit.connection("Src.y", "Inner.u")])
+
+
 def test_outer_system_binding_wins_over_the_components_own(fmus, tmp_path):
     binding = ('<ssd:ParameterBindings><ssd:ParameterBinding prefix="Src."><ssd:ParameterValues>'
                + kit.parameter_set([("c", "Real", "7.0")])

@@ -179,13 +179,18 @@ def test_a_slow_run_reports_its_fraction_of_real_time(corpus, tmp_path):
 
 # --- SSP 2.0 elements: same-document systems, placeholders; what stays out of scope -----
 
-def _edited(corpus: Path, tmp_path: Path, case: str, old: str, new: str) -> Path:
+def _edited(corpus: Path, tmp_path: Path, case: str, old: str, new: str, *more: str) -> Path:
+    """A copy of ``case`` with the first ``old`` of its SSD replaced by ``new`` (and each
+    further pair of ``more`` likewise)."""
     folder = tmp_path / case
     shutil.copytree(corpus / case, folder)
     ssd = folder / "SystemStructure.ssd"
     text = ssd.read_text()
-    assert old in text
-    ssd.write_text(text.replace(old, new, 1))
+    pairs = (old, new, *more)
+    for old, new in zip(pairs[::2], pairs[1::2]):
+        assert old in text
+        text = text.replace(old, new, 1)
+    ssd.write_text(text)
     (tmp_path / "fmus").symlink_to(corpus / "fmus")
     return folder
 
@@ -251,6 +256,22 @@ def test_a_binary_connector_on_an_fmi2_real_is_a_type_mismatch(corpus, tmp_path)
         simulate(folder, tmp_path / "out", warn=lambda m: None)
     assert str(e.value).startswith(f"{folder}/SystemStructure.ssd:31: component 'A': connector "
                                    "'q': declared Binary but the FMU variable is Real"), e.value
+
+
+def test_a_signal_dictionary_entry_of_another_type_than_it_carries(corpus, tmp_path):
+    # bus.height becomes Boolean (its references untyped, as SSP allows); A.y is a Real
+    folder = _edited(corpus, tmp_path, "dictionary",
+                     '<ssb:DictionaryEntry name="height"><ssc:Real unit="m"/>',
+                     '<ssb:DictionaryEntry name="height"><ssc:Boolean/>',
+                     '<ssd:Connector name="height" kind="input"><ssc:Real/></ssd:Connector>',
+                     '<ssd:Connector name="height" kind="input"/>',
+                     '<ssd:Connector name="height" kind="output"><ssc:Real/></ssd:Connector>',
+                     '<ssd:Connector name="height" kind="output"/>')
+    with pytest.raises(MasterError) as e:
+        simulate(folder, tmp_path / "out", warn=lambda m: None)
+    assert re.fullmatch(rf"{re.escape(str(folder))}/SystemStructure\.ssd:\d+: entry 'height' of "
+                        "signal dictionary 'bus': declared Boolean but it carries the Real 'A.y'",
+                        str(e.value)), e.value
 
 
 def test_out_of_scope_on_the_command_line_exits_1_without_traceback(corpus, tmp_path):
