@@ -124,17 +124,19 @@ def evaluate(columns: dict[str, np.ndarray], limits: Limits = Limits()) -> Summa
     lo, hi = scenario.DISTANCE_BAND
     coast = c["Controller.distance"] <= desired_distance
     after = f"t >= {scenario.SETTLING_TIME:g} s"
+    undefined = f"no rows at {after}"  # what a claim on the settled part measures without one
     s.claims = [
         Claim(f"distance > l_l = {limit_distance:g} m throughout",
               f"min {s.distance_min:.2f} m", s.distance_min > limit_distance),
         Claim(f"target within sonar range l_m = {sonar_range:g} m throughout",
               f"max {s.distance_max:.2f} m", s.distance_max <= sonar_range),
         Claim(f"distance within [{lo:g}, {hi:g}] m for {after}",
-              f"{s.settled_distance_min:.2f} .. {s.settled_distance_max:.2f} m",
+              f"{s.settled_distance_min:.2f} .. {s.settled_distance_max:.2f} m"
+              if has_settled else undefined,
               (lo <= s.settled_distance_min and s.settled_distance_max <= hi)
               if has_settled else None),
         Claim(f"|psi_e| <= {math.degrees(scenario.HEADING_ERROR_MAX):g} deg for {after}",
-              f"max {s.settled_heading_error_max_deg:.3f} deg",
+              f"max {s.settled_heading_error_max_deg:.3f} deg" if has_settled else undefined,
               (s.settled_heading_error_max_deg <= math.degrees(scenario.HEADING_ERROR_MAX))
               if has_settled else None),
         Claim(f"F = 0 whenever Z_e <= l_d = {desired_distance:g} m",
@@ -143,14 +145,15 @@ def evaluate(columns: dict[str, np.ndarray], limits: Limits = Limits()) -> Summa
               bool(np.all(c["Controller.F"][coast] == 0.0))),
         Claim(f"the estimator (UKF) filters the sonar noise: RMSE <= 0.5 x raw fix RMSE "
               f"({after})",
-              f"{s.ukf_rmse:.3f} m vs {s.raw_fix_rmse:.3f} m",
+              f"{shown(s.ukf_rmse, 3)} m vs {shown(s.raw_fix_rmse, 3)} m" if has_settled
+              else undefined,
               (s.ukf_rmse <= 0.5 * s.raw_fix_rmse) if raw_settled.size and has_settled
               else None),
     ]
     return s
 
 
-def _shown(value: float, digits: int) -> str:
+def shown(value: float, digits: int) -> str:
     """A figure with ``digits`` decimals, or n/a when the run does not define it (NaN:
     e.g. nothing after the settling time in a short run)."""
     return "n/a" if math.isnan(value) else f"{value:.{digits}f}"
@@ -160,12 +163,12 @@ def format_summary(s: Summary) -> str:
     """The human-readable summary printed at the end of a run."""
     after = f"after {scenario.SETTLING_TIME:g} s"
     lines = [
-        f"distance AUV-target: {_shown(s.distance_min, 2)} .. {_shown(s.distance_max, 2)} m "
-        f"({after}: {_shown(s.settled_distance_min, 2)} .. "
-        f"{_shown(s.settled_distance_max, 2)} m)",
-        f"heading error {after}: |psi_e| <= {_shown(s.settled_heading_error_max_deg, 3)} deg",
-        f"target position RMSE {after}: estimate {_shown(s.ukf_rmse, 3)} m, "
-        f"raw sonar fix {_shown(s.raw_fix_rmse, 3)} m ({s.pings} valid pings)",
+        f"distance AUV-target: {shown(s.distance_min, 2)} .. {shown(s.distance_max, 2)} m "
+        f"({after}: {shown(s.settled_distance_min, 2)} .. "
+        f"{shown(s.settled_distance_max, 2)} m)",
+        f"heading error {after}: |psi_e| <= {shown(s.settled_heading_error_max_deg, 3)} deg",
+        f"target position RMSE {after}: estimate {shown(s.ukf_rmse, 3)} m, "
+        f"raw sonar fix {shown(s.raw_fix_rmse, 3)} m ({s.pings} valid pings)",
         "paper claims:",
     ]
     for claim in s.claims:

@@ -3,12 +3,13 @@ parameters. It references the PNGs beside it by relative path, so the results fo
 be copied anywhere as a whole."""
 from __future__ import annotations
 
+import math
 import os
 from pathlib import Path
 
 import jinja2
 
-from auvtrack import claims
+from auvtrack import claims, scenario
 from auvtrack.plots import PAPER_FIGURES, write_paper_figures
 from auvtrack.provenance import read_run_record
 
@@ -65,11 +66,16 @@ def _render(summary: claims.Summary, record: dict) -> str:
     if seed is not None:
         provenance.insert(1, ("sonar seed", seed))
     provenance += [(f"version: {k}", v) for k, v in record.get("versions", {}).items()]
-    headline = (f"Distance {summary.settled_distance_min:.2f} .. "
-                f"{summary.settled_distance_max:.2f} m after 60 s, |psi_e| <= "
-                f"{summary.settled_heading_error_max_deg:.3f} deg, estimate RMSE "
-                f"{summary.ukf_rmse:.3f} m against {summary.raw_fix_rmse:.3f} m for the raw "
-                f"sonar fix.")
+    after = f"{scenario.SETTLING_TIME:g} s"
+    if math.isnan(summary.settled_distance_min):  # the run ends before the settling time
+        headline = (f"Distance {summary.distance_min:.2f} .. {summary.distance_max:.2f} m; "
+                    f"the run has no rows after {after}, where the settled figures are taken.")
+    else:
+        headline = (f"Distance {summary.settled_distance_min:.2f} .. "
+                    f"{summary.settled_distance_max:.2f} m after {after}, |psi_e| <= "
+                    f"{summary.settled_heading_error_max_deg:.3f} deg, estimate RMSE "
+                    f"{claims.shown(summary.ukf_rmse, 3)} m against "
+                    f"{claims.shown(summary.raw_fix_rmse, 3)} m for the raw sonar fix.")
     return env.get_template("report.html.j2").render(
         verdict=verdict, all_passed=summary.all_passed, headline=headline, claims=rows,
         figures=[{"src": name, "caption": caption}

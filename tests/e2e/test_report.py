@@ -2,6 +2,7 @@
 system that has nothing to do with AUVs."""
 from __future__ import annotations
 
+import re
 import shutil
 import struct
 import subprocess
@@ -66,6 +67,18 @@ def test_run_writes_the_paper_figures_and_the_report(short_run):
     html = (short_run / "report.html").read_text()
     for word in ("PASS", "Sonar.seed", "step_size", "fmpy", "paper.ssp", "jacobi"):
         assert word in html, word
+
+
+def test_a_run_shorter_than_the_settling_time_says_what_it_cannot_measure(paper_ssp, tmp_path):
+    # 10 s < 60 s: the claims on the settled part are n/a, their figures undefined, not NaN
+    proc = auvtrack("run", paper_ssp, "--stop-time", 10, "--out", tmp_path, "--no-progress")
+    assert proc.returncode == 0, proc.stderr
+    lines = [line for line in proc.stdout.splitlines() if "t >= 60 s" in line]
+    assert len(lines) == 3, proc.stdout
+    for line in lines:
+        assert line.lstrip().startswith("n/a") and line.endswith(": no rows at t >= 60 s"), line
+    for text in (proc.stdout, (tmp_path / "report.html").read_text()):
+        assert not re.search(r"\bnan\b", text, re.IGNORECASE), text
 
 
 def test_run_record_holds_every_parameter_used(short_run):
