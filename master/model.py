@@ -42,6 +42,13 @@ class FmuModel:
         co-simulation."""
         return self.fmi_version != "2.0" or self.interface != "CoSimulation"
 
+    def recorded_type(self, var: ModelVariable) -> str:
+        """The type a results column of ``var`` has: its type, or ``UInt64`` for an FMI 3.0
+        UInt64 (an Integer whose 64 bits are unsigned)."""
+        if self.scalars is not None and self.scalars[var.valueReference][0] == "UInt64":
+            return "UInt64"
+        return var.type
+
     @property
     def can_get_state(self) -> bool:
         return bool(self._interface_description.canGetAndSetFMUstate)

@@ -21,8 +21,8 @@ write, nothing of the Parquet file can be kept).
 Blocks: ``observe`` only packs the row (``struct``) into a preallocated block of
 ``rows_per_group`` rows (default 8192, the Parquet row group; for CSV at most 1024;
 fewer when more than 511 variables are recorded: at most 2**22 values a block):
-the time and Reals as float64, Integers and Enumerations as int64, Booleans as
-bool, Strings as objects. A full block is formatted and written at once by
+the time and Reals as float64, Integers and Enumerations as int64 (FMI 3.0 UInt64s
+as the same 64 bits read unsigned), Booleans as bool, Strings as objects. A full block is formatted and written at once by
 pyarrow's C++ code, and the block is reused: memory stays flat whatever the
 length of the run. (Writing blocks in a second thread, beside the simulation,
 was measured and dropped: the thread's many short GIL hand-overs against the
@@ -49,7 +49,7 @@ where the two layouts agree: positional numbers, 1e-4 <= |x| < 1e10, with
 formatted with ``repr``. Columns with the same bits (both ends of a connection:
 the paper run's 50 Real columns hold 32 distinct ones) are formatted once.
 
-Parquet: one typed column per variable (float64, int64, bool, string), zstd
+Parquet: one typed column per variable (float64, int64, uint64, bool, string), zstd
 compressed, one row group per block; dictionary encoding for String columns
 only (for the paper run's numbers it took 3.5 of 5 us per row and made the
 file larger: 428 against 356 bytes per row).
@@ -81,8 +81,11 @@ _BLOCK_VALUES = 1 << 22   # 32 MB of float64 per block, ~100 MB of CSV text
 # medians of 12: 17.5 us/step at 1024, 22.3 at 2048), and need less memory (peak RSS of the
 # paper run 179 MB, 205 MB at 8192; 128 MB with the old recorder, which needed no pyarrow)
 _CSV_BLOCK_ROWS = 1024
-_KINDS = {"Real": "real", "Integer": "int", "Enumeration": "int", "Boolean": "bool", "String": "str",
-          "Binary": "str"}  # an FMI 3.0 Binary: hexadecimal text
+_KINDS = {"Real": "real", "Integer": "int", "Enumeration": "int", "UInt64": "uint",
+          "Boolean": "bool", "String": "str", "Binary": "str"}  # an FMI 3.0 Binary: hexadecimal text
+# per kind of number: how a row packs it (struct) and how the block reads it (numpy); an
+# FMI 3.0 UInt64 comes as the signed 64-bit int of its bits and is read back unsigned
+_CODES = {"real": ("d", "<f8"), "int": ("q", "<i8"), "uint": ("q", "<u8"), "bool": ("?", "?")}
 
 
 class Observer(Protocol):
@@ -213,10 +216,10 @@ def _getter(slots: list[int]):
 
 class _Block:
     """``size`` rows in one preallocated buffer: ``write`` packs a row with ``struct``
-    (the time and the Reals as float64, then Integers as int64, then Booleans as bool;
-    Strings go to a list of tuples), and ``table`` sees the buffer as a numpy structured
-    array with the fields ``real`` (rows x (1 + Reals), the time first), ``int`` and
-    ``bool``. A full block is handed to ``emit`` when the next row comes (on close, a
+    (the time and the Reals as float64, then Integers as int64, then UInt64s, then
+    Booleans as bool; Strings go to a list of tuples), and ``table`` sees the buffer as a
+    numpy structured array with the fields ``real`` (rows x (1 + Reals), the time first),
+    ``int``, ``uint`` (uint64) and ``bool``. A full block is handed to ``emit`` when the next row comes (on close, a
     partial one). After a block failed to be written, no later one is: the file would
     have a gap or a part of a block twice: ``close`` then finishes the blocks written
 before (``salvage``). ``written`` and ``written_time`` count the rows written out."""
@@ -228,16 +231,15 @@ before (``salvage``). ``written`` and ``written_time`` count the rows written ou
         # at most _BLOCK_VALUES values per block: wide recordings get shorter blocks
         self.size = max(1, min(int(size), _BLOCK_VALUES // (len(columns) + 1)))
         self.n = 0
-        members = {"real": [], "int": [], "bool": [], "str": []}
+        members = {"real": [], "int": [], "uint": [], "bool": [], "str": []}
         for p, c in enumerate(columns, 1):  # position in the row: 0 is the time
             members[_KINDS[c.type]].append((p, c.slot))
         self.positions = {kind: [0] * (kind == "real") + [p for p, _ in m] for kind, m in members.items()}
-        codes = {"real": ("d", "<f8"), "int": ("q", "<i8"), "bool": ("?", "?")}
-        self._struct = struct.Struct("<" + "".join(codes[k][0] * len(self.positions[k]) for k in codes))
+        self._struct = struct.Struct("<" + "".join(_CODES[k][0] * len(self.positions[k]) for k in _CODES))
         self._buffer = bytearray(self._struct.size * self.size)
         self.table = np.frombuffer(self._buffer, np.dtype(
-            [(k, codes[k][1], (len(self.positions[k]),)) for k in codes if self.positions[k]]))
-        self._get = _getter([s for k in codes for _, s in members[k]])
+            [(k, _CODES[k][1], (len(self.positions[k]),)) for k in _CODES if self.positions[k]]))
+        self._get = _getter([s for k in _CODES for _, s in members[k]])
         self._get_strings = _getter([s for _, s in members["str"]]) if members["str"] else None
         self.strings: list = [()] * self.size if members["str"] else []
         self._failed: BaseException | None = None
@@ -337,7 +339,7 @@ class _CsvSink(_Block):
     def emit(self, n: int) -> None:
         np, pa, pc = self._np, self._pa, self._pc
         cells: list = [None] * self._width
-        for kind in ("real", "int", "bool"):
+        for kind in _CODES:
             positions = self.positions[kind]
             if not positions:
                 continue
@@ -345,8 +347,8 @@ class _CsvSink(_Block):
             if kind == "real":
                 texts = _repr_texts(flat.reshape(len(positions), n), np, pa, pc)
             else:
-                text = (pc.cast(pa.array(flat), pa.string()) if kind == "int"
-                        else pc.if_else(pa.array(flat), "1", "0"))
+                text = (pc.if_else(pa.array(flat), "1", "0") if kind == "bool"
+                        else pc.cast(pa.array(flat), pa.string()))
                 texts = [text.slice(j * n, n) for j in range(len(positions))]
             for p, text in zip(positions, texts):
                 cells[p] = text
@@ -427,7 +429,8 @@ class _ParquetSink(_Block):
 
         super().__init__(file, columns, rows_per_group)
         types = {"Real": pa.float64(), "Integer": pa.int64(), "Enumeration": pa.int64(),
-                 "Boolean": pa.bool_(), "String": pa.string(), "Binary": pa.string()}
+                 "UInt64": pa.uint64(), "Boolean": pa.bool_(), "String": pa.string(),
+                 "Binary": pa.string()}
         self._pa = pa
         self._schema = pa.schema([("time", pa.float64())] + [(c.name, types[c.type]) for c in columns])
         # dictionary encoding only for Strings: for numbers it cost 3.5 us per row of the
@@ -441,7 +444,7 @@ class _ParquetSink(_Block):
     def emit(self, n: int) -> None:
         pa = self._pa
         arrays: list = [None] * len(self._schema)
-        for kind in ("real", "int", "bool"):
+        for kind in _CODES:
             if self.positions[kind]:
                 for p, column in zip(self.positions[kind], self.columns(kind, n)):
                     arrays[p] = pa.array(column, self._schema.field(p).type)

@@ -44,7 +44,8 @@ def select_columns(patterns: list[str], system: SystemStructure, models: list[Fm
                 continue
             if wanted(f"{comp.name}.{v.name}"):
                 extra.setdefault((i, access_type(v.type)), []).append(v)
-                columns.append(Column(f"{comp.name}.{v.name}", -1, v.type))  # slot set below
+                columns.append(Column(f"{comp.name}.{v.name}", -1,  # slot set below
+                                      model.recorded_type(v)))
     for p, hit in zip(patterns, used):
         if not hit:
             raise MasterError(f"--record '{p}': matches no variable (variables are named "

@@ -51,7 +51,8 @@ from master.slave import FmuLog, Slave
 from master.ssd import load_ssd
 from master.wiring import Column, wire
 
-_DTYPE = {"Real": np.float64, "Integer": np.int64, "Enumeration": np.int64, "Boolean": np.bool_}
+_DTYPE = {"Real": np.float64, "Integer": np.int64, "Enumeration": np.int64, "UInt64": np.int64,
+          "Boolean": np.bool_}
 
 
 class TableRecorder:
@@ -72,8 +73,8 @@ class TableRecorder:
         self._rows.append([values[i] for i in self._slots])
 
     def table(self) -> dict[str, np.ndarray]:
-        """``{"time": ..., "Component.variable": ...}``: float64, int64 or bool arrays
-        (Strings as Python strings)."""
+        """``{"time": ..., "Component.variable": ...}``: float64, int64 (uint64 for FMI 3.0
+        UInt64s) or bool arrays (Strings as Python strings)."""
         result = {"time": np.asarray(self._time, dtype=np.float64)}
         for j, c in enumerate(self.columns):
             cells = [row[j] for row in self._rows]
@@ -83,6 +84,8 @@ class TableRecorder:
                     dtype=object)
             else:
                 result[c.name] = np.asarray(cells, dtype=_DTYPE[c.type])
+                if c.type == "UInt64":  # the bits of the signed 64-bit ints, unsigned
+                    result[c.name] = result[c.name].view(np.uint64)
         return result
 
 

@@ -65,7 +65,8 @@ class WriteGroup:
 
 @dataclass(frozen=True)
 class Column:
-    """A recorded connector: CSV column ``name``, the slot it reads, its FMU variable type."""
+    """A recorded connector: CSV column ``name``, the slot it reads, its FMU variable type
+    (FMI 2.0's names, and UInt64 for an FMI 3.0 UInt64: ``FmuModel.recorded_type``)."""
 
     name: str
     slot: int
@@ -138,7 +139,8 @@ def wire(system: SystemStructure, models: list[FmuModel], links: list[Link]) -> 
                                     link.convert, link.label, link.init_only))
                 slot_of[(i, c.name)] = slot
                 slot += 1
-    columns = tuple(Column(f"{comp.name}.{c.name}", slot_of[(i, c.name)], model.variables[c.name].type)
+    columns = tuple(Column(f"{comp.name}.{c.name}", slot_of[(i, c.name)],
+                           model.recorded_type(model.variables[c.name]))
                     for i, (comp, model) in enumerate(zip(system.components, models))
                     for c in comp.connectors)
     return Wiring(tuple(reads), tuple(inputs), columns, slot)

@@ -116,6 +116,28 @@ def test_fmi3_results_file_names_array_elements(types3_system, tmp_path):
     assert rows[-1][header.index("A.ticks")] == str(10 * (2 ** 32 + 1))
 
 
+def test_fmi3_uint64_above_the_int64_range_is_recorded_unsigned(types3_system, tmp_path):
+    # ticks = n * tick passes 2^63 at n = 6 and ends at 2^64 - 6: its 64 bits, unsigned, in
+    # CSV text, Parquet (uint64) and a session's columns (uint64), also from a worker
+    tick = (2 ** 64 - 1) // 10
+    want = [n * tick for n in range(11)]
+    options = {"parameters": {"A.tick": str(tick)}, "warn": lambda w: None}
+    for parallel in ((), ["A"]):
+        run = master.simulate(types3_system, tmp_path / f"csv{len(parallel)}", parallel=parallel,
+                              **options)
+        header, rows = read_csv(run.results_path)
+        assert [int(r[header.index("A.ticks")]) for r in rows] == want, parallel
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+    table = pq.read_table(master.simulate(types3_system, tmp_path / "parquet",
+                                          results_format="parquet", **options).results_path)
+    assert table.schema.field("A.ticks").type == pa.uint64()
+    assert table.column("A.ticks").to_pylist() == want
+    with Session(types3_system) as session:
+        ticks = session.run(parameters={"A.tick": str(tick)}).columns["A.ticks"]
+    assert ticks.dtype == np.uint64 and ticks.tolist() == want
+
+
 def test_fmi3_in_a_session_runs_twice_alike(types3_system):
     with Session(types3_system) as session:
         first, second = session.run(), session.run()
