@@ -33,8 +33,8 @@ def read_dictionary(element, name: str, display: str) -> Dictionary:
         where = f"{display}:{e.sourceline}: ssb:DictionaryEntry '{e.get('name')}'"
         typed = next(c for c in e if c.tag.startswith(f"{{{SSC_NS}}}"))
         local = etree.QName(typed).localname
-        if local in ("Binary", "Clock"):
-            raise MasterError(f"{where}: ssc:{local} entries are not supported")
+        if local == "Clock":
+            raise MasterError(f"{where}: ssc:Clock entries are not supported (clocks are not)")
         if e.find(qname(SSC_NS, "Dimension")) is not None:
             raise MasterError(f"{where}: array entries (ssc:Dimension) are not supported")
         if e.get("name") in entries:

@@ -322,6 +322,30 @@ def test_fmi3_every_type_through_connections_and_into_csv_and_parquet(all_types_
     assert list(data["B.blob_out"]) == cells["B.blob_out"] and data["A.i16_out"][1] == 32761
 
 
+def test_fmi3_binary_through_a_signal_dictionary(tmp_path, kit):
+    # A.blob_out -> W.blob (a reference of the Binary entry bus.blob) -> R.blob -> B.blob:
+    # as a direct connection, the NUL byte kept (ca00feed reversed, twice)
+    references = "".join(
+        f'<ssd:SignalDictionaryReference name="{name}" dictionary="bus"><ssd:Connectors>'
+        f'<ssd:Connector name="blob" kind="{kind}"><ssc:Binary/></ssd:Connector>'
+        "</ssd:Connectors></ssd:SignalDictionaryReference>"
+        for name, kind in (("W", "input"), ("R", "output")))
+    path = folder_with(tmp_path, kit, [
+        component("A", "", "Types3.fmu", connectors=[("blob_out", "output", "Binary")]),
+        component("B", "", "Types3.fmu", connectors=[("blob", "input", "Binary"),
+                                                     ("blob_out", "output", "Binary")]),
+        references], [conn("A.blob_out", "W.blob"), conn("R.blob", "B.blob")], name="bus")
+    dictionary = ('<ssd:SignalDictionaries><ssd:SignalDictionary name="bus"><ssb:SignalDictionary '
+                  'xmlns:ssb="http://ssp-standard.org/SSP1/SystemStructureSignalDictionary" '
+                  'version="1.0"><ssb:DictionaryEntry name="blob"><ssc:Binary/>'
+                  "</ssb:DictionaryEntry></ssb:SignalDictionary></ssd:SignalDictionary>"
+                  "</ssd:SignalDictionaries>")
+    path.write_text(path.read_text().replace("\n</ssd:System>", dictionary + "\n</ssd:System>"))
+    data = master.simulate(path, warn=lambda w: None).data
+    assert list(data["A.blob_out"]) == ["edfe00ca"] * 11
+    assert list(data["B.blob_out"]) == ["ca00feed"] * 11
+
+
 def test_fmi3_binary_connected_to_a_string_is_refused(tmp_path, kit):
     path = folder_with(tmp_path, kit, [
         component("A", "", "Types3.fmu", connectors=[("blob_out", "output", "Binary")]),
