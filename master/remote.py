@@ -67,6 +67,7 @@ from master.fmicall import (CTYPE, WARNING, WIDE as WIDE_TYPES, buffer_of, excha
                             raw_function, value_references)
 
 _LOG = logging.getLogger("master")
+_ERROR = 3  # fmi2Error
 
 # Shared memory: a header, then the value buffers of the bound groups.
 _TIME = 0            # c_double[2]: t, h of the posted step
@@ -420,6 +421,17 @@ class RemoteFmu:
         """How an adapted FMU asked to end the run (its adapter's ``ended_by``)."""
         return self._request("termination")
 
+    def step_failure(self) -> tuple[str | None, str | None]:
+        """What the worker knows of the last failure, then forgets: (the adapted FMU's
+        own function that failed, as fmpy names it; the message of a step that raised,
+        e.g. CVode's failure), each None when unknown, or when the worker is gone."""
+        if self._broken or not self._alive():
+            return None, None
+        try:
+            return self._request("step failure")
+        except (MasterError, FMICallException):
+            return None, None
+
     def fetch_logs(self) -> None:
         """Deliver the log messages the worker holds (after a failed step)."""
         if not self._broken and self._alive():
@@ -638,6 +650,7 @@ class _Worker:
         self.memory = memory
         self.instance_name = instance_name
         self.log = _LogBuffer()
+        self.step_error: str | None = None  # what a step that raised said (an adapter's)
         self.callbacks = callbacks_for(self.log)
         self.sets: list[tuple] = []
         self.set_functions: list[str] = []  # the FMI function of each set group
@@ -705,7 +718,13 @@ class _Worker:
         stage = _STAGE_SET
         if status <= WARNING:
             t, h = self.shared.time
-            status, stage, group = self.do_step(self.component, t, h, fmi2True), _STAGE_STEP, 0
+            stage, group = _STAGE_STEP, 0
+            try:
+                status = self.do_step(self.component, t, h, fmi2True)
+            except Exception as e:  # noqa: BLE001 - an adapter's (e.g. CVode's) failure
+                self.step_error = str(e) if isinstance(e, MasterError) else (
+                    f"fmi2DoStep failed in the worker: {type(e).__name__}: {e}")
+                status = _ERROR
             if status <= WARNING:
                 worst = status
                 for g, (function, component, vrs, n, buffer) in enumerate(self.gets):
@@ -741,6 +760,12 @@ class _Worker:
             return None
         if method == "termination":  # how an adapted FMU asked to end the run
             return getattr(self.fmu, "ended_by", None)
+        if method == "step failure":  # what the last failure was, then forgotten
+            told = (getattr(self.fmu, "failed_call", None), self.step_error)
+            self.step_error = None
+            if told[0] is not None:
+                self.fmu.failed_call = None
+            return told
         status, group = self.apply_pending()
         if status > WARNING:
             raise _Failed(self.set_functions[group], status)

@@ -149,9 +149,13 @@ class Slave:
         """Note a failed FMI call and describe it for the user: ``function`` as FMI 2.0
         names it; ``failed``: the function that failed, as fmpy names it, if known (an
         adapted FMU's message names its own standard's function, ``call_name``)."""
+        raised = None  # a worker's step that raised: its message (a local one propagates)
+        if self.remote and self.fmu is not None:
+            told, raised = self.fmu.step_failure()
+            failed = failed or told
         if self.model.adapted:
-            failed = failed or getattr(self.fmu, "failed_call", None)
-            if self.fmu is not None:
+            if not self.remote and self.fmu is not None:
+                failed = failed or getattr(self.fmu, "failed_call", None)
                 self.fmu.failed_call = None
             function = call_name(self.model, function, failed)
         if self.remote and self.fmu is not None:
@@ -159,6 +163,8 @@ class Slave:
                 self.fmu.fetch_logs()
             except MasterError:
                 pass
+        if raised is not None:
+            return MasterError(raised)
         label = STATUS[status] if status is not None and 0 <= status < len(STATUS) else "failure"
         if label in ("discard", "error", "fatal") and STATUS.index(label) > STATUS.index(self.status):
             self.status = label

@@ -196,7 +196,9 @@ def test_implementation_model_exchange_runs_an_me_fmu(decay_system, tmp_path):
     # NaN derivatives: CVode's own failure, one line naming the component and the interval
     ("nan", r"^component 'D': CVode failed integrating from t=1\.0 to 1\.05: CVode error"),
 ])
-def test_me_failure_inside_the_solver_stops_the_run(tmp_path, fmus, variant, message):
+@pytest.mark.parametrize("parallel", [(), ["D"]], ids=["serial", "worker"])
+def test_me_failure_inside_the_solver_stops_the_run(tmp_path, fmus, variant, message, parallel):
+    # the same message from a worker process (the worker's adapter says which call failed)
     fmu = fmu_kit.build_decay(tmp_path, variant)
     path = write(tmp_path / "sys", {"Decay.fmu": fmu, "source.fmu": fmus["source"]}, [
         component("S", "source", connectors=[("y", "output", "Real")],
@@ -204,5 +206,5 @@ def test_me_failure_inside_the_solver_stops_the_run(tmp_path, fmus, variant, mes
         with_annotation(component("D", "", "Decay.fmu", connectors=D), SOLVER)],
         [conn("S.y", "D.u")])
     with pytest.raises(MasterError, match=message) as e:
-        master.simulate(path, warn=lambda w: None)
+        master.simulate(path, warn=lambda w: None, parallel=parallel)
     assert "\n" not in str(e.value)
