@@ -22,9 +22,10 @@ Blocks: ``observe`` only packs the row (``struct``) into a preallocated block of
 ``rows_per_group`` rows (default 8192, the Parquet row group; for CSV at most 1024;
 fewer when more than 511 variables are recorded: at most 2**22 values a block):
 the time and Reals as float64, Integers and Enumerations as int64 (FMI 3.0 UInt64s
-as the same 64 bits read unsigned), Booleans as bool, Strings as objects. A full block is formatted and written at once by
-pyarrow's C++ code, and the block is reused: memory stays flat whatever the
-length of the run. (Writing blocks in a second thread, beside the simulation,
+as the same 64 bits read unsigned), Booleans as bool, Strings as objects. A full
+block is formatted and written at once by pyarrow's C++ code, and the block is
+reused: memory stays flat whatever the length of the run. (Writing blocks in a
+second thread, beside the simulation,
 was measured and dropped: the thread's many short GIL hand-overs against the
 fmpy/pythonfmu calls of the loop cost the paper run 41-46 us per step of CPU
 time, against 10-19 us for writing in the loop.) After a block failed to be
@@ -219,8 +220,8 @@ class _Block:
     (the time and the Reals as float64, then Integers as int64, then UInt64s, then
     Booleans as bool; Strings go to a list of tuples), and ``table`` sees the buffer as a
     numpy structured array with the fields ``real`` (rows x (1 + Reals), the time first),
-    ``int``, ``uint`` (uint64) and ``bool``. A full block is handed to ``emit`` when the next row comes (on close, a
-    partial one). After a block failed to be written, no later one is: the file would
+    ``int``, ``uint`` (uint64) and ``bool``. A full block is handed to ``emit`` when the
+    next row comes (on close, a partial one). After a block failed to be written, no later one is: the file would
     have a gap or a part of a block twice: ``close`` then finishes the blocks written
 before (``salvage``). ``written`` and ``written_time`` count the rows written out."""
 
