@@ -17,7 +17,7 @@ start-up, imports and instantiation cancel.
   or branch simulation: it counts the instructions, ``I refs``, of the whole process:
   Python, numpy, fmpy, the pythonfmu FMUs), with Python's hash seed fixed
   (PYTHONHASHSEED=0) and OpenBLAS on one thread (its threads spin); runs go side by side,
-  one per core. Two runs of the same code differ by about 0.1 % (memory layout).
+  one per core. Two runs of the same code differed by 0.07 % (measured).
 * calls: the two runs after a warm-up one, in one process under ``cProfile``: calls per
   step of each function (named by file, relative to the checkout or the FMU, and name;
   line numbers left out), exact; the functions whose count differs from ours are listed.
