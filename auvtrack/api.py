@@ -114,4 +114,5 @@ def write_records(out: str | Path, ssp, result, summary: _claims.Summary | None,
     write_run_record(out, ssp=ssp, result=result, algorithm=algorithm,
                      parameters=result.parameters)
     if summary is not None:
-        (Path(out) / "summary.json").write_text(json.dumps(summary.to_dict(), indent=2) + "\n")
+        (Path(out) / "summary.json").write_text(
+            json.dumps(summary.to_dict(), indent=2, allow_nan=False) + "\n")

@@ -65,7 +65,10 @@ class Summary:
         return all(c.passed is not False for c in self.claims)
 
     def to_dict(self) -> dict:
-        return asdict(self) | {"all_passed": self.all_passed}
+        """The fields as JSON takes them: a figure the run does not define (NaN) is None."""
+        fields = {k: None if isinstance(v, float) and math.isnan(v) else v
+                  for k, v in asdict(self).items()}
+        return fields | {"all_passed": self.all_passed}
 
 
 def load_columns(path: Path) -> dict[str, np.ndarray]:

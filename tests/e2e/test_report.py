@@ -2,6 +2,7 @@
 system that has nothing to do with AUVs."""
 from __future__ import annotations
 
+import json
 import re
 import shutil
 import struct
@@ -79,6 +80,11 @@ def test_a_run_shorter_than_the_settling_time_says_what_it_cannot_measure(paper_
         assert line.lstrip().startswith("n/a") and line.endswith(": no rows at t >= 60 s"), line
     for text in (proc.stdout, (tmp_path / "report.html").read_text()):
         assert not re.search(r"\bnan\b", text, re.IGNORECASE), text
+    # summary.json is standard JSON (no NaN, which other parsers refuse): undefined is null
+    summary = json.loads((tmp_path / "summary.json").read_text(),
+                         parse_constant=lambda name: pytest.fail(f"summary.json holds {name}"))
+    assert summary["settled_distance_min"] is None and summary["ukf_rmse"] is None
+    assert summary["distance_min"] > 20 and summary["all_passed"] is True
 
 
 def test_run_record_holds_every_parameter_used(short_run):
