@@ -31,6 +31,7 @@ import argparse
 import json
 import os
 import re
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -54,8 +55,11 @@ def _simulate(spec: dict, steps: int, out: str) -> None:
 
 def _function(key: tuple, root: str) -> str:
     """A profiler entry (file, line, name) named without what changes between runs and
-    checkouts: the checkout's folder, the FMU's extraction folder, line numbers, addresses."""
+    checkouts: the environment's and the checkout's folders, the FMU's extraction folder,
+    line numbers, addresses."""
     file, _, name = key
+    if "/site-packages/" in file:  # an installed package, wherever the environment lies
+        file = "site-packages/" + file.split("/site-packages/", 1)[1]
     file = re.sub(r"^.*/master-[^/]+/fmus/[^/]+/", "FMU:", file.replace(root, ""))
     return f"{file}:{re.sub(r' at 0x[0-9a-f]+', '', name)}"
 
@@ -151,8 +155,9 @@ def main() -> None:
                          f"(known: {', '.join(known)})")
     if args.steps < 1 or args.base_steps < 1:
         parser.error("--steps and --base-steps must be at least 1")
-    if "instructions" in measures and subprocess.run(["which", "valgrind"],
-                                                      capture_output=True).returncode != 0:
+    if args.ssp is not None and not args.ssp.is_file():
+        parser.error(f"--ssp {args.ssp}: no such file")
+    if "instructions" in measures and shutil.which("valgrind") is None:
         parser.error("--measure instructions needs valgrind (Debian: apt install valgrind)")
     sys.path.insert(0, str(HERE))
     from bench import build_paper, checkout_label
@@ -183,12 +188,13 @@ def main() -> None:
         with ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
             results = dict(zip([j[:3] for j in jobs], pool.map(
                 lambda j: _launch(j[0], roots[j[0]], j[3], work, j[4]), jobs)))
-    print(f"{'checkout':10} {'variant':8} {'instructions/step':>18} {'ours / it':>10} "
+    width = max(10, *map(len, roots))
+    print(f"{'checkout':{width}} {'variant':8} {'instructions/step':>18} {'ours / it':>10} "
           f"{'calls/step':>11} {'ours / it':>10}")
     for v in variants:
         ours = {}
         for label in roots:
-            row = [f"{label:10} {v:8}"]
+            row = [f"{label:{width}} {v:8}"]
             if "instructions" in measures:
                 n = (results[label, v, total]["instructions"]
                      - results[label, v, base]["instructions"]) / args.steps
@@ -207,9 +213,9 @@ def main() -> None:
                           for k in set(ours["calls"]) | set(calls)
                           if abs(ours["calls"].get(k, 0) - calls.get(k, 0)) > 1e-9}
                 for k, (a, b) in sorted(differ.items()):
-                    print(f"{'':20} calls/step of {k}: ours {a:g}, {label} {b:g}")
+                    print(f"{'':{width + 10}} calls/step of {k}: ours {a:g}, {label} {b:g}")
                 if not differ:
-                    print(f"{'':20} every function called as often per step as ours")
+                    print(f"{'':{width + 10}} every function called as often per step as ours")
     print(f"(per step: the difference between runs of {total} and {base} macro steps, "
           f"/ {args.steps})")
 
