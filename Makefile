@@ -38,7 +38,7 @@ test: $(STAMP) browser tbb
 	$(PY) -m pytest
 
 clean:
-	rm -rf build results .pytest_cache
+	rm -rf build out results .pytest_cache
 
 distclean: clean
 	rm -rf $(VENV) *.egg-info

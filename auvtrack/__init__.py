@@ -3,14 +3,7 @@
 ``auvtrack.simulate(...)`` runs the built-in paper scenario (or any SSP) from Python
 (``auvtrack.api``); the command line is ``auvtrack`` (``auvtrack.cli``).
 """
-from importlib import metadata
-
-try:
-    __version__ = metadata.version("auvtrack")
-except metadata.PackageNotFoundError:   # a checkout that is not installed
-    __version__ = "0+unknown"
-
-
+from auvtrack.version import __version__
 
 
 def __getattr__(name: str):

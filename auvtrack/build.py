@@ -1,6 +1,6 @@
 """Build the FMUs and the paper scenario's SSP archive into a build folder.
 
-Layout of ``BUILD_DIR`` (by default the per-user cache folder, ``auvtrack.paths``)::
+Layout of ``BUILD_DIR`` (by default the per-user cache folder, ``default_build_dir``)::
 
     fmus/<Name>.fmu          our FMUs (the five of the paper, EkfEstimator, and VehicleME: the
                              Vehicle as Model Exchange), for other tools
@@ -31,8 +31,9 @@ import pythonfmu
 import components
 import fmus
 from auvtrack import scenario
-from auvtrack.paths import SSP_SOURCES
+from auvtrack.paths import SSP_SOURCES, cache_root
 from auvtrack.ssd import fmu_models
+from auvtrack.version import __version__
 from fmus.build import files_digest
 
 SOURCES = {"components": Path(components.__file__).resolve().parent,
@@ -51,6 +52,13 @@ def source_digest() -> str:
              for name, folder in SOURCES.items() for path in sorted(folder.rglob("*"))
              if path.is_file() and "__pycache__" not in path.parts and path.suffix != ".pyc"]
     return files_digest(files, f"pythonfmu {pythonfmu.__version__}\n{sys.executable}\n")
+
+
+def default_build_dir() -> Path:
+    """The per-user cache folder of this version of the sources and this Python,
+    ``<cache_root>/<version>-<digest>``; a build there is reused until the sources or the
+    Python change."""
+    return cache_root() / f"{__version__}-{source_digest()[:16]}"
 
 
 def ssp_path(build_dir: Path, variant: str = "paper") -> Path:
@@ -79,8 +87,7 @@ def _locked(build_dir: Path):
 
 def build(build_dir: Path | None = None, force: bool = False) -> Path:
     """Build (if needed) and return the path of the paper scenario's .ssp archive;
-    ``build_dir`` defaults to ``auvtrack.paths.default_build_dir()``."""
-    from auvtrack.paths import default_build_dir
+    ``build_dir`` defaults to ``default_build_dir()``."""
     build_dir = Path(build_dir).resolve() if build_dir is not None else default_build_dir()
     if not force and is_up_to_date(build_dir):
         return ssp_path(build_dir)

@@ -72,8 +72,8 @@ class Summary:
 
 
 def load_columns(path: Path) -> dict[str, np.ndarray]:
-    """results.csv (or .parquet) as column name -> float array (``master.results``)."""
-    from master.results import read_results
+    """results.csv (or .parquet) as column name -> float array (``master.output.results``)."""
+    from master.output.results import read_results
     return read_results(path)
 
 

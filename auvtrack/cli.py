@@ -23,7 +23,7 @@ def versions() -> str:
     """auvtrack's version and those of the packages its FMUs and master run on."""
     from importlib import metadata
 
-    from auvtrack import __version__
+    from auvtrack.version import __version__
 
     def version(package: str) -> str:
         try:

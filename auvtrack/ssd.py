@@ -15,7 +15,7 @@ from auvtrack import scenario
 from auvtrack.paths import SSP_SOURCES
 from fmus.contract import REAL, ROLES
 from fmus.units import BASE_UNITS
-from master.xmlio import MASTER_ANNOTATION, MASTER_NS
+from master.ssp.xmlio import MASTER_ANNOTATION, MASTER_NS
 
 NS = {
     "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",

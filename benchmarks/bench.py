@@ -91,7 +91,7 @@ class _Clock:
 
 
 class _Moves:
-    """Notes when the master moves a worker's FMU into its own process (master.remote; at
+    """Notes when the master moves a worker's FMU into its own process (master.workers.remote; at
     the instantiation, before the loop's clock starts: a time below zero)."""
 
     def __init__(self):
@@ -131,9 +131,10 @@ def worker_master(spec: dict) -> dict:
             raise SystemExit(f"{run_command.__file__} has no _progress_factory: this "
                              "benchmark cannot clock that checkout's loop")
         run_command._progress_factory = lambda enabled: clock.factory
-        from auvtrack.cli import main
         import contextlib
         import io
+
+        from auvtrack.cli import main
         err = io.StringIO()
         try:
             with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(err):
@@ -167,16 +168,16 @@ def _last_row(out: Path, fmt: str) -> dict | None:
 
 def _master_setup(ssp: str, stop: float, work: Path):
     """The paper system instantiated and initialized by the master's own code (set-up only)."""
-    from master.algorithm import make_algorithm
-    from master.coupling import couple
-    from master.execution import Execution
-    from master.experiment import resolve_experiment
-    from master.flatten import flatten
-    from master.model import ModelCache
-    from master.package import open_source
-    from master.parameters import binding_values
-    from master.ssd import load_ssd
-    from master.wiring import wire
+    from master.fmi.model import ModelCache
+    from master.run.algorithm import make_algorithm
+    from master.run.coupling import couple
+    from master.run.execution import Execution
+    from master.run.experiment import resolve_experiment
+    from master.run.parameters import binding_values
+    from master.run.wiring import wire
+    from master.ssp.flatten import flatten
+    from master.ssp.package import open_source
+    from master.ssp.ssd import load_ssd
 
     source = open_source(ssp, work)
     system = flatten(load_ssd(source))
@@ -195,7 +196,13 @@ def _master_setup(ssp: str, stop: float, work: Path):
 
 def worker_bare(spec: dict) -> dict:
     """(b): a bare Jacobi loop on fmpy's fmi2* calls with preallocated ctypes arrays."""
-    from fmpy.fmi2 import fmi2Boolean, fmi2Integer, fmi2Real, fmi2True, fmi2ValueReference
+    from fmpy.fmi2 import (
+        fmi2Boolean,
+        fmi2Integer,
+        fmi2Real,
+        fmi2True,
+        fmi2ValueReference,
+    )
 
     ctype = {"Real": fmi2Real, "Integer": fmi2Integer, "Boolean": fmi2Boolean}
     work = Path(tempfile.mkdtemp(prefix="bench-bare-"))
@@ -221,7 +228,7 @@ def worker_bare(spec: dict) -> dict:
     for get, c, vrs, n, buf in gets:  # the values after initialization
         get(c, vrs, n, buf)
     steps = [(fmu.fmi2DoStep, fmu.component) for fmu in fmus]
-    # the master's clock: whole nanoseconds, step t_{k+1} - t_k (master/experiment.py)
+    # the master's clock: whole nanoseconds, step t_{k+1} - t_k (master/run/experiment.py)
     s_ns, h_ns, n_steps = experiment.start_ns, experiment.step_ns, experiment.steps
     began = time.perf_counter()
     start_wall = time.time()
@@ -679,7 +686,7 @@ def scaling_section(work: Path, repeats: int, sizes: list[int], stop: float) -> 
           f"(recording {ov['a']:.2f} us), libcosim {ov['d']:.2f} us; "
           f"master/libcosim {ov['a0'] / ov['d']:.3f}" if ov["d"] else "")
     # a negative overhead: the master's calls are cheaper than the bare loop's (fmpy's
-    # functions without declared argument types, see master/execution.py)
+    # functions without declared argument types, see master/run/execution.py)
     print_targets([("master overhead <= 1/5 of libcosim", max(ov["a0"], 0.0) or 1e-9, ov["d"],
                     0.2, "max")])
 

@@ -10,7 +10,7 @@ status is 0 whenever the table was made):
 For each FMU of the folder (default: the default build's), R runs of each host, every run in a
 process of its own, and the exit status of that process recorded:
 
-  C host, cwd /            auvtrack/hosts/fmi2_host.c, compiled here (cc -O2 ... -ldl
+  C host, cwd /            auvtrack/check/hosts/fmi2_host.c, compiled here (cc -O2 ... -ldl
   C host, cwd /usr/share   -lpthread), on the extracted FMU with an EMPTY environment,
   C host, cwd temp         from /, /usr/share and a new empty folder: N steps, terminate,
                            free, dlclose, return from main
@@ -111,11 +111,11 @@ def _is_co_simulation(fmu: Path) -> bool:
 def find_fmus(folder: Path) -> dict[str, Path]:
     if not folder.is_dir():
         raise MatrixError(f"{folder}: no such folder (build the FMUs: "
-                          ".venv/bin/auvtrack build --build-dir build)")
+                          ".venv/bin/auvtrack build --build-dir out)")
     found = {p.stem: p for p in folder.glob("*.fmu") if _is_co_simulation(p)}
     if not found:
         raise MatrixError(f"{folder}: no .fmu files in it (build them: "
-                          ".venv/bin/auvtrack build --build-dir build)")
+                          ".venv/bin/auvtrack build --build-dir out)")
     order = [n for n in PAPER_ORDER if n in found] + sorted(set(found) - set(PAPER_ORDER))
     return {n: found[n] for n in order}
 

@@ -24,10 +24,11 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path[:0] = [str(ROOT), str(ROOT / "tests"), str(ROOT / "tests" / "master")]
 
 import fmu_kit  # noqa: E402
+from mastertest_kit import read_csv  # noqa: E402
+
 from auvtrack.engines.libcosim import simulate_libcosim  # noqa: E402
 from master import simulate  # noqa: E402
-from master.describe import describe_ssp  # noqa: E402
-from mastertest_kit import read_csv  # noqa: E402
+from master.output.describe import describe_ssp  # noqa: E402
 
 CORPUS = ROOT / "tests" / "master" / "sspcorpus"
 RUNNER = ROOT / "tests" / "interop" / "fmpy_ssp_runner.py"

@@ -35,15 +35,15 @@ from __future__ import annotations
 import atexit
 import functools
 import hashlib
-import os
 import re
 import shutil
-import subprocess
 import sys
 import sysconfig
 import tempfile
 import zipfile
 from pathlib import Path
+
+from fmus.compiler import NATIVE, FmuBuildError, compile_native, find_cc
 
 HERE = Path(__file__).resolve().parent
 COMPONENTS = HERE.parent / "components"
@@ -68,7 +68,6 @@ def model_role(model: str) -> str:
 
 GLUE = ("__init__.py", "contract.py", "slave.py", "store.py", "units.py")
 FMU_OPTIONS = {"canGetAndSetFMUstate": True, "canSerializeFMUstate": True}
-NATIVE = HERE / "native"
 ENTRY, RUNTIME, HEADER = "fmi2_entry.c", "fmi2_python.c", "fmi2_binary.h"
 RUNTIME_LIBRARY = "auvtrack_python.so"  # AUVTRACK_RUNTIME_LIBRARY in fmi2_binary.h
 # VehicleME (fmus/vehicle_me.py): its C sources and its binary
@@ -78,10 +77,6 @@ ME_LIBRARY = f"{ME_MODEL}.so"
 # the packages whose imports are redirected into the digest package
 BUNDLED = ("components", "fmus", "pythonfmu")
 _IMPORT = re.compile(r"^(\s*)(from|import)\s+(%s)\b" % "|".join(BUNDLED), re.MULTILINE)
-
-
-class FmuBuildError(Exception):
-    """The FMU build cannot go on; the message says why."""
 
 
 def files_digest(files: list[tuple[str, Path]], salt: str = "") -> str:
@@ -147,6 +142,7 @@ def _alias_pythonfmu(package: str) -> None:
     """In this (build) process, let ``package.pythonfmu`` be the installed pythonfmu: its
     builder checks the slave class against its own ``Fmi2Slave``."""
     import importlib
+
     import pythonfmu
     sys.modules[f"{package}.pythonfmu"] = pythonfmu
     for src in Path(pythonfmu.__file__).parent.glob("*.py"):
@@ -155,43 +151,23 @@ def _alias_pythonfmu(package: str) -> None:
                 f"pythonfmu.{src.stem}")
 
 
-def _compile(cc: str, source: str, dest: Path, flags: list[str], libraries=()) -> Path:
-    proc = subprocess.run([cc, "-shared", "-fPIC", "-O2", "-fvisibility=hidden",
-                           "-Wall", "-Werror=implicit-function-declaration",
-                           *flags, "-o", str(dest), str(NATIVE / source), *libraries],
-                          capture_output=True, text=True)
-    if proc.returncode != 0:
-        errors = [line for line in proc.stderr.splitlines() if "error" in line]
-        raise FmuBuildError(f"compiling {source} failed: "
-                            f"{(errors or proc.stderr.strip().splitlines() or ['?'])[0]}")
-    return dest
-
-
-def _cc() -> str:
-    cc = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
-    if not cc:
-        raise FmuBuildError("no C compiler found (cc or $CC): the FMU binary is compiled "
-                            "at build time; install one, e.g. 'apt-get install gcc'")
-    return cc
-
-
 def compile_binaries(dest: Path) -> tuple[Path, Path]:
     """Compile our FMI binary for this Python: (the FMI library, its Python runtime)."""
-    cc = _cc()
+    cc = find_cc()
     include = sysconfig.get_paths()["include"]
     if not (Path(include) / "Python.h").is_file():
         raise FmuBuildError(f"no Python.h in {include}: the FMU binary is compiled against "
                             "this Python's headers (Debian: apt-get install python3-dev)")
     version = f'-DAUVTRACK_PY_VERSION="{sys.version_info.major}.{sys.version_info.minor}"'
-    entry = _compile(cc, ENTRY, dest / "fmi2_entry.so",
+    entry = compile_native(cc, ENTRY, dest / "fmi2_entry.so",
                      [version, "-Wl,-z,defs", "-ldl", "-lpthread"])
-    runtime = _compile(cc, RUNTIME, dest / RUNTIME_LIBRARY, [version, f"-I{include}"])
+    runtime = compile_native(cc, RUNTIME, dest / RUNTIME_LIBRARY, [version, f"-I{include}"])
     return entry, runtime
 
 
 def compile_me_binary(dest: Path) -> Path:
     """Compile VehicleME's binary (no Python in it): ``dest/VehicleME.so``."""
-    return _compile(_cc(), ME_SOURCES[0], dest / ME_LIBRARY, ["-Wl,-z,defs"], ["-lm"])
+    return compile_native(find_cc(), ME_SOURCES[0], dest / ME_LIBRARY, ["-Wl,-z,defs"], ["-lm"])
 
 
 def python_configuration(guid: str) -> str:
@@ -304,7 +280,7 @@ def build_fmus(dest: Path) -> dict[str, Path]:
     -> .fmu path."""
     from pythonfmu.builder import FmuBuilder
 
-    from fmus import vehicle_me     # imports pythonfmu: not at module level (setup.py)
+    from fmus import vehicle_me  # imports pythonfmu: not at module level (setup.py)
 
     dest.mkdir(parents=True, exist_ok=True)
     digest = code_digest()

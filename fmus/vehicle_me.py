@@ -29,7 +29,7 @@ from pathlib import Path
 from xml.etree.ElementTree import Element, SubElement, indent, tostring
 
 from fmus.auvtrack_vehicle import Vehicle
-from fmus.build import NATIVE, FmuBuildError
+from fmus.compiler import NATIVE, FmuBuildError
 from fmus.contract import VEHICLE
 from fmus.units import DISPLAY, unit_definitions
 

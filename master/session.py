@@ -34,22 +34,23 @@ from typing import Callable
 
 import numpy as np
 
-from master import events as _events
-from master.algorithm import make_algorithm
-from master.coupling import couple
 from master.errors import MasterError
-from master.execution import Execution
-from master.experiment import Experiment, resolve_experiment
-from master.flatten import flatten
-from master.me import solvers_for
-from master.model import ModelCache
-from master.package import open_source
-from master.parameters import binding_values, effective_parameters, named_set_values, override_values
-from master.selection import select_columns
+from master.fmi.me import solvers_for
+from master.fmi.model import ModelCache
+from master.run import events as _events
+from master.run.algorithm import make_algorithm
+from master.run.coupling import couple
+from master.run.execution import Execution
+from master.run.experiment import Experiment, resolve_experiment
+from master.run.parameters import (binding_values, effective_parameters, named_set_values,
+                                   override_values)
+from master.run.selection import select_columns
+from master.run.slave import FmuLog, Slave
+from master.run.wiring import Column, wire
 from master.simulation import _check_options, _multiples, given_values, run_steps
-from master.slave import FmuLog, Slave
-from master.ssd import load_ssd
-from master.wiring import Column, wire
+from master.ssp.flatten import flatten
+from master.ssp.package import open_source
+from master.ssp.ssd import load_ssd
 
 _DTYPE = {"Real": np.float64, "Integer": np.int64, "Enumeration": np.int64, "UInt64": np.int64,
           "Boolean": np.bool_}

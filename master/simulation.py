@@ -10,24 +10,25 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Sequence
 
-from master import events as _events
-from master.algorithm import make_algorithm
-from master.coupling import couple
 from master.errors import Interrupted, MasterError
-from master.execution import Execution, SimulationEnded
-from master.experiment import Experiment, resolve_experiment
-from master.flatten import flatten
-from master.model import ModelCache
-from master.package import open_source
-from master.parameters import binding_values, effective_parameters, named_set_values, override_values
-from master.recorder import Observer, Recorder
-from master.me import solvers_for
-from master.remote import RemoteFmu, usable_cores
-from master.results import read_results
-from master.remote import available as remote_available
-from master.selection import select_columns
-from master.ssd import load_ssd
-from master.wiring import wire
+from master.fmi.me import solvers_for
+from master.fmi.model import ModelCache
+from master.output.recorder import Observer, Recorder
+from master.output.results import read_results
+from master.run import events as _events
+from master.run.algorithm import make_algorithm
+from master.run.coupling import couple
+from master.run.execution import Execution, SimulationEnded
+from master.run.experiment import Experiment, resolve_experiment
+from master.run.parameters import (binding_values, effective_parameters, named_set_values,
+                                   override_values)
+from master.run.selection import select_columns
+from master.run.wiring import wire
+from master.ssp.flatten import flatten
+from master.ssp.package import open_source
+from master.ssp.ssd import load_ssd
+from master.workers.remote import RemoteFmu, usable_cores
+from master.workers.remote import available as remote_available
 
 _LOG = logging.getLogger("master")
 
@@ -76,17 +77,17 @@ def simulate(ssp_path: str | Path, out_dir: str | Path | None = None, *,
     SSD's parameter bindings, the ``parameter_sets`` named (.ssv files of the
     SSP), then ``parameters`` (``"Component.variable"`` -> text).
     ``step_multiples`` maps component names to N (step every N macro steps).
-    ``events`` is a TOML or CSV file of timed changes (``master.events``).
+    ``events`` is a TOML or CSV file of timed changes (``master.run.events``).
     ``record`` holds globs of ``Component.variable`` names (default: the SSD's
     connectors), recorded every ``record_every`` steps and at the end.
     ``real_time`` paces the run at that many times the wall clock.
     ``parallel`` names components whose FMUs run each in a worker process of its own,
-    stepping in parallel with the others (``master.remote``; the results are the same);
+    stepping in parallel with the others (``master.workers.remote``; the results are the same);
     None (default): those the SSD annotates so (``OwnProcess``), when their steps overlap
     the master's (Jacobi without rollback or step multiples) and this machine has a core
     for the master and each of them, else none; ``()``: none.
     ``solvers``: ``COMP=METHOD[:rtol=R,max-step=S]`` for Model Exchange components
-    (``master.me``; after the SSD's ``Solver`` annotations; default CVode, rtol 1e-6).
+    (``master.fmi.me``; after the SSD's ``Solver`` annotations; default CVode, rtol 1e-6).
     ``fmu_stop_time``: "given" (default, as FMI intends) passes the stop time to
     ``fmi2SetupExperiment``; "none" passes none (stopTimeDefined false), for FMUs that
     misuse it (some jump to their stop-time state; libcosim never passes it).

@@ -17,7 +17,7 @@
   for the Model Exchange checks of ``auvtrack check``.
 * ``step_model_exchange``: an FMI 2.0 Model Exchange FMU stepped as a co-simulation master
   steps it, with fmpy's classes (``FMU2Model``, ``CVodeSolver`` or ``ForwardEuler``).
-* ``compile_c_host``: the C host of ``auvtrack check`` (``auvtrack/hosts/fmi2_host.c``), a
+* ``compile_c_host``: the C host of ``auvtrack check`` (``auvtrack/check/hosts/fmi2_host.c``), a
   host that is not Python; ``run_c_host`` runs it with an empty environment.
 """
 from __future__ import annotations
@@ -31,7 +31,7 @@ from pathlib import Path
 
 import fmpy
 
-from auvtrack import c_host
+from auvtrack.check import c_host
 from fmus.build import NATIVE, adopt
 
 TESTS = Path(__file__).resolve().parent

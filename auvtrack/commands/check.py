@@ -23,8 +23,8 @@ environment), named "simulation (ME)" and so on when Model Exchange is checked; 
 processes. FMI 1.0 and 3.0 FMUs are not checked (exit status 1). See docs/compliance.md.
 
 examples:
-  auvtrack check build/fmus/Vehicle.fmu --role vehicle
-  auvtrack check build/fmus/VehicleME.fmu --role vehicle
+  auvtrack check out/fmus/Vehicle.fmu --role vehicle
+  auvtrack check out/fmus/VehicleME.fmu --role vehicle
   auvtrack check their_sonar.fmu --role sonar --json
   auvtrack check both_interfaces.fmu --interface me
 exit status: 0 every check passed (or was skipped), 1 a check failed or the FMU cannot be
@@ -59,7 +59,7 @@ def add_parser(sub):
 
 
 def execute(args) -> int:
-    from auvtrack.compliance import CheckError, check_fmu
+    from auvtrack.check.compliance import CheckError, check_fmu
     try:
         report = check_fmu(args.fmu, role=args.role, steps=args.steps, timeout=args.timeout,
                            interface=args.interface)

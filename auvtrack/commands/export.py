@@ -175,6 +175,6 @@ co-simulation calls: `fmi2Instantiate` (with the `resources` URI of the extracti
 `fmi2SetupExperiment`, `fmi2EnterInitializationMode`, `fmi2ExitInitializationMode`,
 `fmi2DoStep`..., `fmi2Terminate`, `fmi2FreeInstance`, `dlclose`. No `LD_PRELOAD` or
 environment variable is needed (our binary loads libpython itself); the host may exit
-normally, returning from `main`. The project's C host, `auvtrack/hosts/fmi2_host.c`, does
+normally, returning from `main`. The project's C host, `auvtrack/check/hosts/fmi2_host.c`, does
 exactly this.
 """

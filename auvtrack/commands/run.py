@@ -5,9 +5,9 @@ import argparse
 import sys
 from pathlib import Path
 
+from auvtrack.commands.argtypes import positive_int
 from auvtrack.engines import DEFAULT_ENGINE, ENGINES
 from auvtrack.errors import EXIT_CLAIMS, EXIT_OK, UsageError
-from auvtrack.commands.argtypes import positive_int
 
 NAME = "run"
 
@@ -36,9 +36,9 @@ or CSV with the header time,variable,value. Only tunable parameters and unconnec
 examples:
   auvtrack run
   auvtrack run --stop-time 300 --param Sonar.seed=7 --out results/seed7
-  auvtrack run build/paper.ssp --param Sonar.sigma_bearing=0.035
+  auvtrack run out/paper.ssp --param Sonar.sigma_bearing=0.035
   auvtrack run --algorithm gauss-seidel --record 'Vehicle.*' --record-every 10 --format parquet
-  auvtrack run build/paper.ssp --engine libcosim --out results/libcosim
+  auvtrack run out/paper.ssp --engine libcosim --out results/libcosim
 exit status: 0 done, 1 error (bad input or a failed FMU), 2 usage, 3 a paper claim failed
 with --strict, 128 + the signal when interrupted (130 Ctrl-C, 143 SIGTERM, 129 SIGHUP).
 
@@ -173,12 +173,12 @@ def _progress_factory(enabled: bool):
 
 
 def execute(args) -> int:
-    """The run, holding its output folder (one run at a time: ``master.outdir``); a full
+    """The run, holding its output folder (one run at a time: ``master.output.outdir``); a full
     disk or a file-size limit while writing into it is one error line."""
     import errno
 
     from master import MasterError
-    from master.outdir import FolderLock
+    from master.output.outdir import FolderLock
 
     with FolderLock(args.out):
         try:
@@ -194,7 +194,7 @@ def _execute(args) -> int:
     from auvtrack import claims
     from auvtrack.api import summarise, write_records
     from master import simulate
-    from master.results import read_results
+    from master.output.results import read_results
 
     parameters = dict(parse_param(p) for p in args.param)
     if args.engine == "libcosim":

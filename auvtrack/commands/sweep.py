@@ -5,8 +5,8 @@ import argparse
 import sys
 from pathlib import Path
 
-from auvtrack.errors import EXIT_ERROR, EXIT_OK
 from auvtrack.commands.argtypes import positive_int
+from auvtrack.errors import EXIT_ERROR, EXIT_OK
 
 NAME = "sweep"
 
@@ -65,7 +65,7 @@ def add_parser(sub):
 
 def execute(args) -> int:
     from auvtrack.sweep import CampaignError, load_campaign, run_campaign
-    from master.outdir import FolderLock
+    from master.output.outdir import FolderLock
 
     try:
         campaign = load_campaign(args.campaign)

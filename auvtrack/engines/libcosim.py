@@ -1,6 +1,6 @@
 """Run an SSP with OSP libcosim (``libcosimpy``), unchanged, in a child process.
 
-``simulate_libcosim`` reads the SSP with the master's own reader (``master.describe``: the
+``simulate_libcosim`` reads the SSP with the master's own reader (``master.output.describe``: the
 connector columns in SSD order and the time grid, with the same checks as ``simulate``),
 then runs ``auvtrack.engines.libcosim_worker`` in a fresh process, which loads the SSP in
 libcosim (``CosimExecution.from_ssp_file``: libcosim's own SSP reader, parameter bindings
@@ -26,8 +26,8 @@ from typing import Callable
 
 from auvtrack.engines import EngineError
 from master import SimulationResult
-from master.describe import describe_ssp
-from master.recorder import FORMATS
+from master.output.describe import describe_ssp
+from master.output.recorder import FORMATS
 
 ROOT = Path(__file__).resolve().parent.parent.parent
 WORKER = (sys.executable, "-m", "auvtrack.engines.libcosim_worker")

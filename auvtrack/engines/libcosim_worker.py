@@ -31,7 +31,7 @@ class WorkerError(Exception):
 
 
 def _parse(text: str, var_type: str):
-    from master.parameters import parse_value
+    from master.run.parameters import parse_value
     try:
         return parse_value(text, var_type)
     except ValueError as e:
@@ -44,8 +44,8 @@ def run(request: dict, report) -> dict:
     from libcosimpy.CosimExecution import CosimExecution
     from libcosimpy.CosimObserver import CosimObserver
 
-    from master.recorder import Recorder
-    from master.wiring import Column
+    from master.output.recorder import Recorder
+    from master.run.wiring import Column
 
     CosimLogging.log_output_level(CosimLogging.CosimLogLevel[request.get("log_level", "WARNING")])
     began = time.perf_counter()

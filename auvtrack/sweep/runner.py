@@ -75,11 +75,11 @@ def check_names(ssp_bytes: bytes, names: list[str], variables: list[str]) -> Non
     """Refuse, before any run, parameter names the system does not have or cannot set,
     and metric variables it does not have (reads the model descriptions only)."""
     from master import MasterError
-    from master.flatten import flatten
-    from master.model import ModelCache
-    from master.package import open_source
-    from master.parameters import not_settable_reason, resolve_name
-    from master.ssd import load_ssd
+    from master.fmi.model import ModelCache
+    from master.run.parameters import not_settable_reason, resolve_name
+    from master.ssp.flatten import flatten
+    from master.ssp.package import open_source
+    from master.ssp.ssd import load_ssd
 
     with tempfile.TemporaryDirectory(prefix="auvtrack-check-", ignore_cleanup_errors=True) as tmp:
         archive = Path(tmp) / "system.ssp"

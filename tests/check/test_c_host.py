@@ -1,4 +1,4 @@
-"""The C host (auvtrack/hosts/fmi2_host.c) on the C test FMUs: its command line and output,
+"""The C host (auvtrack/check/hosts/fmi2_host.c) on the C test FMUs: its command line and output,
 instances in turn and on threads, several FMUs, --leave-alive, --logging-off, the resource
 URI, FMI statuses and crashes, Model Exchange (forward Euler with events); always with an
 empty environment and returning from main."""
@@ -7,10 +7,10 @@ from __future__ import annotations
 import math
 import signal
 
+import fmu_kit
 import pytest
 
-import fmu_kit
-from auvtrack import c_host
+from auvtrack.check import c_host
 
 
 @pytest.fixture(scope="module")

@@ -4,7 +4,7 @@ of 0.1 s. Used by test_side_by_side.py to run FMUs of different builds and vendo
 import json
 import sys
 
-from auvtrack.fmu_probe import Instance, open_fmu, outputs_of
+from auvtrack.check.fmu_probe import Instance, open_fmu, outputs_of
 
 instances = []
 for i, path in enumerate(sys.argv[1:]):

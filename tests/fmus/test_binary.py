@@ -1,6 +1,6 @@
 """Our FMI binary (fmus/native/) as other hosts meet it.
 
-Hosts that exit normally: the C host (auvtrack/hosts/fmi2_host.c) with an empty environment
+Hosts that exit normally: the C host (auvtrack/check/hosts/fmi2_host.c) with an empty environment
 from any working folder, many instances of all six FMUs in one process, freed and closed or
 left alive at exit, stepped on parallel threads; a Python host on parallel threads. The
 FMU's Python missing or clashing with the host's: one clear fmi2Error from fmi2Instantiate.
@@ -18,12 +18,12 @@ import sys
 import threading
 from pathlib import Path
 
+import fmu_kit
 import pytest
 from fmpy import extract, read_model_description
 
-import fmu_kit
-from auvtrack import c_host
-from auvtrack.fmu_probe import DISCARD, ERROR, OK, Instance, InstantiateError
+from auvtrack.check import c_host
+from auvtrack.check.fmu_probe import DISCARD, ERROR, OK, Instance, InstantiateError
 from fmus.build import SLAVES
 from fmus.python_config import FILE, parse, render
 

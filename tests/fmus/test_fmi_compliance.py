@@ -2,7 +2,7 @@
 every Real, a complete FMU state, fmi2Reset, independent instances, fmi2Error with a log
 message naming the variable for bad input, and a run in a C host with an empty environment.
 
-The FMUs are driven in this process through ``auvtrack.fmu_probe.Instance`` (fmpy).
+The FMUs are driven in this process through ``auvtrack.check.fmu_probe.Instance`` (fmpy).
 """
 from __future__ import annotations
 
@@ -10,12 +10,12 @@ import math
 import zipfile
 
 import fmpy
+import fmu_kit
 import pytest
 from lxml import etree
 
-import fmu_kit
-from auvtrack import compliance
-from auvtrack.fmu_probe import DISCARD, ERROR, OK, Instance
+from auvtrack.check import compliance
+from auvtrack.check.fmu_probe import DISCARD, ERROR, OK, Instance
 from components.target import CircularTarget
 from components.vehicle import Vehicle
 from fmus.build import SLAVES, model_role

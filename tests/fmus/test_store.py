@@ -2,21 +2,21 @@
 inputs and outputs and fmi2Set* of inputs from C arrays without entering Python, and
 everything else still reaches the slave, which sees the same values.
 
-The FMUs run in this process (fmpy through ``auvtrack.fmu_probe.Instance``), so the tests
+The FMUs run in this process (fmpy through ``auvtrack.check.fmu_probe.Instance``), so the tests
 find the Python slave behind an instance and watch which calls reach it.
 """
 from __future__ import annotations
 
 import gc
-import sys
 import math
+import sys
 
 import pytest
+from test_fmi_compliance import INSTANCES, new, started, stimulus, unzipped  # noqa: F401 (fixture)
 
-from auvtrack.fmu_probe import ERROR, OK
+from auvtrack.check.fmu_probe import ERROR, OK
 from fmus.build import model_role
 from fmus.contract import REAL, ROLES
-from test_fmi_compliance import INSTANCES, new, started, stimulus, unzipped  # noqa: F401 (fixture)
 
 WITH_INPUTS = [m for m in INSTANCES if ROLES[model_role(m)].inputs]
 

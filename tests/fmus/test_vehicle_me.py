@@ -14,13 +14,13 @@ import numpy as np
 import pytest
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Model
-
 from fmu_kit import FMPY_HEADERS, cc, step_model_exchange
+from test_fmu_matches_component import H, N, T, run_fmu, signals
+
 from fmus import vehicle_me
 from fmus.build import NATIVE
 from fmus.contract import VEHICLE
-from master.callbacks import callbacks_for
-from test_fmu_matches_component import H, N, T, run_fmu, signals
+from master.fmi.callbacks import callbacks_for
 
 OUTPUTS = [v.name for v in VEHICLE.outputs]
 START = {"x0": 270.0, "y0": 310.0, "psi0": -0.32, "u_r0": 0.5, "v_r0": -0.05, "r0": 0.02,
@@ -73,7 +73,7 @@ def test_the_binary_has_the_standards_signatures(tmp_path):
 
 
 class Sink:
-    """The log messages of an instance (master.callbacks' sink protocol)."""
+    """The log messages of an instance (master.fmi.callbacks' sink protocol)."""
 
     def __init__(self):
         self.messages: list[str] = []

@@ -17,11 +17,11 @@ from pathlib import Path
 
 import pytest
 from hypothesis import HealthCheck, given, settings
+from mutations import mutated_toml, mutated_xml
 
 from auvtrack.sweep import CampaignError, load_campaign
 from master import MasterError
-from master.describe import describe_ssp
-from mutations import mutated_toml, mutated_xml
+from master.output.describe import describe_ssp
 
 ROOT = Path(__file__).resolve().parents[2]
 SCALE = int(os.environ.get("AUVTRACK_FUZZ", "1"))

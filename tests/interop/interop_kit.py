@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from auvtrack.claims import load_columns
-from master.describe import describe_ssp
+from master.output.describe import describe_ssp
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent.parent

@@ -1,17 +1,17 @@
 """Swaps, both ways: someone's C Target replaces ours through a second SSD; our EKF
-estimator FMU replaces the UKF (build/paper_ekf.ssp). Both loops meet the paper's claims."""
+estimator FMU replaces the UKF (out/paper_ekf.ssp). Both loops meet the paper's claims."""
 from __future__ import annotations
 
 import json
 import math
 import shutil
 
+import fmu_kit
 import numpy as np
 import pytest
+from interop_kit import HERE, auvtrack, run_all
 from lxml import etree
 
-import fmu_kit
-from interop_kit import HERE, auvtrack, run_all
 from auvtrack.claims import load_columns
 
 SSD_NS = "http://ssp-standard.org/SSP1/SystemStructureDescription"

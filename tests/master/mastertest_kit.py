@@ -68,7 +68,7 @@ def connection(start: str, end: str, transform: str = "", suppress: bool = False
 
 
 def with_solver(element: str, rtol: str = "1e-10") -> str:
-    """An ssd:Component with our Solver annotation (CVode at ``rtol``; ``master.me``)."""
+    """An ssd:Component with our Solver annotation (CVode at ``rtol``; ``master.fmi.me``)."""
     return element.replace("</ssd:Component>", solver_annotation(rtol) + "</ssd:Component>")
 
 

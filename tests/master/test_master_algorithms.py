@@ -1,9 +1,9 @@
 """Initialization order, Jacobi and Gauss-Seidel, step multiples, rollback on discard."""
+import mastertest_kit as kit
 import pytest
 
-import mastertest_kit as kit
 from master import MasterError, simulate
-from master.algorithm import step_order
+from master.run.algorithm import step_order
 
 
 def run(fmus, tmp_path, components, connections=(), stop="1.0", step="0.1", **kw):

@@ -2,8 +2,8 @@
 import pytest
 
 from master import MasterError
-from master.experiment import resolve_experiment
-from master.ssd import DefaultExperiment
+from master.run.experiment import resolve_experiment
+from master.ssp.ssd import DefaultExperiment
 
 
 def test_ssd_defaults_and_grid_without_accumulation():

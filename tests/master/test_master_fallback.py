@@ -1,6 +1,6 @@
 """A worker whose hand-over does not pay (a busy machine) moves its FMU into the master's
-process mid-run, with the same results bit for bit (master.remote.localize,
-master.handover); the adaptive spinning of the hand-over (issue 17)."""
+process mid-run, with the same results bit for bit (master.workers.remote.localize,
+master.workers.handover); the adaptive spinning of the hand-over (issue 17)."""
 from __future__ import annotations
 
 import mmap
@@ -10,11 +10,11 @@ import time
 import psutil
 import pytest
 
-import master.handover as handover
-import master.remote as remote
 import master.simulation as simulation
+import master.workers.handover as handover
+import master.workers.remote as remote
 from master import simulate
-from master.remote import available
+from master.workers.remote import available
 
 pytestmark = pytest.mark.skipif(available() is not None, reason=str(available()))
 

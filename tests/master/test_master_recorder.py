@@ -15,8 +15,8 @@ import pyarrow.parquet as pq
 import pytest
 
 from master import MasterError
-from master.recorder import Recorder, _repr_texts
-from master.wiring import Column
+from master.output.recorder import Recorder, _repr_texts
+from master.run.wiring import Column
 
 EDGES = [1e-07, 1e20, -0.0, 0.0, math.nan, -math.nan, math.inf, -math.inf, 3.0, -3.0, 5e-324,
          -5e-324, 2.2250738585072014e-308, 1.7976931348623157e308, 1e15, 1e16, 1e-5, 1e-4,
@@ -244,7 +244,7 @@ def test_a_block_that_fails_to_be_written_fails_the_recording(tmp_path, monkeypa
     """A full block is written when the next row comes: its failure is raised there (that
     row is not taken) as one MasterError, no later block is written (the file would have
     a gap), and the blocks before are kept."""
-    import master.recorder as recorder
+    import master.output.recorder as recorder
 
     sink = recorder._CsvSink if fmt == "csv" else recorder._ParquetSink
     emit, calls = sink.emit, []
@@ -280,7 +280,7 @@ def test_a_write_cut_short_keeps_the_whole_blocks(tmp_path, monkeypatch, fmt):
     """A write that the file-size limit or a full disk cuts off in the middle of a block:
     a CSV file is cut back to the blocks before; a Parquet block that would not fit is not
     begun, so the file can be finished."""
-    import master.recorder as recorder
+    import master.output.recorder as recorder
 
     out = tmp_path / "out"
     rec = Recorder(out, (Column("x", 0, "Real"),), fmt, rows_per_group=100)
@@ -328,7 +328,7 @@ def test_a_stale_temporary_file_goes_and_a_locked_folder_is_refused(tmp_path):
     (out / "notes.txt").write_text("mine")
     rec = Recorder(out, (Column("x", 0, "Real"),), "csv")
     assert sorted(p.name for p in out.iterdir()) == [rec._tmp.name, "notes.txt"]
-    code = ("import sys; from master.recorder import Recorder; from master.wiring import Column\n"
+    code = ("import sys; from master.output.recorder import Recorder; from master.run.wiring import Column\n"
             "try:\n    Recorder(sys.argv[1], (Column('x', 0, 'Real'),))\n"
             "except Exception as e:\n    print(type(e).__name__, e)\n")
     other = subprocess.run([sys.executable, "-c", code, str(out)], capture_output=True, text=True)
@@ -342,7 +342,7 @@ def test_a_stale_temporary_file_goes_and_a_locked_folder_is_refused(tmp_path):
 
 
 def test_wide_recordings_get_shorter_blocks(tmp_path, monkeypatch):
-    import master.recorder as recorder
+    import master.output.recorder as recorder
 
     monkeypatch.setattr(recorder, "_BLOCK_VALUES", 40)   # 40 values: blocks of 40 // (7 + 1) = 5 rows
     columns = tuple(Column(f"c{i}", i, "Real") for i in range(7))

@@ -2,13 +2,13 @@
 import time
 import tracemalloc
 
+import mastertest_kit as kit
 import pyarrow.parquet as pq
 import pytest
 
-import mastertest_kit as kit
 from master import MasterError, simulate
-from master.recorder import Recorder
-from master.wiring import Column
+from master.output.recorder import Recorder
+from master.run.wiring import Column
 
 
 def system(fmus, tmp_path, stop="1.0"):

@@ -1,4 +1,4 @@
-"""FMUs in worker processes (``simulate(parallel=...)``, ``master.remote``): the same results
+"""FMUs in worker processes (``simulate(parallel=...)``, ``master.workers.remote``): the same results
 as the serial run, the OwnProcess annotation, failures and crashes inside a worker, and no
 worker process outliving its run (not even a master that dies)."""
 from __future__ import annotations
@@ -15,18 +15,17 @@ import time
 import zipfile
 from pathlib import Path
 
+import mastertest_kit as kit
 import pytest
 from pythonfmu.builder import FmuBuilder
 
 from fmus.build import adopt
-
-import mastertest_kit as kit
 from master import MasterError, simulate
-from master.flatten import flatten
-from master.package import open_source
-from master.remote import available, usable_cores
-from master.ssd import load_ssd
-from master.xmlio import MASTER_ANNOTATION, MASTER_NS
+from master.ssp.flatten import flatten
+from master.ssp.package import open_source
+from master.ssp.ssd import load_ssd
+from master.ssp.xmlio import MASTER_ANNOTATION, MASTER_NS
+from master.workers.remote import available, usable_cores
 
 pytestmark = pytest.mark.skipif(available() is not None, reason=str(available()))
 
@@ -37,7 +36,7 @@ FAULTY = Path(__file__).parent / "slaves" / "remotetest_faulty.py"
 # --- worker processes, seen through /proc -----------------------------------------------
 
 def workers(marker: str, parent: int | None = None) -> dict[str, int]:
-    """Live ``python -m master.remote`` processes whose command line holds ``marker``
+    """Live ``python -m master.workers.remote`` processes whose command line holds ``marker``
     (e.g. the temp folder their FMU was extracted to), children of ``parent`` if given:
     instance name -> pid."""
     found = {}
@@ -49,7 +48,7 @@ def workers(marker: str, parent: int | None = None) -> dict[str, int]:
             state, ppid = (entry / "stat").read_text().rsplit(")", 1)[1].split()[:2]
         except OSError:
             continue
-        if state == "Z" or len(argv) < 4 or argv[1:3] != [b"-m", b"master.remote"]:
+        if state == "Z" or len(argv) < 4 or argv[1:3] != [b"-m", b"master.workers.remote"]:
             continue
         spec = argv[3].decode()
         if marker in spec and (parent is None or int(ppid) == parent):

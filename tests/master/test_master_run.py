@@ -3,11 +3,11 @@ import gc
 import shutil
 
 import fmpy
-from fmpy.fmi1 import FMICallException
-import pytest
-
-import master.model
 import mastertest_kit as kit
+import pytest
+from fmpy.fmi1 import FMICallException
+
+import master.fmi.model
 from master import MasterError, SimulationResult, simulate
 
 
@@ -139,8 +139,8 @@ def test_folder_and_ssp_archive_inputs_give_the_same_results(fmus, tmp_path):
 
 def test_each_fmu_file_is_extracted_once(fmus, tmp_path, monkeypatch):
     calls = []
-    real = master.model.fmpy.extract
-    monkeypatch.setattr(master.model.fmpy, "extract", lambda *a, **k: calls.append(a[0]) or real(*a, **k))
+    real = master.fmi.model.fmpy.extract
+    monkeypatch.setattr(master.fmi.model.fmpy, "extract", lambda *a, **k: calls.append(a[0]) or real(*a, **k))
     simulate(kit.system_folder(tmp_path / "sys", fmus, chain_ssd()), tmp_path / "out")
     assert len(calls) == 2  # source.fmu, integrator.fmu (used twice)
 

@@ -16,12 +16,12 @@ import zipfile
 from pathlib import Path
 
 import fmpy
+import fmu_kit
 import numpy as np
 import pytest
-
-import fmu_kit
-from master import MasterError, simulate
 from mastertest_kit import read_csv
+
+from master import MasterError, simulate
 
 HERE = Path(__file__).resolve().parent
 CORPUS = HERE / "sspcorpus"
@@ -287,7 +287,7 @@ def test_out_of_scope_on_the_command_line_exits_1_without_traceback(corpus, tmp_
                          ids=["gauss-seidel", "worker"])
 def test_parameter_connections_under_gauss_seidel_and_in_a_worker(corpus, tmp_path, options):
     if "parallel" in options:
-        from master.remote import available
+        from master.workers.remote import available
         if available() is not None:
             pytest.skip(available())
     jacobi = run(corpus, "ssp2-parameters", tmp_path / "jacobi")

@@ -1,0 +1,51 @@
+"""The C host ``auvtrack/check/hosts/fmi2_host.c``: a host with no Python in it, compiled with the
+machine's C compiler (``$CC``, else ``cc``) and run on an extracted FMU with an empty
+environment in an empty working folder. ``auvtrack check`` uses it (check ``C host``), the
+tests too; its command line is in the source and in docs/compliance.md.
+"""
+from __future__ import annotations
+
+import os
+import shlex
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+
+SOURCE = Path(__file__).resolve().parent / "hosts" / "fmi2_host.c"
+FLAGS = ("-std=c99", "-O1", "-Wall", "-Wextra", "-pthread")
+
+
+class HostUnavailable(Exception):
+    """No C compiler, or the host does not compile with it (the message says which)."""
+
+
+def compiler() -> list[str] | None:
+    """The compiler's command line: ``$CC`` when set and found, else ``cc``; None if none."""
+    for command in (shlex.split(os.environ.get("CC", "")), ["cc"]):
+        if command and shutil.which(command[0]):
+            return command
+    return None
+
+
+def compile_host(dest: Path, flags=()) -> Path:
+    """``dest/fmi2_host``, compiled from ``SOURCE``; ``HostUnavailable`` if it cannot be."""
+    command = compiler()
+    if command is None:
+        raise HostUnavailable("no C compiler ($CC or cc on PATH)")
+    exe = Path(dest) / "fmi2_host"
+    proc = subprocess.run([*command, *FLAGS, *flags, "-o", str(exe), str(SOURCE), "-ldl"],
+                          capture_output=True, text=True)
+    if proc.returncode != 0:
+        first = (proc.stderr.strip().splitlines() or ["no output"])[0]
+        raise HostUnavailable(f"the C host does not compile with {command[0]}: {first}")
+    return exe
+
+
+def run_host(exe: Path, fmu_dirs, options=(), timeout: float | None = None
+             ) -> subprocess.CompletedProcess:
+    """``exe [options] FMU_DIR...`` with an empty environment, in a new empty folder.
+    ``subprocess.TimeoutExpired`` when it does not end within ``timeout`` s."""
+    with tempfile.TemporaryDirectory(prefix="auvtrack_host_cwd_") as cwd:
+        return subprocess.run([str(exe), *map(str, options), *map(str, fmu_dirs)], env={},
+                              cwd=cwd, capture_output=True, text=True, timeout=timeout)

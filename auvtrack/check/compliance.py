@@ -1,0 +1,231 @@
+"""Compliance check of one FMI 2.0 FMU (ours or anyone's), through each of its interfaces:
+``auvtrack check FMU [--role ROLE] [--interface cs|me|both]``.
+
+Checks, in order (docs/compliance.md explains each):
+
+* ``model description``: the archive holds an FMI 2.0 modelDescription.xml with
+  ``<CoSimulation>`` and/or ``<ModelExchange>`` and the binary of each for this platform
+  (the other checks need them);
+* ``fmpy validation``: ``fmpy.validation.validate_fmu``;
+* ``FMI 2.0 XSD``: modelDescription.xml against FMPy's copy of the FMI 2.0 schema;
+* ``units``: a unit is defined in UnitDefinitions; a Real without a unit is a warning (FMI
+  2.0 does not require units), a failure with a role (the contract does);
+* per interface (``auvtrack.check.runs``): ``simulation``, ``FMU state``, ``reset``, ``two
+  instances``, ``logging off`` and ``exit`` in a child process, ``C host``; named with
+  " (CS)" or " (ME)" when the report has Model Exchange (a co-simulation-only report keeps
+  the plain names);
+* ``contract ROLE`` (with a role): the role's inputs and outputs of ``fmus/contract.py`` --
+  names, causalities, types and units -- so the FMU can replace ours in that role.
+
+FMI 1.0 and 3.0 FMUs are not checked: ``CheckError`` says so.
+"""
+from __future__ import annotations
+
+import difflib
+import zipfile
+from pathlib import Path
+
+import fmpy
+from lxml import etree
+
+from auvtrack.check.fmu_instance import NAMES, default_step, interface_of
+from auvtrack.check.report import FAIL, PASS, SKIP, Report, Result, listing  # noqa: F401
+from auvtrack.check.runs import C_HOST, DYNAMIC, EXIT, check_c_host, run_probe
+from fmus.contract import ROLES
+
+XSD = Path(fmpy.__file__).parent / "schema" / "fmi2" / "fmi2ModelDescription.xsd"
+PLATFORM = "linux64"
+INTERFACE_CHOICES = ("cs", "me", "both")
+SUFFIX = {"cs": " (CS)", "me": " (ME)"}
+
+
+class CheckError(Exception):
+    """The FMU cannot be checked at all (a user error: missing file, not an FMU archive)."""
+
+
+def read_model_description_xml(path: Path) -> bytes:
+    if not path.is_file():
+        raise CheckError(f"{path}: no such file")
+    try:
+        with zipfile.ZipFile(path) as zf:
+            return zf.read("modelDescription.xml")
+    except zipfile.BadZipFile:
+        raise CheckError(f"{path}: not an FMU (not a zip archive)") from None
+    except KeyError:
+        raise CheckError(f"{path}: not an FMU (no modelDescription.xml in the archive)") from None
+
+
+def fmi_version(xml: bytes) -> str | None:
+    """The root's fmiVersion attribute (None when the XML cannot be parsed)."""
+    parser = etree.XMLParser(resolve_entities=False, no_network=True)
+    try:
+        return etree.fromstring(xml, parser).get("fmiVersion")
+    except etree.XMLSyntaxError:
+        return None
+
+
+def refuse_other_versions(path: Path, xml: bytes) -> None:
+    """``CheckError`` for an FMI 1.0 or 3.0 FMU: not checked (one line saying so)."""
+    version = fmi_version(xml)
+    if version and (version.startswith("1.") or version.startswith("3.")):
+        raise CheckError(f"{path}: an FMI {version} FMU; auvtrack check checks FMI 2.0 FMUs "
+                         "(co-simulation and Model Exchange) only, so nothing was checked")
+
+
+def interfaces_of(md) -> list[str]:
+    """The interfaces the model description declares: "cs", "me"."""
+    return [i for i in ("cs", "me") if interface_of(md, i) is not None]
+
+
+def check_model_description(path: Path):
+    """(Result, model description or None): FMI 2.0, an interface, each one's binary."""
+    name = "model description"
+    try:
+        md = fmpy.read_model_description(str(path), validate=False)
+    except Exception as e:  # noqa: BLE001 - anything fmpy cannot read is reported
+        return Result(name, FAIL, f"cannot be read: {e}"), None
+    if md.fmiVersion != "2.0":
+        return Result(name, FAIL, f"fmiVersion is {md.fmiVersion!r}, not '2.0'"), None
+    present = interfaces_of(md)
+    if not present:
+        return Result(name, FAIL, "neither <CoSimulation> nor <ModelExchange>: no interface "
+                      "to check"), None
+    binaries = sorted({f"binaries/{PLATFORM}/{interface_of(md, i).modelIdentifier}.so"
+                       for i in present})
+    with zipfile.ZipFile(path) as zf:
+        missing = [b for b in binaries if b not in zf.namelist()]
+    if missing:
+        return Result(name, FAIL, f"no {', '.join(missing)} in the archive"), None
+    kinds = " and ".join(NAMES[i] for i in present)
+    return Result(name, PASS, f"FMI 2.0 {kinds}, model {md.modelName}, "
+                  f"{len(md.modelVariables)} variables, {', '.join(binaries)}"), md
+
+
+def select_interfaces(path: Path, md, asked: str | None) -> list[str]:
+    """The interfaces to check: ``asked`` ("cs", "me", "both"), by default all the FMU has;
+    ``CheckError`` for one it lacks."""
+    present = interfaces_of(md)
+    wanted = present if asked is None else ["cs", "me"] if asked == "both" else [asked]
+    lacking = [i for i in wanted if i not in present]
+    if lacking:
+        raise CheckError(f"{path}: --interface {asked}: the FMU has no "
+                         f"{' and no '.join(NAMES[i] for i in lacking)} interface (it has "
+                         f"{' and '.join(NAMES[i] for i in present)})")
+    return wanted
+
+
+def check_fmpy_validation(path: Path) -> Result:
+    from fmpy.validation import validate_fmu
+    problems = validate_fmu(str(path))
+    if problems:
+        return Result("fmpy validation", FAIL, f"{len(problems)} problem(s): "
+                      f"{listing(problems, 5)}")
+    return Result("fmpy validation", PASS, "no problems")
+
+
+def check_xsd(xml: bytes) -> Result:
+    schema = etree.XMLSchema(etree.parse(str(XSD)))
+    parser = etree.XMLParser(resolve_entities=False, no_network=True)
+    try:
+        doc = etree.fromstring(xml, parser)
+    except etree.XMLSyntaxError as e:
+        return Result("FMI 2.0 XSD", FAIL, f"not well-formed XML: {e}")
+    if schema.validate(doc):
+        return Result("FMI 2.0 XSD", PASS, "modelDescription.xml is valid")
+    errors = [f"line {e.line}: {e.message}" for e in schema.error_log]
+    return Result("FMI 2.0 XSD", FAIL, f"{len(errors)} error(s): {listing(errors, 3)}")
+
+
+def check_units(md, required: bool = False) -> Result:
+    """Units in UnitDefinitions; a Real without one fails only when ``required`` (a role)."""
+    defined = {u.name for u in md.unitDefinitions}
+    reals = [v for v in md.modelVariables if v.type == "Real"]
+    unit = {v.name: v.unit or getattr(v.declaredType, "unit", None) for v in reals}
+    missing = [name for name, u in unit.items() if not u]
+    undefined = sorted({f"{name} ({u})" for name, u in unit.items() if u and u not in defined})
+    without = f"{len(missing)} Real variable(s) without a unit: {listing(missing)}"
+    problems = [f"unit(s) not in UnitDefinitions: {listing(undefined)}"] if undefined else []
+    warning = []
+    if missing and required:
+        problems.append(f"{without} (the contract requires units)")
+    elif missing:
+        warning.append(f"warning: {without} (FMI 2.0 does not require units; --role does)")
+    if problems or warning:
+        return Result("units", FAIL if problems else PASS, "; ".join(problems + warning))
+    return Result("units", PASS, f"all {len(reals)} Real variables have units defined in "
+                  "UnitDefinitions")
+
+
+def check_contract(md, role_name: str) -> Result:
+    """The role's inputs and outputs, as ``fmus/contract.py`` declares them."""
+    role = ROLES[role_name]
+    name = f"contract {role_name}"
+    variables = {v.name: v for v in md.modelVariables}
+    problems = []
+    for want in role.inputs + role.outputs:
+        got = variables.get(want.name)
+        if got is None:
+            spare = [v.name for v in md.modelVariables  # not a contract name itself
+                     if v.causality == want.causality and v.name not in role.variables]
+            near = ([n for n in spare if n.lower().startswith(want.name.lower())]
+                    or difflib.get_close_matches(want.name, spare, n=1, cutoff=0.5))
+            hint = f" (is '{near[0]}' meant?)" if near else ""
+            problems.append(f"missing {want.causality} '{want.name}' [{want.type}"
+                            f"{', ' + want.unit if want.unit else ''}]{hint}")
+            continue
+        if got.causality != want.causality:
+            problems.append(f"'{want.name}' is {got.causality}, must be {want.causality}")
+        if got.type != want.type:
+            problems.append(f"'{want.name}' is {got.type}, must be {want.type}")
+        elif want.unit and (got.unit or "") != want.unit:
+            problems.append(f"'{want.name}' has unit '{got.unit or ''}', must be '{want.unit}'")
+    counts = f"{len(role.inputs)} inputs, {len(role.outputs)} outputs"
+    if problems:
+        return Result(name, FAIL, f"{len(problems)} problem(s) against fmus/contract.py "
+                      f"({counts}): {listing(problems, 12)}")
+    return Result(name, PASS, f"{counts} match fmus/contract.py (names, causalities, types, "
+                  "units)")
+
+
+def check_interface(report: Report, path: Path, md, interface: str, steps: int,
+                    timeout: float) -> None:
+    """The dynamic checks, ``exit`` and ``C host`` through one interface."""
+    suffix = SUFFIX[interface] if "me" in report.interfaces else ""
+    dynamic, taken = run_probe(path, steps, timeout, interface, suffix)
+    report.results += dynamic
+    report.results.append(check_c_host(path, md, steps if taken is None else taken,
+                                       default_step(md), timeout,
+                                       asked_to_stop=taken is not None and taken < steps,
+                                       interface=interface, suffix=suffix))
+
+
+def check_fmu(path, role: str | None = None, steps: int = 10, timeout: float = 120.0,
+              interface: str | None = None) -> Report:
+    """Run every check on the FMU at ``path`` through ``interface`` ("cs", "me", "both"; by
+    default each one it has); ``CheckError`` if it is not an FMI 2.0 FMU at all or lacks
+    the interface asked for."""
+    path = Path(path)
+    if role is not None and role not in ROLES:
+        raise CheckError(f"unknown role '{role}' (one of {', '.join(ROLES)})")
+    if interface is not None and interface not in INTERFACE_CHOICES:
+        raise CheckError(f"unknown interface '{interface}' (one of "
+                         f"{', '.join(INTERFACE_CHOICES)})")
+    xml = read_model_description_xml(path)
+    refuse_other_versions(path, xml)
+    report = Report(str(path), role)
+    result, md = check_model_description(path)
+    report.results.append(result)
+    if md is None:
+        later = ["fmpy validation", "FMI 2.0 XSD", "units", *DYNAMIC, EXIT, C_HOST]
+        later += [f"contract {role}"] if role else []
+        report.results += [Result(n, SKIP, "needs a readable FMI 2.0 model description and "
+                                  "binary") for n in later]
+        return report
+    report.interfaces = select_interfaces(path, md, interface)
+    report.results += [check_fmpy_validation(path), check_xsd(xml),
+                       check_units(md, required=role is not None)]
+    for each in report.interfaces:
+        check_interface(report, path, md, each, steps, timeout)
+    if role:
+        report.results.append(check_contract(md, role))
+    return report

@@ -1,0 +1,241 @@
+"""FMI 2.0 instances whose calls report their status, for ``auvtrack check``'s child process
+(``auvtrack.check.fmu_probe``) and the tests.
+
+``Instance`` is one ``fmpy.fmi2.FMU2Slave`` (co-simulation, ``interface="cs"``) or
+``FMU2Model`` (Model Exchange, ``"me"``) with the statuses and log messages of its calls;
+``Probe`` is the FMU under test, whose checks free every instance they create; the
+experiments of the checks: ``default_step`` (co-simulation) and ``me_experiment``.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from fmpy import extract, read_model_description
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import FMU2Model, FMU2Slave, fmi2Terminated
+
+from master.fmi.callbacks import callbacks_for
+
+STATUS = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
+OK, WARNING, DISCARD, ERROR, FATAL = range(5)
+# interface -> (fmpy class, the model description's attribute of that interface)
+INTERFACES = {"cs": (FMU2Slave, "coSimulation"), "me": (FMU2Model, "modelExchange")}
+NAMES = {"cs": "co-simulation", "me": "Model Exchange"}
+ME_POINTS = 1000    # at most this many output points of a Model Exchange run
+
+
+@dataclass
+class Call:
+    """One FMI call: its status and the messages it logged."""
+    function: str
+    status: int
+    messages: list[tuple[int, str]] = field(default_factory=list)
+
+    def __str__(self) -> str:
+        text = "; ".join(m for _, m in self.messages)
+        return f"{self.function} returned fmi2{STATUS[self.status]}" + (f": {text}" if text
+                                                                          else "")
+
+
+class InstantiateError(Exception):
+    """fmi2Instantiate returned NULL; the message holds what the FMU logged."""
+
+
+class ProbeFailure(Exception):
+    """The check fails; the message says why."""
+
+
+def value_type(variable) -> str:
+    """The FMI 2.0 get/set function family of a variable: Enumerations are Integers."""
+    return "Integer" if variable.type == "Enumeration" else variable.type
+
+
+def interface_of(md, interface: str):
+    """The model description's ``<CoSimulation>`` or ``<ModelExchange>`` (None if absent)."""
+    return getattr(md, INTERFACES[interface][1])
+
+
+class Instance:
+    """An FMU instance whose calls return their status instead of raising."""
+
+    def __init__(self, unzipped: str, model_description, name: str = "probe",
+                 logging_on: bool = True, interface: str = "cs"):
+        self.md = model_description
+        self.name = name
+        self.interface = interface
+        self.vr = {v.name: v.valueReference for v in model_description.modelVariables}
+        self.variables = {v.name: v for v in model_description.modelVariables}
+        self.messages: list[tuple[int, str]] = []
+        self.fatal = self.freed = False
+        self.terminated_at: float | None = None  # when the FMU asked to terminate
+        self.callbacks = callbacks_for(self)
+        kind = INTERFACES[interface][0]
+        self.fmu = kind(guid=model_description.guid, unzipDirectory=unzipped,
+                        modelIdentifier=interface_of(model_description,
+                                                     interface).modelIdentifier,
+                        instanceName=name)
+        try:
+            self.fmu.instantiate(callbacks=self.callbacks, loggingOn=logging_on)
+        except Exception:
+            self.fmu.freeLibrary()
+            logged = "; ".join(m for _, m in self.messages)
+            raise InstantiateError(f"fmi2Instantiate (loggingOn={str(logging_on).lower()}) "
+                                   "returned NULL" + (f": {logged}" if logged else "")) from None
+
+    def add(self, instance_name, status: int, message) -> None:
+        """Log sink (``master.fmi.callbacks``): keep every message of this instance."""
+        self.messages.append((status, message.decode("utf-8", "replace") if message else ""))
+
+    def call(self, function: str, *args) -> Call:
+        """``<fmpy FMU>.<function>(*args)``; the status and new log messages."""
+        start = len(self.messages)
+        status, self.result = OK, None
+        try:
+            self.result = getattr(self.fmu, function)(*args)
+        except FMICallException as e:
+            status = e.status
+        self.fatal |= status == FATAL
+        return Call(function, status, self.messages[start:])
+
+    def initialize(self, start_time: float = 0.0, values: dict | None = None) -> Call:
+        """setupExperiment, start values, enter and exit initialization mode."""
+        for call in (self.call("setupExperiment", None, start_time),
+                     *(self.set(name, value) for name, value in (values or {}).items()),
+                     self.call("enterInitializationMode"),
+                     self.call("exitInitializationMode")):
+            if call.status > WARNING:
+                return call
+        return call
+
+    def set(self, name: str, value) -> Call:
+        kind = value_type(self.variables[name])
+        return self.call(f"set{kind}", [self.vr[name]], [value])
+
+    def get(self, names) -> dict:
+        """Current values by name (raises FMICallException on a failed get)."""
+        values = {}
+        for name in names:
+            kind = value_type(self.variables[name])
+            values[name] = getattr(self.fmu, f"get{kind}")([self.vr[name]])[0]
+        return values
+
+    def asks_to_terminate(self) -> bool:
+        """fmi2GetBooleanStatus(fmi2Terminated): after an fmi2Discard of fmi2DoStep, the FMU
+        asks the master to end the simulation."""
+        try:
+            return self.fmu.getBooleanStatus(fmi2Terminated)
+        except FMICallException:
+            return False
+
+    def free(self) -> None:
+        """fmi2FreeInstance (fmpy also closes its handle of the library)."""
+        self.freed = True
+        self.fmu.freeInstance()
+
+
+def open_fmu(path: str):
+    """(model description, unzip folder) of an FMU file."""
+    return read_model_description(path), extract(path)
+
+
+def outputs_of(md) -> list[str]:
+    return [v.name for v in md.modelVariables if v.causality == "output"]
+
+
+def ensure_ok(call: Call, context: str = "") -> Call:
+    """The call, if it returned fmi2OK or fmi2Warning; else ``ProbeFailure``."""
+    if call.status > WARNING:
+        raise ProbeFailure(f"{context}{call}")
+    return call
+
+
+def default_step(md) -> float:
+    """The default experiment's step size, 0.1 s without one."""
+    experiment = md.defaultExperiment
+    return float(experiment.stepSize) if experiment and experiment.stepSize else 0.1
+
+
+@dataclass(frozen=True)
+class MeExperiment:
+    """What the Model Exchange checks run: from t = 0 to ``stop`` (the default experiment's
+    stop time, 1 s without one); ``step``, the default experiment's step size (stop / 500
+    without one), is the C host's Euler step; the outputs are read every ``interval`` (the
+    step doubled until at most ME_POINTS points); ``rtol`` is CVode's relative tolerance
+    (the default experiment's, 1e-5 without one, as ``fmpy.simulate_fmu``)."""
+    stop: float
+    step: float
+    interval: float
+    rtol: float
+
+    @property
+    def points(self) -> int:
+        """The output points after t = 0 (the last one at ``stop``)."""
+        return max(1, math.ceil(self.stop / self.interval - 1e-9))
+
+    def time(self, k: int) -> float:
+        return min(k * self.interval, self.stop)
+
+
+def me_experiment(md) -> MeExperiment:
+    experiment = md.defaultExperiment
+    stop = float(experiment.stopTime) if experiment and experiment.stopTime else 0.0
+    stop = stop if stop > 0 else 1.0
+    step = float(experiment.stepSize) if experiment and experiment.stepSize else stop / 500
+    interval = step
+    while stop / interval > ME_POINTS:
+        interval *= 2
+    rtol = float(experiment.tolerance) if experiment and experiment.tolerance else 1e-5
+    return MeExperiment(stop, step, interval, rtol)
+
+
+class Probe:
+    """One FMU under test through one interface: its folder, model description, steps and
+    step size (co-simulation) or experiment (Model Exchange: ``me``). Every instance a check
+    creates is freed when the check ends (after fmi2Fatal none is: FMI 2.0 allows no
+    further call)."""
+
+    def __init__(self, unzipped: str, md, steps: int, h: float, interface: str = "cs"):
+        self.unzipped, self.md, self.n, self.h = unzipped, md, steps, h
+        self.interface = interface
+        self.flags = interface_of(md, interface)   # canGetAndSetFMUstate, ...
+        self.me = me_experiment(md) if interface == "me" else None
+        self.outputs = outputs_of(md)
+        self.live: list[Instance] = []
+        self.steps_taken: int | None = None  # by the simulation check
+
+    def started(self, name: str, logging_on: bool = True, context: str = "") -> Instance:
+        """A new instance after initialization."""
+        inst = Instance(self.unzipped, self.md, name, logging_on, self.interface)
+        self.live.append(inst)
+        ensure_ok(inst.initialize(), context)
+        return inst
+
+    def finish(self, inst: Instance) -> None:
+        """fmi2Terminate (it must succeed), fmi2FreeInstance."""
+        ensure_ok(inst.call("terminate"))
+        inst.free()
+
+    def release(self) -> None:
+        for inst in self.live:
+            if not (inst.freed or inst.fatal):
+                inst.free()
+        self.live = []
+
+
+def differ(names, first: list[dict], again: list[dict]) -> list[str]:
+    """What differs between two runs (rows of values by name): the number of rows, else the
+    names whose values differ in any row."""
+    if len(first) != len(again):
+        return [f"the number of steps ({len(first)}, then {len(again)})"]
+    return [name for name in names if any(a[name] != b[name] for a, b in zip(first, again))]
+
+
+def chatter(inst: Instance) -> str:
+    """A warning for the messages other than errors an instance logged (with logging off)."""
+    said = [(status, m) for status, m in inst.messages if status < ERROR]
+    if not said:
+        return ""
+    status, text = said[0]
+    return (f"; warning: {len(said)} message(s) other than errors logged with logging off, "
+            f"e.g. fmi2{STATUS[status]} '{text}'")

@@ -1,0 +1,221 @@
+"""Run an FMU (anyone's) through the FMI 2.0 calls of one interface and report what happens.
+
+Used by ``auvtrack check`` in a child process, because loading a stranger's FMU can crash
+the process, while it runs or when it unloads or exits::
+
+    python -m auvtrack.check.fmu_probe FMU [--interface cs|me] [--steps N] [--step-size H]
+
+prints one JSON object per line: one per dynamic check (``simulation``, ``FMU state``,
+``reset``, ``two instances``, ``logging off``) as soon as it is done, ``{"check", "status"
+(pass/fail/skip), "detail"}``, ``simulation`` with ``"steps"`` (those taken before the FMU
+asked to terminate, else N); then ``{"stage": "unload"}`` right before the FMU's library is
+closed (one handle is held from the start, so the library stays loaded between checks) and
+``{"stage": "exit"}`` before ``main`` returns and the process exits normally (no
+``os._exit``). A crash leaves no line: the parent (``auvtrack.check.compliance``) reports it.
+
+The co-simulation checks (``cs``, the default: N steps of H) are here, the Model Exchange
+ones (``me``: to the default experiment's stop time) in ``auvtrack.check.probe_me``.
+``Instance`` (``auvtrack.check.fmu_instance``) is also what the tests use to drive FMUs.
+"""
+from __future__ import annotations
+
+import argparse
+import ctypes
+import json
+import math
+import sys
+import tempfile
+from pathlib import Path
+
+from fmpy import extract, freeLibrary, read_model_description
+
+from auvtrack.check import probe_me
+from auvtrack.check.fmu_instance import (  # noqa: F401 - Instance & co. are used from here too
+    DISCARD, ERROR, OK, STATUS, Instance, InstantiateError, Probe, ProbeFailure, chatter,
+    default_step, differ, ensure_ok, interface_of, me_experiment, open_fmu, outputs_of)
+
+
+def run_steps(inst: Instance, outputs: list[str], start: float, h: float, n: int,
+              context: str = "") -> list[dict]:
+    """n steps from ``start``: the output values after each step. A step that returns
+    fmi2Discard with fmi2Terminated set ends the run early (``inst.terminated_at``)."""
+    rows = []
+    for k in range(n):
+        call = inst.call("doStep", start + k * h, h)
+        if call.status == DISCARD and inst.asks_to_terminate():
+            inst.terminated_at = start + k * h
+            break
+        ensure_ok(call, f"{context}step {k + 1}: ")
+        rows.append(inst.get(outputs))
+    return rows
+
+
+def _stop(inst: Instance, rows: list[dict], prefix: str = "; ") -> str:
+    """Where the FMU asked to terminate, if it did, after ``rows``."""
+    if inst.terminated_at is None:
+        return ""
+    return (f"{prefix}the FMU asked to terminate in step {len(rows) + 1} (from t = "
+            f"{inst.terminated_at:g} s: fmi2Discard, fmi2Terminated)")
+
+
+def smoke(p: Probe) -> tuple[str, str]:
+    """Instantiate, initialize, n steps, terminate, free; all outputs finite."""
+    inst = p.started("probe")
+    rows = run_steps(inst, p.outputs, 0.0, p.h, p.n)
+    p.steps_taken = len(rows)
+    p.finish(inst)
+    bad = sorted({name for row in rows for name, v in row.items()
+                  if isinstance(v, float) and not math.isfinite(v)})
+    if bad:
+        return "fail", f"non-finite outputs: {', '.join(bad)}"
+    return "pass", (f"{len(rows)} steps of {p.h:g} s, {len(p.outputs)} outputs, all finite"
+                    + _stop(inst, rows))
+
+
+def state_round_trip(p: Probe) -> tuple[str, str]:
+    """get state at t1, n steps, set it back, n steps again -> identical outputs; the same
+    through serialize/deserialize (when declared)."""
+    cs = p.flags
+    if not cs.canGetAndSetFMUstate:
+        return "skip", "canGetAndSetFMUstate is not declared"
+    inst = p.started("probe")
+    before = run_steps(inst, p.outputs, 0.0, p.h, p.n)
+    t1 = p.n * p.h
+    if inst.terminated_at is not None:
+        return "skip", f"{_stop(inst, before, '')}, before t = {t1:g} s where the state is taken"
+    saved = ensure_ok(inst.call("getFMUstate")) and inst.result
+    first = run_steps(inst, p.outputs, t1, p.h, p.n)
+    checks = [("get/set", saved)]
+    if cs.canSerializeFMUstate:
+        ensure_ok(inst.call("serializeFMUstate", saved))
+        ensure_ok(inst.call("deSerializeFMUstate", inst.result))
+        checks.append(("serialize/deserialize", inst.result))
+    for label, state in checks:
+        ensure_ok(inst.call("setFMUstate", state), f"{label}: ")
+        inst.terminated_at = None
+        diff = differ(p.outputs, first, run_steps(inst, p.outputs, t1, p.h, p.n,
+                                                   f"{label}: "))
+        if diff:
+            return "fail", (f"{label}: after restoring the state of t = {t1:g} s, "
+                            f"{', '.join(diff)} differ from the first run")
+    inst.call("terminate")
+    return "pass", (f"{' and '.join(label for label, _ in checks)} reproduce {len(first)} "
+                    f"steps exactly{_stop(inst, first)}")
+
+
+def reset(p: Probe) -> tuple[str, str]:
+    """n steps, fmi2Reset, initialize again, n steps -> identical outputs."""
+    inst = p.started("probe")
+    first = run_steps(inst, p.outputs, 0.0, p.h, p.n)
+    ensure_ok(inst.call("reset"))
+    ensure_ok(inst.initialize(), "after reset: ")
+    inst.terminated_at = None
+    again = run_steps(inst, p.outputs, 0.0, p.h, p.n, "after reset: ")
+    diff = differ(p.outputs, first, again)
+    inst.call("terminate")
+    if diff:
+        return "fail", f"the run after fmi2Reset differs in {', '.join(diff)}{_stop(inst, again)}"
+    return "pass", f"the run after fmi2Reset repeats {len(first)} steps exactly"
+
+
+def two_instances(p: Probe) -> tuple[str, str]:
+    """An instance alone, n + 1 steps; then two instances stepped in turn, n steps: each
+    identical to the one alone; the first freed, the second's next step still identical."""
+    alone = p.started("alone")
+    reference = run_steps(alone, p.outputs, 0.0, p.h, p.n + 1)
+    p.finish(alone)
+    pair = [p.started(name, context=f"{name}: ") for name in ("instance1", "instance2")]
+    steps = min(p.n, len(reference))
+    rows = {inst.name: [] for inst in pair}
+    for k in range(steps):
+        for inst in pair:
+            rows[inst.name] += run_steps(inst, p.outputs, k * p.h, p.h, 1, f"{inst.name}: ")
+    for inst in pair:
+        diff = differ(p.outputs, reference[:steps], rows[inst.name])
+        if diff:
+            return "fail", (f"{len(pair)} instances stepped in turn: {inst.name} differs from "
+                            f"an instance alone in {', '.join(diff)}")
+    p.finish(pair[0])
+    tail = reference[steps:]
+    if tail:
+        diff = differ(p.outputs, tail, run_steps(pair[1], p.outputs, steps * p.h, p.h, 1,
+                                                  "instance2: "))
+        if diff:
+            return "fail", ("after freeing instance1, the next step of instance2 differs from "
+                            f"an instance alone in {', '.join(diff)}")
+    p.finish(pair[1])
+    return "pass", (f"2 instances stepped in turn: each identical to an instance alone over "
+                    f"{steps} steps" + (", and the second one's next step after freeing the "
+                                        "first" if tail else ""))
+
+
+def logging_off(p: Probe) -> tuple[str, str]:
+    """Instantiate with loggingOn=false, initialize, n steps, terminate: every call OK. A
+    message other than an error logged meanwhile is a warning in the detail."""
+    inst = p.started("logging_off", logging_on=False)
+    rows = run_steps(inst, p.outputs, 0.0, p.h, p.n)
+    p.finish(inst)
+    return "pass", f"{len(rows)} steps with loggingOn=false, every call OK{chatter(inst)}"
+
+
+CHECKS = {"simulation": smoke, "FMU state": state_round_trip, "reset": reset,
+          "two instances": two_instances, "logging off": logging_off}
+# the checks of each interface, by the same names
+SUITES = {"cs": CHECKS, "me": probe_me.CHECKS}
+
+
+def emit(item: dict) -> None:
+    print(json.dumps(item), flush=True)
+
+
+def hold_library(unzipped: str, md, interface: str = "cs"):
+    """One handle of the FMU's binary, so it stays loaded from check to check (None when it
+    does not load: the checks say why)."""
+    identifier = interface_of(md, interface).modelIdentifier
+    binary = Path(unzipped, "binaries", "linux64", identifier + ".so")
+    try:
+        return ctypes.CDLL(str(binary))
+    except OSError:
+        return None
+
+
+def probe_for(unzipped: str, md, args) -> Probe:
+    """Co-simulation: N steps of H; Model Exchange: the points of its experiment."""
+    if args.interface == "me":
+        experiment = me_experiment(md)
+        return Probe(unzipped, md, experiment.points, experiment.interval, "me")
+    return Probe(unzipped, md, args.steps, args.step_size or default_step(md))
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m auvtrack.check.fmu_probe")
+    parser.add_argument("fmu")
+    parser.add_argument("--interface", choices=list(SUITES), default="cs")
+    parser.add_argument("--steps", type=int, default=10, help="co-simulation only")
+    parser.add_argument("--step-size", type=float, default=None)
+    args = parser.parse_args(argv)
+    with tempfile.TemporaryDirectory(prefix="auvtrack_probe_") as folder:
+        md = read_model_description(args.fmu, validate=False)  # validation: its own check
+        unzipped = extract(args.fmu, unzipdir=folder)
+        library = hold_library(unzipped, md, args.interface)
+        probe = probe_for(unzipped, md, args)
+        for name, check in SUITES[args.interface].items():
+            try:
+                status, detail = check(probe)
+            except (ProbeFailure, InstantiateError) as e:
+                status, detail = "fail", str(e)
+            except Exception as e:  # noqa: BLE001 - reported, then the next check
+                status, detail = "fail", f"{type(e).__name__}: {e}"
+            finally:
+                probe.release()
+            extra = {"steps": probe.steps_taken} if name == "simulation" else {}
+            emit({"check": name, "status": status, "detail": detail, **extra})
+        emit({"stage": "unload"})
+        if library is not None:
+            freeLibrary(library._handle)
+    emit({"stage": "exit"})
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

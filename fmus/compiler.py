@@ -1,0 +1,41 @@
+"""The C step of the FMU build: where our C sources are (``NATIVE``), the system C compiler
+(``find_cc``: ``$CC``, else ``cc`` or ``gcc``) and a shared library compiled from one of
+them (``compile_native``); a failure is an ``FmuBuildError`` saying why.
+
+Shared by the pythonfmu FMUs' build (``fmus.build``) and VehicleME's (``fmus.vehicle_me``).
+"""
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+from pathlib import Path
+
+NATIVE = Path(__file__).resolve().parent / "native"
+
+
+class FmuBuildError(Exception):
+    """The FMU build cannot go on; the message says why."""
+
+
+def compile_native(cc: str, source: str, dest: Path, flags: list[str], libraries=()) -> Path:
+    """``NATIVE/source`` compiled by ``cc`` into the shared library ``dest`` (hidden
+    visibility, -O2, ``flags`` and ``libraries`` added); returns ``dest``."""
+    proc = subprocess.run([cc, "-shared", "-fPIC", "-O2", "-fvisibility=hidden",
+                           "-Wall", "-Werror=implicit-function-declaration",
+                           *flags, "-o", str(dest), str(NATIVE / source), *libraries],
+                          capture_output=True, text=True)
+    if proc.returncode != 0:
+        errors = [line for line in proc.stderr.splitlines() if "error" in line]
+        raise FmuBuildError(f"compiling {source} failed: "
+                            f"{(errors or proc.stderr.strip().splitlines() or ['?'])[0]}")
+    return dest
+
+
+def find_cc() -> str:
+    """The C compiler: ``$CC``, else ``cc`` or ``gcc`` on the PATH."""
+    cc = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
+    if not cc:
+        raise FmuBuildError("no C compiler found (cc or $CC): the FMU binary is compiled "
+                            "at build time; install one, e.g. 'apt-get install gcc'")
+    return cc

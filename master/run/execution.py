@@ -1,0 +1,324 @@
+"""The running system: FMU instances plus the exchange of connected values.
+
+``Execution`` owns the slaves and a flat list ``values`` holding every
+exchanged value (see ``master.run.wiring``). Its primitives are what algorithms
+compose: ``read`` (get FMUs' connectors), ``write`` (set connected inputs),
+``step`` (advance one FMU), ``get``/``set`` of single variables (for
+initialization and events) and FMU state save/restore (for rollback). The hot
+path uses preallocated ctypes buffers and fmpy's ``fmi2*`` calls directly.
+"""
+
+from __future__ import annotations
+
+from operator import itemgetter
+
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import fmi2Terminated, fmi2True
+
+from master.errors import MasterError
+from master.fmi.fmicall import WARNING as _WARNING
+from master.fmi.fmicall import raw_function, value_references, values_of
+from master.run.parameters import StartValue
+from master.run.slave import FmuLog, Slave
+from master.run.wiring import Wiring, WriteGroup, access_type
+
+DISCARD = 2
+
+
+class StepDiscarded(Exception):
+    """A component returned fmi2Discard from fmi2DoStep; ``error`` describes it."""
+
+    def __init__(self, error: MasterError, index: int):
+        super().__init__(str(error))
+        self.error, self.index = error, index
+
+
+FMI2_ENDED = ("its fmi2DoStep returned fmi2Discard and fmi2GetBooleanStatus(fmi2Terminated) "
+              "is true")
+
+
+class SimulationEnded(Exception):
+    """Component ``name`` asked to end the simulation in the step of macro step ``k``,
+    which started at ``time``; ``how``: in its standard's words (FMI 2.0: fmi2Discard,
+    then fmi2Terminated true)."""
+
+    def __init__(self, name: str, time: float, k: int, how: str = FMI2_ENDED):
+        super().__init__(f"component '{name}' ended the simulation at t={time!r} ({how})")
+        self.name, self.time, self.k = name, time, k
+
+
+def _convert(c, v):
+    if c is None:
+        return v
+    if type(c) is tuple:
+        return c[0] * v + c[1]
+    return c.get(v, v)
+
+
+class Execution:
+    """Slaves, in SSD component order, and their data exchange."""
+
+    def __init__(self, slaves: list[Slave], wiring: Wiring):
+        self.slaves = slaves
+        self.wiring = wiring
+        self.values: list = [None] * wiring.slot_count
+        self.time: float | None = None  # communication point, None during initialization
+        self._reads: list[list[tuple]] = [[] for _ in slaves]
+        self._all_reads: list[tuple] = []
+        self._writes: list[tuple] = []
+        self._states: list = [None] * len(slaves)
+
+    @classmethod
+    def create(cls, names: list[str], models: list, wiring: Wiring,
+               remote: frozenset[str] = frozenset(), spin: bool = True,
+               workers: dict | None = None, solvers: dict | None = None) -> "Execution":
+        """Slaves for ``names``; those in ``remote`` each in a worker process of its own
+        (``master.workers.remote``), whose waits spin first when ``spin``; ``workers``: such
+        processes already started (``RemoteFmu`` by name), which the slaves take over;
+        ``solvers``: the Model Exchange components' ``master.fmi.me.Solver`` by name."""
+        log, workers = FmuLog(), workers or {}
+        slaves = [Slave(n, m, log, remote=n in remote, spin=spin, worker=workers.get(n))
+                  for n, m in zip(names, models)]
+        for s in slaves:
+            s.solver = (solvers or {}).get(s.name)
+        return cls(slaves, wiring)
+
+    # --- life cycle -------------------------------------------------------------
+
+    def instantiate(self, start_time: float, stop_time: float) -> None:
+        """Instantiate and set up every slave, then bind the exchange buffers. Remote
+        slaves' workers start first and load their FMUs while the others load here."""
+        for s in self.slaves:
+            s.start()
+        for s in sorted(self.slaves, key=lambda s: s.remote):  # the remote ones load meanwhile
+            s.instantiate(start_time, stop_time)
+        for g, op in zip(self.wiring.reads, self.compile_reads(self.wiring.reads)):
+            self._reads[g.index].append(op)
+            self._all_reads.append(op)
+        self._writes = self.compile_writes(self.wiring.writes)
+        # for exchange_and_post: the reads and writes the remote slaves' next step needs
+        def remote(group) -> bool:
+            return self.slaves[group.index].remote
+
+        writes = list(zip(self.wiring.writes, self._writes))
+        self._remote_writes = [op for g, op in writes if remote(g)]
+        self._local_writes = [op for g, op in writes if not remote(g)]
+        feeds = {slot for g, _ in writes if remote(g) for slot in g.sources}
+        first = [remote(g) or any(g.first <= slot < g.first + len(g.vrs) for slot in feeds)
+                 for g in self.wiring.reads]
+        self._reads_before_post = [op for op, f in zip(self._all_reads, first) if f]
+        self._reads_after_post = [op for op, f in zip(self._all_reads, first) if not f]
+        self._do_steps = [(i, raw_function(s.fmu, "fmi2DoStep"), s.fmu.component)
+                          for i, s in enumerate(self.slaves) if not s.remote]
+        self._local_step = {i: (do_step, c) for i, do_step, c in self._do_steps}
+        self._posts = [s.fmu.post for s in self.slaves if s.remote]
+        self._posted = False  # the remote slaves' next step is already running
+        self._joins = [(i, s.fmu.join) for i, s in enumerate(self.slaves) if s.remote]
+
+    def compile_reads(self, groups) -> list[tuple]:
+        """Bound get operations for ``groups`` (after ``instantiate``); slots past
+        the exchange slots are added to ``values``."""
+        ops = []
+        for g in groups:
+            s = self.slaves[g.index]
+            end = g.first + len(g.vrs)
+            if end > len(self.values):
+                self.values.extend([None] * (end - len(self.values)))
+            get, c, n, buf = s.exchange("Get", g.type, g.vrs)
+            ops.append((get, c, value_references(g.vrs), n, buf, values_of(buf, g.type),
+                        g.first, end, s, g.type))
+        return ops
+
+    def compile_writes(self, groups: tuple[WriteGroup, ...]) -> list[tuple]:
+        """Bound set operations for ``groups`` (after ``instantiate``)."""
+        ops = []
+        for g in groups:
+            s = self.slaves[g.index]
+            put, c, n, buf = s.exchange("Set", g.type, g.vrs)
+            ops.append((put, c, value_references(g.vrs), n, buf, _tuple_getter(g.sources),
+                        g.converts, _slots(g.slots), s, g.type))
+        return ops
+
+    def set_start_values(self, values: list[StartValue]) -> None:
+        """Set parameter/start values (before initialization), in order."""
+        for v in values:
+            self.set(v.index, v.variable, v.value, when=f"setting '{v.variable.name}'")
+
+    def enter_initialization(self) -> None:
+        for s in self.slaves:
+            s.call("fmi2EnterInitializationMode", s.fmu.enterInitializationMode)
+            s.state = "initializing"
+
+    def exit_initialization(self) -> None:
+        for s in self.slaves:
+            s.call("fmi2ExitInitializationMode", s.fmu.exitInitializationMode)
+            s.state = "initialized"
+
+    def close(self) -> None:
+        """Free saved states, terminate and free every instance (never raises)."""
+        self.free_states()
+        fatal = {id(s.model) for s in self.slaves if s.status == "fatal"}
+        for s in reversed(self.slaves):
+            s.close(corrupted=id(s.model) in fatal)
+
+    # --- exchange (hot path) ------------------------------------------------------
+
+    def read(self, ops=None) -> None:
+        """Get connector values into their slots (one call per FMU and type)."""
+        values = self.values
+        try:
+            for get, c, vrs, n, buf, of, first, end, slave, kind in (self._all_reads if ops is None
+                                                                     else ops):
+                status = get(c, vrs, n, buf)
+                if status > _WARNING:
+                    raise FMICallException(function=f"fmi2Get{kind}", status=status)
+                values[first:end] = of()
+        except FMICallException as e:
+            raise slave.failure(f"fmi2Get{kind}", e.status, self._when()) from None
+
+    def read_ops(self, index: int) -> list[tuple]:
+        """The read operations of component ``index`` (for ``read``)."""
+        return self._reads[index]
+
+    def write(self, ops=None) -> None:
+        """Convert each link's source slot into its input slot and set the inputs."""
+        values = self.values
+        try:
+            for put, c, vrs, n, buf, sources, converts, slots, slave, kind in (
+                    self._writes if ops is None else ops):
+                new = sources(values)
+                if converts is not None:
+                    new = [_convert(f, v) for v, f in zip(new, converts)]
+                if type(slots) is slice:
+                    values[slots] = new
+                else:
+                    for j, v in zip(slots, new):
+                        values[j] = v
+                buf[:] = new
+                status = put(c, vrs, n, buf)
+                if status > _WARNING:
+                    raise FMICallException(function=f"fmi2Set{kind}", status=status)
+        except FMICallException as e:
+            raise slave.failure(f"fmi2Set{kind}", e.status, self._when()) from None
+
+    def step(self, index: int, t: float, h: float) -> None:
+        """``fmi2DoStep(t, h)`` on one FMU; a discard raises ``StepDiscarded``."""
+        s = self.slaves[index]
+        if s.remote:
+            s.fmu.post(t, h)
+            self._joined(index, *s.fmu.join(), t, h)
+            return
+        do_step, c = self._local_step[index]
+        status = do_step(c, t, h, fmi2True)
+        if status > _WARNING:
+            self._step_failed(index, status, t, h)
+
+    def post_remote(self, t: float, h: float) -> None:
+        """Start the remote slaves' ``fmi2DoStep(t, h)`` now (if not yet started), with the
+        inputs set so far; the next call touching them must be ``step_all(t, h)``, which
+        then only waits for them. (So the master's own work between two steps overlaps
+        theirs.)"""
+        if not self._posted:
+            for post in self._posts:
+                post(t, h)
+            self._posted = bool(self._posts)
+
+    def exchange_and_post(self, t: float, h: float) -> None:
+        """``read`` and ``write``, starting the remote slaves' step (t, h) as soon as their
+        own inputs are set (``post_remote``): first the reads of the remote slaves and of
+        the outputs that feed them, their sets, the start; then the other reads and sets."""
+        self.read(self._reads_before_post)
+        self.write(self._remote_writes)
+        self.post_remote(t, h)
+        self.read(self._reads_after_post)
+        self.write(self._local_writes)
+
+    def step_all(self, t: float, h: float) -> None:
+        """``step`` on every FMU: the remote ones start (unless ``post_remote`` started
+        them), the others step in order, then the remote ones are waited for."""
+        if self._posted:
+            self._posted = False
+        else:
+            for post in self._posts:
+                post(t, h)
+        for index, do_step, c in self._do_steps:
+            status = do_step(c, t, h, fmi2True)
+            if status > _WARNING:
+                self._step_failed(index, status, t, h)
+        for index, join in self._joins:
+            self._joined(index, *join(), t, h)
+
+    def _joined(self, index: int, status: int, function: str, t: float, h: float) -> None:
+        """Check a remote step's outcome (its pending sets, doStep, gets)."""
+        if status <= _WARNING:
+            return
+        if function == "fmi2DoStep":
+            self._step_failed(index, status, t, h)
+        raise self.slaves[index].failure(function, status, f"at t={t!r}")
+
+    def _step_failed(self, index: int, status: int, t: float, h: float):
+        error = self.slaves[index].failure("fmi2DoStep", status,
+                                           f"at t={t!r} (step size {h:.12g})")
+        if status == DISCARD:
+            raise StepDiscarded(error, index)
+        raise error
+
+    def terminated(self, index: int) -> bool:
+        """Whether component ``index``, whose step was discarded, asks to end the
+        simulation (``fmi2GetBooleanStatus(fmi2Terminated)``; False when it cannot say)."""
+        try:
+            return bool(self.slaves[index].fmu.getBooleanStatus(fmi2Terminated))
+        except Exception:
+            return False
+
+    # --- single variables (initialization, events) -------------------------------
+
+    def get(self, index: int, kind: str, vrs: list[int]) -> list:
+        s = self.slaves[index]
+        return s.call(f"fmi2Get{kind}", getattr(s.fmu, f"get{kind}"), vrs, when=self._when())
+
+    def set(self, index: int, variable, value, when: str = "") -> None:
+        s = self.slaves[index]
+        t = access_type(variable.type)
+        s.call(f"fmi2Set{t}", getattr(s.fmu, f"set{t}"), [variable.valueReference], [value],
+               when=when or self._when())
+
+    # --- FMU state (rollback) -------------------------------------------------------
+
+    def save_states(self) -> None:
+        """fmi2GetFMUstate of every FMU (the previous states are freed)."""
+        self.free_states()
+        for i, s in enumerate(self.slaves):
+            self._states[i] = s.call("fmi2GetFMUstate", s.fmu.getFMUstate, when=self._when())
+
+    def restore_states(self) -> None:
+        for s, state in zip(self.slaves, self._states):
+            s.status = "ok" if s.status == "discard" else s.status
+            s.call("fmi2SetFMUstate", s.fmu.setFMUstate, state, when=self._when())
+
+    def free_states(self) -> None:
+        for i, (s, state) in enumerate(zip(self.slaves, self._states)):
+            if state is not None and s.fmu is not None and s.status != "fatal":
+                try:
+                    s.fmu.freeFMUstate(state)
+                except Exception:
+                    pass
+            self._states[i] = None
+
+    def _when(self) -> str:
+        return "during initialization" if self.time is None else f"at t={self.time!r}"
+
+
+def _slots(slots: tuple[int, ...]):
+    """``slots`` as a slice when they are consecutive (one slice assignment per write)."""
+    if slots and list(slots) == list(range(slots[0], slots[0] + len(slots))):
+        return slice(slots[0], slots[0] + len(slots))
+    return slots
+
+
+def _tuple_getter(slots: tuple[int, ...]):
+    """values -> the tuple of ``values[i]`` for i in ``slots``."""
+    if len(slots) == 1:
+        i = slots[0]
+        return lambda values: (values[i],)
+    return itemgetter(*slots)

@@ -1,0 +1,198 @@
+"""Start values for FMU variables: SSD parameter bindings, then user overrides.
+
+Both resolve to ``StartValue`` records, checked against the FMU's model
+description (name, type, settable before initialization), in the order they
+are to be set: later ones win.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from fmpy.model_description import ModelVariable
+
+from master.errors import MasterError
+from master.fmi.model import FmuModel
+from master.ssp.flatten import SystemStructure
+from master.ssp.package import SspSource
+from master.ssp.ssv import ParameterValue, load_ssv, parameter_set_name
+
+# SSV value type -> FMU variable types it may set
+_ACCEPTS = {"Real": ("Real",), "Integer": ("Integer", "Enumeration", "Real"),
+            "Boolean": ("Boolean",), "String": ("String",),
+            "Enumeration": ("Enumeration", "Integer")}
+
+
+@dataclass(frozen=True)
+class StartValue:
+    """Value ``value`` for variable ``variable`` of component number ``index``."""
+
+    index: int
+    variable: ModelVariable
+    value: float | int | bool | str
+
+
+def not_settable_reason(var: ModelVariable) -> str | None:
+    """Why ``var`` may not be set before initialization (FMI 2.0 rules), or None."""
+    if var.variability == "constant":
+        return "it is a constant"
+    if var.causality == "independent":
+        return "it is the independent variable"
+    if var.causality in ("parameter", "input") or var.initial in ("exact", "approx"):
+        return None
+    return f"causality '{var.causality}' with initial '{var.initial or 'calculated'}' is computed by the FMU"
+
+
+def binding_values(system: SystemStructure, models: list[FmuModel]) -> list[StartValue]:
+    """The parameter bindings of every component, checked against its FMU."""
+    values = []
+    for i, (comp, model) in enumerate(zip(system.components, models)):
+        for p in comp.parameters:
+            where = f"{p.origin}: component '{comp.name}': parameter '{p.name}'"
+            var = model.variables.get(p.name)
+            if var is None:
+                raise MasterError(f"{where}: the FMU ({model.display}) has no such variable")
+            values.append(_start_value(i, var, p, where, system.enumerations))
+    return values
+
+
+def _start_value(index: int, var: ModelVariable, p: ParameterValue, where: str,
+                 enumerations: dict[str, dict[str, int]]) -> StartValue:
+    """Parameter ``p`` as the start value of ``var``, checked (type, settable)."""
+    if var.type not in _ACCEPTS[p.type]:
+        raise MasterError(f"{where}: an ssv:{p.type} value cannot set a {var.type} variable")
+    reason = not_settable_reason(var)
+    if reason:
+        raise MasterError(f"{where}: cannot be set ({reason})")
+    if p.type == "Enumeration":
+        return StartValue(index, var, enumeration_value(p, var, where, enumerations))
+    return StartValue(index, var, float(p.value) if var.type == "Real" else p.value)
+
+
+def enumeration_value(p: ParameterValue, var: ModelVariable, where: str,
+                      enumerations: dict[str, dict[str, int]]) -> int:
+    """An ``ssv:Enumeration`` value as the number ``var`` takes: the item of that name in
+    the FMU's enumeration type (an Enumeration variable) or in the SSD's enumeration the
+    value names (``name``); else the value as a number."""
+    text = str(p.value).strip()
+    items = ({i.name: int(i.value) for i in var.declaredType.items}
+             if var.type == "Enumeration" and var.declaredType is not None
+             else enumerations.get(p.enumeration, {}))
+    if text in items:
+        return items[text]
+    try:
+        return int(text)
+    except ValueError:
+        known = ", ".join(items) or "none declared"
+        raise MasterError(f"{where}: '{text}' is not an item of the enumeration "
+                          f"(items: {known}) nor a number") from None
+
+
+def resolve_name(key: str, system: SystemStructure, models: list[FmuModel],
+                 where: str) -> tuple[int, ModelVariable]:
+    """``Component.variable`` (hierarchical component names allowed) to (index, variable)."""
+    names = [c.name for c in system.components]
+    matches = [n for n in names if key.startswith(n + ".")]
+    if not matches:
+        if "." not in key:
+            raise MasterError(f"{where}: expected Component.variable")
+        raise MasterError(f"{where}: no component '{key.split('.', 1)[0]}'")
+    comp_name = max(matches, key=len)
+    i = names.index(comp_name)
+    var_name = key[len(comp_name) + 1:]
+    var = models[i].variables.get(var_name)
+    if var is None:
+        raise MasterError(f"{where}: component '{comp_name}' has no variable '{var_name}'")
+    return i, var
+
+
+def find_parameter_sets(source: SspSource) -> dict[str, list[Path]]:
+    """The .ssv files of the SSP (its root folder and below) by parameter set name."""
+    found: dict[str, list[Path]] = {}
+    for path in sorted(source.root.rglob("*.ssv")):
+        name = parameter_set_name(path, source.display(path))
+        found.setdefault(name, []).append(path)
+    return found
+
+
+def named_set_values(names: list[str], source: SspSource, system: SystemStructure,
+                     models: list[FmuModel]) -> list[StartValue]:
+    """The parameter sets called ``names`` (``ssv:ParameterSet name``, searched among
+    the SSP's .ssv files), with ``Component.variable`` names, in the order given."""
+    if not names:
+        return []
+    available = find_parameter_sets(source)
+    values = []
+    for name in names:
+        paths = available.get(name, [])
+        if not paths:
+            known = ", ".join(sorted(available)) or "none"
+            raise MasterError(f"--parameter-set '{name}': the SSP has no parameter set of that "
+                              f"name (it has: {known})")
+        if len(paths) > 1:
+            raise MasterError(f"--parameter-set '{name}': ambiguous, defined by "
+                              f"{', '.join(source.display(p) for p in paths)}")
+        for p in load_ssv(paths[0], source.display(paths[0])):
+            where = f"{p.origin}: parameter '{p.name}'"
+            i, var = resolve_name(p.name, system, models, where)
+            values.append(_start_value(i, var, p, where, system.enumerations))
+    return values
+
+
+def override_values(parameters: dict[str, str], system: SystemStructure,
+                    models: list[FmuModel]) -> list[StartValue]:
+    """``{"Component.variable": "text"}`` overrides, the text converted per variable type."""
+    values = []
+    for key, text in parameters.items():
+        where = f"--param '{key}={text}'"
+        i, var = resolve_name(key, system, models, where)
+        reason = not_settable_reason(var)
+        if reason:
+            raise MasterError(f"{where}: '{key}' cannot be set ({reason})")
+        try:
+            value = parse_value(str(text), var.type)
+        except ValueError as e:
+            raise MasterError(f"{where}: {e}") from None
+        values.append(StartValue(i, var, value))
+    return values
+
+
+def parse_value(text: str, var_type: str) -> float | int | bool | str:
+    """Text to a value of FMU type ``var_type``; ValueError says what is wrong."""
+    s = text.strip()
+    if var_type == "Real":
+        try:
+            return float(s)
+        except ValueError:
+            raise ValueError(f"{text!r} is not a Real number") from None
+    if var_type in ("Integer", "Enumeration"):
+        try:
+            return int(s)
+        except ValueError:
+            raise ValueError(f"{text!r} is not an Integer") from None
+    if var_type == "Boolean":
+        if s.lower() in ("true", "1"):
+            return True
+        if s.lower() in ("false", "0"):
+            return False
+        raise ValueError(f"{text!r} is not a Boolean (use true, false, 1 or 0)")
+    return text
+
+
+def effective_parameters(names: list[str], models: list[FmuModel],
+                         start_values: list[StartValue]) -> dict[str, object]:
+    """``"Component.variable" -> value`` of every parameter a run uses: the last value set
+    (bindings, then overrides), else the FMU's start value (for provenance records)."""
+    values: dict[str, object] = {}
+    for name, model in zip(names, models):
+        for var in model.variables.values():
+            if var.causality == "parameter" and var.start is not None:
+                try:
+                    values[f"{name}.{var.name}"] = parse_value(str(var.start), var.type)
+                except ValueError:
+                    values[f"{name}.{var.name}"] = str(var.start)
+    for v in start_values:
+        values[f"{names[v.index]}.{v.variable.name}"] = v.value
+    return values
+

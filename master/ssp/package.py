@@ -1,0 +1,70 @@
+"""Locating the SSD of an SSP input: a ``.ssp`` archive, a ``.ssd`` file or a folder.
+
+An archive is extracted into a caller-owned work folder (``master.archive``: members that
+would escape it are refused).
+"""
+
+from __future__ import annotations
+
+import os
+import posixpath
+import zipfile
+from dataclasses import dataclass
+from pathlib import Path
+
+from master.archive import safe_extract
+from master.errors import MasterError
+
+SSD_NAME = "SystemStructure.ssd"
+
+
+@dataclass(frozen=True)
+class SspSource:
+    """Where the SSD is on disk, and how to name its files in messages.
+
+    ``root`` is the folder that relative ``source`` URIs resolve against (the
+    SSD's folder); ``display_root`` is how that folder is shown to the user;
+    ``archived`` tells whether sources must stay inside ``root``.
+    """
+
+    ssd_path: Path
+    root: Path
+    display_root: str
+    archived: bool
+
+    @property
+    def ssd_display(self) -> str:
+        return self.display(self.ssd_path)
+
+    def display(self, path: Path) -> str:
+        """``path`` as the user would recognise it (relative to how they named the input)."""
+        rel = Path(os.path.relpath(path, self.root)).as_posix()
+        return posixpath.normpath(posixpath.join(self.display_root, rel)) if self.display_root else rel
+
+
+def open_source(path: str | Path, workdir: Path) -> SspSource:
+    """Resolve ``path`` to its SSD; extract a ``.ssp`` archive into ``workdir``."""
+    given = str(path)
+    path = Path(path)
+    if not path.exists():
+        raise MasterError(f"no such file: {given}")
+    if path.is_dir():
+        ssd = path / SSD_NAME
+        if not ssd.is_file():
+            raise MasterError(f"{given}: folder holds no {SSD_NAME}")
+        return SspSource(ssd.resolve(), path.resolve(), given.rstrip("/\\") or ".", False)
+    if path.suffix.lower() == ".ssp" or (path.suffix.lower() != ".ssd" and zipfile.is_zipfile(path)):
+        root = workdir / "ssp"
+        root.mkdir()
+        safe_extract(path, root, given)
+        ssd = root / SSD_NAME
+        if not ssd.is_file():
+            raise MasterError(f"{given}: archive has no {SSD_NAME} at its root")
+        return SspSource(ssd, root, given, True)
+    if path.suffix.lower() == ".ssd":
+        resolved = path.resolve()
+        parent = Path(given).parent.as_posix()
+        return SspSource(resolved, resolved.parent, "" if parent == "." else parent, False)
+    raise MasterError(
+        f"{given}: expected a .ssp archive, a .ssd file or a folder holding {SSD_NAME}"
+    )
