@@ -348,20 +348,51 @@ class _CsvSink(_Block):
             if kind == "real":
                 texts = _repr_texts(flat.reshape(len(positions), n), np, pa, pc)
             else:
-                text = (pc.if_else(pa.array(flat), "1", "0") if kind == "bool"
-                        else pc.cast(pa.array(flat), pa.string()))
+                values = _arrow(flat, np, pa)
+                text = (pc.if_else(values, _text("1", np, pa), _text("0", np, pa))
+                        if kind == "bool" else pc.cast(values, pa.string()))
                 texts = [text.slice(j * n, n) for j in range(len(positions))]
             for p, text in zip(positions, texts):
                 cells[p] = text
         for j, p in enumerate(self.positions["str"]):
-            cells[p] = pa.array(_csv_fields([_string(row[j]) for row in self.strings[:n]]), pa.string())
-        cells[-1] = pc.binary_join_element_wise(cells[-1], "\n", "")
-        lines = pc.binary_join_element_wise(*cells, ",") if len(cells) > 1 else cells[0]
+            cells[p] = _arrow_strings(_csv_fields([_string(row[j]) for row in self.strings[:n]]),
+                                      np, pa)
+        cells[-1] = pc.binary_join_element_wise(cells[-1], _text("\n", np, pa), _text("", np, pa))
+        lines = (pc.binary_join_element_wise(*cells, _text(",", np, pa)) if len(cells) > 1
+                 else cells[0])
         self._write(_characters(lines, np))
 
     def salvage(self) -> None:
         """Cut the file back to its last whole block."""
         os.ftruncate(self._file.fileno(), self._good)
+
+
+def _arrow(values, np, pa):
+    """A numpy array of float64, int64, uint64 or bool as an Arrow array over the same
+    memory (bools packed to Arrow's bits). ``pa.array`` would do the same, but first imports
+    pandas (0.4 s) to ask whether ``values`` is one of its objects."""
+    values = np.ascontiguousarray(values)
+    if values.dtype == np.bool_:
+        bits = np.packbits(values, bitorder="little")
+        return pa.Array.from_buffers(pa.bool_(), len(values), [None, pa.py_buffer(bits)])
+    return pa.Array.from_buffers(pa.from_numpy_dtype(values.dtype), len(values),
+                                 [None, pa.py_buffer(values)])
+
+
+def _arrow_strings(texts: list[str], np, pa):
+    """Python strings as an Arrow string array built from its buffers (UTF-8 bytes and
+    their offsets), for the reason ``_arrow`` gives."""
+    encoded = [t.encode("utf-8") for t in texts]
+    offsets = np.zeros(len(encoded) + 1, dtype=np.int32)
+    np.cumsum([len(e) for e in encoded], out=offsets[1:])
+    return pa.Array.from_buffers(pa.string(), len(encoded),
+                                 [None, pa.py_buffer(offsets), pa.py_buffer(b"".join(encoded))])
+
+
+def _text(value: str, np, pa):
+    """``value`` as an Arrow string scalar (``pa.scalar``, and a plain ``str`` given to a
+    compute function, import pandas as ``pa.array`` does)."""
+    return _arrow_strings([value], np, pa)[0]
 
 
 def _characters(strings, np) -> memoryview:
@@ -388,7 +419,7 @@ def _repr_texts(x, np, pa, pc) -> list:
         which.append(u)
     unique = sorted(set(which))
     x = x[unique]
-    text = pc.cast(pa.array(x.ravel()), pa.string())
+    text = pc.cast(_arrow(x.ravel(), np, pa), pa.string())
     with np.errstate(invalid="ignore"):
         magnitude = np.abs(x)
         small = magnitude < 1e10
@@ -398,12 +429,12 @@ def _repr_texts(x, np, pa, pc) -> list:
     for i, (u, whole, odd) in enumerate(zip(unique, integral.any(axis=1), other.any(axis=1))):
         t = text.slice(i * n, n)
         if whole:
-            mask = integral[i]
-            t = pc.replace_with_mask(t, mask, pc.binary_join_element_wise(t.filter(mask), ".0", ""))
+            mask = _arrow(integral[i], np, pa)
+            t = pc.replace_with_mask(t, mask, pc.binary_join_element_wise(t.filter(mask), _text(".0", np, pa),
+                                                                _text("", np, pa)))
         if odd:
-            mask = other[i]
-            t = pc.replace_with_mask(t, mask, pa.array([repr(v) for v in x[i][mask].tolist()],
-                                                       pa.string()))
+            t = pc.replace_with_mask(t, _arrow(other[i], np, pa), _arrow_strings(
+                [repr(v) for v in x[i][other[i]].tolist()], np, pa))
         texts[u] = t
     return [texts[u] for u in which]
 

@@ -119,3 +119,22 @@ def test_real_time_paces_the_run(fmus, tmp_path):
     assert time.perf_counter() - began >= 0.25 and r.wall_time_s >= 0.25
     with pytest.raises(MasterError, match=r"--real-time factor must be a finite number > 0 \(got -1\)"):
         simulate(system(fmus, tmp_path), tmp_path / "out", real_time=-1)
+
+
+def test_a_csv_run_imports_no_pandas(fmus, tmp_path):
+    """Writing results.csv (Reals, Integers, Booleans, Strings) needs pyarrow, not pandas,
+    which pyarrow would import (0.4 s of every run's start-up) on its first ``pa.array``."""
+    import subprocess
+    import sys
+
+    folder = system(fmus, tmp_path)
+    code = ("import sys; from master import simulate; "
+            f"simulate({str(folder)!r}, {str(tmp_path / 'out')!r}, record=['*']); "
+            "print(sorted(m for m in sys.modules if m.split('.')[0] in ('pandas', 'pyarrow')))")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    imported = eval(proc.stdout.strip().splitlines()[-1])
+    assert "pyarrow" in imported and "pandas" not in imported
+    header, rows = kit.read_csv(tmp_path / "out" / "results.csv")
+    assert len(rows) == 11 and {"Src.n", "Src.flag", "Src.label"} <= set(header)
