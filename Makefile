@@ -5,7 +5,7 @@ PYTHON ?= python3
 PY      = $(VENV)/bin/python
 STAMP   = $(VENV)/.installed-stamp
 
-.PHONY: install browser tbb build run test clean distclean
+.PHONY: install browser tbb build run test test-quick clean distclean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -34,8 +34,14 @@ build: $(STAMP)
 run: $(STAMP)
 	$(VENV)/bin/auvtrack run
 
+# every test, on every core (pytest-xdist: one worker per core; the FMUs are built once)
 test: $(STAMP) browser tbb
-	$(PY) -m pytest
+	$(PY) -m pytest -n auto
+
+# the inner loop: every test that is not marked slow and needs no build of the paper FMUs
+# (components, the master on small test FMUs, the layout, the checker on C FMUs)
+test-quick: $(STAMP)
+	$(PY) -m pytest -n auto --quick
 
 clean:
 	rm -rf build out results .pytest_cache

@@ -17,6 +17,9 @@ import pytest
 from test_anywhere import CAMPAIGN, files_under
 
 ROOT = Path(__file__).resolve().parents[2]
+# pip's compiling of every installed module to bytecode (half of an install's time here)
+# is left to Python, which compiles a module when it first imports it
+NO_BYTECODE = ("--no-compile",)
 
 
 def run(command, **kw) -> subprocess.CompletedProcess:
@@ -33,7 +36,8 @@ def installed(tmp_path_factory):
          str(ROOT)])
     [wheel] = (base / "dist").glob("auvtrack-*.whl")
     run([sys.executable, "-m", "venv", str(base / "venv")])
-    run([str(base / "venv" / "bin" / "python"), "-m", "pip", "install", "-q", str(wheel)])
+    run([str(base / "venv" / "bin" / "python"), "-m", "pip", "install", "-q", *NO_BYTECODE,
+         str(wheel)])
     return base / "venv", wheel
 
 
@@ -93,9 +97,11 @@ def test_pipx_install_of_the_checkout_gives_a_working_command(tmp_path):
     """The README's `pipx install /path/to/auvtrack`: its own environment, the command on
     PIPX_BIN_DIR, run from an empty folder."""
     run([sys.executable, "-m", "venv", str(tmp_path / "tools")])
-    run([str(tmp_path / "tools" / "bin" / "python"), "-m", "pip", "install", "-q", "pipx"])
+    run([str(tmp_path / "tools" / "bin" / "python"), "-m", "pip", "install", "-q", *NO_BYTECODE,
+         "pipx"])
     env = dict(os.environ, PIPX_HOME=str(tmp_path / "pipx"), PIPX_BIN_DIR=str(tmp_path / "bin"))
     run([str(tmp_path / "tools" / "bin" / "pipx"), "install", "--python", sys.executable,
+         "--pip-args=" + " ".join(NO_BYTECODE),
          str(ROOT)], env=env)
     work = tmp_path / "work"
     work.mkdir()

@@ -10,6 +10,7 @@ import pytest
 from pythonfmu.builder import FmuBuilder
 
 import fmu_kit
+from shared import once, shared_folder
 from fmus.build import adopt
 
 SLAVES = Path(__file__).parent / "slaves"
@@ -34,16 +35,19 @@ def build_c_fmu(dest: Path) -> Path:
 
 @pytest.fixture(scope="session")
 def fmus(tmp_path_factory) -> dict[str, Path]:
-    """{"source"|"gain"|"integrator"|"probe"|"stepper"|"c": path to the built .fmu}."""
-    dest = tmp_path_factory.mktemp("master_fmus")
-    built = {}
-    for script in sorted(SLAVES.glob("mastertest_*.py")):
-        kind = script.stem.removeprefix("mastertest_")
-        built[kind] = adopt(Path(FmuBuilder.build_FMU(script, dest=dest,
-                                                      **BUILD_OPTIONS.get(kind, {}))))
-    built["c"] = build_c_fmu(dest)
-    built["fatal"] = fmu_kit.build_ticker(dest, "fatal")  # fmi2Fatal in the step to 0.2 s
-    return built
+    """{"source"|"gain"|"integrator"|"probe"|"stepper"|"c": path to the built .fmu}, built
+    once for the whole test run (all pytest-xdist workers)."""
+    def make(dest: Path) -> dict[str, str]:
+        built = {}
+        for script in sorted(SLAVES.glob("mastertest_*.py")):
+            kind = script.stem.removeprefix("mastertest_")
+            built[kind] = adopt(Path(FmuBuilder.build_FMU(script, dest=dest,
+                                                          **BUILD_OPTIONS.get(kind, {}))))
+        built["c"] = build_c_fmu(dest)
+        built["fatal"] = fmu_kit.build_ticker(dest, "fatal")  # fmi2Fatal in the step to 0.2 s
+        return {kind: str(path) for kind, path in built.items()}
+    made = once(shared_folder(tmp_path_factory, "master_fmus"), make)
+    return {kind: Path(path) for kind, path in made.items()}
 
 
 @pytest.fixture(autouse=True)

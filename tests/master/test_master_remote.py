@@ -25,6 +25,7 @@ from master.ssp.flatten import flatten
 from master.ssp.package import open_source
 from master.ssp.ssd import load_ssd
 from master.ssp.xmlio import MASTER_ANNOTATION, MASTER_NS
+from master.workers import handover
 from master.workers.remote import available, usable_cores
 
 pytestmark = pytest.mark.skipif(available() is not None, reason=str(available()))
@@ -226,17 +227,20 @@ def test_parallel_rollback_equal_serial(fmus, tmp_path, marker, algorithm, paral
 
 
 def test_paper_scenario_runs_the_estimator_in_a_worker_by_default(paper_ssp, tmp_path, marker,
-                                                                  caplog):
+                                                                  caplog, monkeypatch):
+    """The default placement, on a machine the hand-over judges idle whatever the other
+    tests are doing (the judgement itself, busy or not: test_master_fallback.py)."""
     if usable_cores() < 2:
         pytest.skip(f"{usable_cores()} usable CPU core: the annotation is not honoured")
+    monkeypatch.setattr(handover, "BUSY_CORES", 1e9)   # the start-up never finds it busy
+    monkeypatch.setattr(handover, "STALL", 2.0)        # nor does any window while stepping
+    monkeypatch.setattr(handover, "RATIO", 1e9)
     serial = simulate(paper_ssp, tmp_path / "serial", stop_time=30, parallel=())
     spy = Spy(marker)
     with caplog.at_level(logging.INFO, logger="master"):
         default = simulate(paper_ssp, tmp_path / "default", stop_time=30, progress=spy)
     moved = [r.getMessage() for r in caplog.records if "the master's process" in r.getMessage()]
-    if moved:  # the adaptive hand-over, as designed (test_master_fallback tests it)
-        assert default.results_path.read_bytes() == serial.results_path.read_bytes()
-        pytest.skip(f"the machine is busy: {moved[0]}")
+    assert moved == []
     assert default.parallel == ["Estimator"] and serial.parallel == []
     assert set(spy.seen) == {"Estimator"}
     assert default.steps == 300

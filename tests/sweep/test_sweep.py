@@ -246,18 +246,20 @@ range = [1, 40]
     assert sorted(r["index"] for r in rows) == list(range(40))
 
 
-def test_worker_processes_exit_cleanly(paper_ssp):
+def test_worker_processes_exit_cleanly(paper_ssp, tmp_path, monkeypatch):
     """The workers close their sessions at exit and end normally: every worker exits with
-    status 0 and leaves no extracted files."""
+    status 0 and leaves no extracted files (in a temporary folder of this test's own, which
+    the worker processes inherit, so that other tests' sweeps running meanwhile are not
+    seen)."""
     import hashlib
     import logging
-    import tempfile
 
     from dask.distributed import Client, LocalCluster
 
     from auvtrack.sweep import metrics, worker
 
-    before = set(Path(tempfile.gettempdir()).glob("auvtrack-sweep-*"))
+    monkeypatch.setenv("TMPDIR", str(tmp_path))
+    before = set(tmp_path.glob("auvtrack-sweep-*"))
     data = paper_ssp.read_bytes()
     digest = hashlib.sha256(data).hexdigest()
     record = tuple(metrics.recorded_variables(["distance_min"]))
@@ -271,9 +273,10 @@ def test_worker_processes_exit_cleanly(paper_ssp):
         rows = client.gather([client.submit(worker.run_task, f, digest, record, spec, pure=False)
                               for _ in range(4)])
         assert all(r["status"] == "ok" for r in rows)
+        assert set(tmp_path.glob("auvtrack-sweep-*")) - before   # the workers' own, here
         processes = [n.process.process for n in cluster.workers.values()]
     finally:
         client.close()
         cluster.close()
     assert [p.exitcode for p in processes] == [0, 0]
-    assert set(Path(tempfile.gettempdir()).glob("auvtrack-sweep-*")) <= before
+    assert set(tmp_path.glob("auvtrack-sweep-*")) <= before
