@@ -36,12 +36,13 @@ run: $(STAMP)
 
 # every test, on every core (pytest-xdist: one worker per core; the FMUs are built once)
 test: $(STAMP) browser tbb
-	$(PY) -m pytest -n auto
+	$(PY) -m pytest -n auto --dist loadgroup
 
-# the inner loop: every test that is not marked slow and needs no build of the paper FMUs
-# (components, the master on small test FMUs, the layout, the checker on C FMUs)
+# the inner loop: the components, the master on small test FMUs, the layout and the CLI's
+# errors, none marked slow; the paper FMUs from the per-user build cache
+QUICK = tests/components tests/master tests/test_layout.py tests/e2e/test_cli_errors.py
 test-quick: $(STAMP)
-	$(PY) -m pytest -n auto --quick
+	$(PY) -m pytest -n auto --dist loadgroup --quick $(QUICK)
 
 clean:
 	rm -rf build out results .pytest_cache

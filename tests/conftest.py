@@ -14,8 +14,12 @@ from shared import shared_folder
 
 
 @pytest.fixture(scope="session")
-def build_dir(tmp_path_factory):
-    """A build folder holding the five FMUs, the paper SSP folder and paper.ssp."""
+def build_dir(tmp_path_factory, pytestconfig):
+    """A build folder holding the five FMUs, the paper SSP folder and paper.ssp: a new one
+    for the test run, or with ``--quick`` the per-user build cache (``auvtrack build``'s
+    default folder, rebuilt only when the sources changed)."""
+    if pytestconfig.getoption("--quick"):
+        return build().parent
     folder = shared_folder(tmp_path_factory, "build")
     build(folder)
     return folder
@@ -29,15 +33,27 @@ def paper_ssp(build_dir):
 def pytest_addoption(parser):
     parser.addoption("--quick", action="store_true",
                      help="the developers' inner loop (make test-quick): leave out the tests "
-                          "marked slow and those that need the paper scenario's FMUs built "
-                          "(the build_dir fixture)")
+                          "marked slow, and take the paper FMUs from the per-user build cache")
 
 
 def pytest_collection_modifyitems(config, items):
+    group_by_module_fixtures(items)
     if not config.getoption("--quick"):
         return
-    slow = {item for item in items
-            if item.get_closest_marker("slow") or "build_dir" in item.fixturenames}
+    slow = {item for item in items if item.get_closest_marker("slow")}
     if slow:
         config.hook.pytest_deselected(items=[item for item in items if item in slow])
         items[:] = [item for item in items if item not in slow]
+
+
+def group_by_module_fixtures(items) -> None:
+    """Tests that share a module-scoped fixture (a run of the paper lap, the corpus's 39
+    runs, an installed wheel) go to one pytest-xdist worker (``--dist loadgroup``), which
+    makes the fixture once; the others go wherever a worker is free."""
+    import pytest
+
+    for item in items:
+        info = getattr(item, "_fixtureinfo", None)
+        defs = info.name2fixturedefs.values() if info else ()
+        if any(d[-1].scope == "module" for d in defs if d):
+            item.add_marker(pytest.mark.xdist_group(item.module.__name__))
