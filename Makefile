@@ -5,7 +5,7 @@ PYTHON ?= python3
 PY      = $(VENV)/bin/python
 STAMP   = $(VENV)/.installed-stamp
 
-.PHONY: install browser tbb build run test test-quick clean distclean
+.PHONY: install browser tbb strace build run test test-quick clean distclean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -28,6 +28,12 @@ tbb:
 	  echo "installing Debian's libtbb12 for Ecos"; \
 	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq libtbb12 >/dev/null; }
 
+# strace lists the files an FMU opens in auvtrack check's self-contained check (as root)
+strace:
+	@command -v strace >/dev/null 2>&1 || { \
+	  echo "installing Debian's strace for the self-contained check"; \
+	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq strace >/dev/null; }
+
 build: $(STAMP)
 	$(VENV)/bin/auvtrack build
 
@@ -35,7 +41,7 @@ run: $(STAMP)
 	$(VENV)/bin/auvtrack run
 
 # every test, on every core (pytest-xdist: one worker per core; the FMUs are built once)
-test: $(STAMP) browser tbb
+test: $(STAMP) browser tbb strace
 	$(PY) -m pytest -n auto --dist loadgroup
 
 # the inner loop: the components, the master on small test FMUs, the layout and the CLI's

@@ -82,7 +82,8 @@ TICKER = {"": [], "shared": ["-DSHARED_STATE"], "chatty": ["-DLOG_WHEN_OFF"],
           "needs_logging": ["-DFAIL_WITHOUT_LOGGING"],
           "abort_at_exit": ["-DABORT_AT_EXIT", "-Wl,-z,nodelete"],
           "segv_at_unload": ["-DSEGV_AT_UNLOAD"], "needs_home": ["-DNEEDS_HOME"],
-          "stops": ["-DSTOP_AT=0.5"], "fatal": ["-DFATAL_AT=0.15"]}
+          "stops": ["-DSTOP_AT=0.5"], "fatal": ["-DFATAL_AT=0.15"],
+          "reads_outside": ['-DREADS_OUTSIDE="/etc/passwd"']}
 
 
 def build_ticker(dest: Path, variant: str = "") -> Path:

@@ -11,7 +11,9 @@ Checks, in order (docs/compliance.md explains each):
 * ``units``: a unit is defined in UnitDefinitions; a Real without a unit is a warning (FMI
   2.0 does not require units), a failure with a role (the contract does);
 * per interface (``auvtrack.check.runs``): ``simulation``, ``FMU state``, ``reset``, ``two
-  instances``, ``logging off`` and ``exit`` in a child process, ``C host``; named with
+  instances``, ``logging off`` and ``exit`` in a child process, ``C host``, and
+  ``self-contained`` (``auvtrack.check.selfcontained``: the C host where this machine's
+  Pythons are hidden, and the files the FMU opens outside its folder); named with
   " (CS)" or " (ME)" when the report has Model Exchange (a co-simulation-only report keeps
   the plain names);
 * ``contract ROLE`` (with a role): the role's inputs and outputs of ``fmus/contract.py`` --
@@ -30,7 +32,10 @@ from lxml import etree
 
 from auvtrack.check.fmu_instance import NAMES, default_step, interface_of
 from auvtrack.check.report import FAIL, PASS, SKIP, Report, Result, listing  # noqa: F401
-from auvtrack.check.runs import C_HOST, DYNAMIC, EXIT, check_c_host, run_probe
+from auvtrack.check.runs import (C_HOST, DYNAMIC, EXIT, check_c_host, host_options,
+                                 run_probe)
+from auvtrack.check.selfcontained import NAME as SELF_CONTAINED
+from auvtrack.check.selfcontained import check_self_contained
 from fmus.contract import ROLES
 
 XSD = Path(fmpy.__file__).parent / "schema" / "fmi2" / "fmi2ModelDescription.xsd"
@@ -193,10 +198,12 @@ def check_interface(report: Report, path: Path, md, interface: str, steps: int,
     suffix = SUFFIX[interface] if "me" in report.interfaces else ""
     dynamic, taken = run_probe(path, steps, timeout, interface, suffix)
     report.results += dynamic
-    report.results.append(check_c_host(path, md, steps if taken is None else taken,
-                                       default_step(md), timeout,
+    ran = steps if taken is None else taken
+    report.results.append(check_c_host(path, md, ran, default_step(md), timeout,
                                        asked_to_stop=taken is not None and taken < steps,
                                        interface=interface, suffix=suffix))
+    options, _, _ = host_options(md, ran, default_step(md), interface)
+    report.results.append(check_self_contained(path, options, timeout, suffix))
 
 
 def check_fmu(path, role: str | None = None, steps: int = 10, timeout: float = 120.0,
@@ -216,7 +223,8 @@ def check_fmu(path, role: str | None = None, steps: int = 10, timeout: float = 1
     result, md = check_model_description(path)
     report.results.append(result)
     if md is None:
-        later = ["fmpy validation", "FMI 2.0 XSD", "units", *DYNAMIC, EXIT, C_HOST]
+        later = ["fmpy validation", "FMI 2.0 XSD", "units", *DYNAMIC, EXIT, C_HOST,
+                 SELF_CONTAINED]
         later += [f"contract {role}"] if role else []
         report.results += [Result(n, SKIP, "needs a readable FMI 2.0 model description and "
                                   "binary") for n in later]

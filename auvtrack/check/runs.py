@@ -123,13 +123,10 @@ def _reached(stdout: str) -> float | None:
     return None
 
 
-def check_c_host(path: Path, md, steps: int, h: float, timeout: float,
-                 asked_to_stop: bool = False, interface: str = "cs",
-                 suffix: str = "") -> Result:
-    """One instance in the C host, empty environment: ``steps`` steps of ``h``
-    (co-simulation) or forward Euler to the experiment's stop time (Model Exchange),
-    terminate, free, dlclose, return from main."""
-    name = C_HOST + suffix
+def host_options(md, steps: int, h: float, interface: str = "cs") -> tuple[list, int, float]:
+    """The C host's options for ``steps`` steps of ``h`` (co-simulation) or forward Euler to
+    the experiment's stop time (Model Exchange), printing every Real output; with the steps
+    and step size they give."""
     reals = [str(v.valueReference) for v in md.modelVariables
              if v.type == "Real" and v.causality == "output"]
     if interface == "me":
@@ -139,6 +136,17 @@ def check_c_host(path: Path, md, steps: int, h: float, timeout: float,
     options = ["--model-exchange"] if interface == "me" else []
     options += ["--steps", steps, "--step-size", repr(h)]
     options += ["--real", ",".join(reals)] if reals else []
+    return options, steps, h
+
+
+def check_c_host(path: Path, md, steps: int, h: float, timeout: float,
+                 asked_to_stop: bool = False, interface: str = "cs",
+                 suffix: str = "") -> Result:
+    """One instance in the C host, empty environment: ``steps`` steps of ``h``
+    (co-simulation) or forward Euler to the experiment's stop time (Model Exchange),
+    terminate, free, dlclose, return from main."""
+    name = C_HOST + suffix
+    options, steps, h = host_options(md, steps, h, interface)
     with tempfile.TemporaryDirectory(prefix="auvtrack_check_") as work:
         try:
             exe = c_host.compile_host(Path(work))

@@ -13,6 +13,7 @@
  *   -DABORT_AT_EXIT         a destructor raises SIGABRT (link with -Wl,-z,nodelete: at exit)
  *   -DSEGV_AT_UNLOAD        a destructor writes through a null pointer (at dlclose)
  *   -DNEEDS_HOME            fmi2ExitInitializationMode fails without $HOME (empty environment)
+ *   -DREADS_OUTSIDE=PATH    fmi2ExitInitializationMode reads the file PATH (outside its folder)
  *   -DSTOP_AT=T             the step past t = T returns fmi2Discard and sets fmi2Terminated,
  *                           as the Reference FMU Stair does at t = 9 (not a defect)
  *   -DFATAL_AT=T            the step past t = T fails fatally (logged, fmi2Fatal): for the
@@ -21,6 +22,7 @@
  */
 #include <signal.h>
 #include <stddef.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -115,6 +117,11 @@ EXPORT S fmi2ExitInitializationMode(C c)
         LOG((Model *)c, ERROR, "logStatusError", "HOME is not set");
         return ERROR;
     }
+#endif
+#ifdef READS_OUTSIDE
+    FILE *outside = fopen(READS_OUTSIDE, "r");
+    if (outside)
+        fclose(outside);
 #endif
     (void)c;
     return OK;

@@ -37,7 +37,8 @@ class TheirVehicle(Fmi2Slave):
 
 
 CHECKS = ["model description", "fmpy validation", "FMI 2.0 XSD", "units", "simulation",
-          "FMU state", "reset", "two instances", "logging off", "exit", "C host"]
+          "FMU state", "reset", "two instances", "logging off", "exit", "C host",
+          "self-contained"]
 
 
 def check(*args, env=None):
@@ -72,7 +73,7 @@ def test_our_fmus_pass_every_check_of_their_role(build_dir, role):
     checks = lines_by_check(proc.stdout)
     assert list(checks) == [*CHECKS, f"contract {role}"]
     assert {status for status, _ in checks.values()} == {"PASS"}
-    assert proc.stdout.splitlines()[-1] == f"{fmu}: PASS (12 passed, 0 failed, 0 skipped)"
+    assert proc.stdout.splitlines()[-1] == f"{fmu}: PASS (13 passed, 0 failed, 0 skipped)"
 
 
 def test_json_report(build_dir):
@@ -98,7 +99,7 @@ def test_c_fmu_as_a_target_fails_exactly_the_contract(strangers):
                     "'heading' has unit 'deg', must be 'rad'"):
         assert problem in detail, detail
     assert "'x'" not in detail and "'y'" not in detail
-    assert proc.stdout.splitlines()[-1].endswith("FAIL (10 passed, 1 failed, 1 skipped)")
+    assert proc.stdout.splitlines()[-1].endswith("FAIL (11 passed, 1 failed, 1 skipped)")
 
 
 def test_pythonfmu_fmu_without_units_and_a_wrong_name(strangers):
@@ -114,6 +115,8 @@ def test_pythonfmu_fmu_without_units_and_a_wrong_name(strangers):
                  "(empty environment)"),
         ("FAIL", "dlopen: binaries/linux64/TheirVehicle.so: undefined symbol: _Py_NoneStruct")}
     del status["C host"]
+    # a tool-coupled FMU: it needs this machine's Python (its binary loads the build's)
+    assert status.pop("self-contained") in {"FAIL", "SKIP"}
     assert status == {"model description": "PASS", "fmpy validation": "FAIL",
                       "FMI 2.0 XSD": "PASS", "units": "FAIL", "simulation": "PASS",
                       "FMU state": "SKIP", "reset": "PASS", "two instances": "PASS",
@@ -137,6 +140,8 @@ def test_a_crashing_fmu_fails_the_check_it_crashed_in(strangers):
         assert checks[later] == ("FAIL", "not run: the check process ended during "
                                  "'simulation'")
     assert checks["C host"] == ("FAIL", "the FMU crashed the C host during the run (SIGSEGV)")
+    assert checks["self-contained"] == ("SKIP", "the FMU does not run in the C host even with "
+                                        "this machine's Pythons visible (check 'C host')")
     assert checks["units"][0] == "PASS"
 
 

@@ -39,6 +39,9 @@ def test_no_units_and_an_enumeration_pass_with_a_warning(tickers):
                                  "exited normally")
     assert checks["C host"][1] == ("10 steps of 0.1 s, fmi2Terminate, fmi2FreeInstance, "
                                    "dlclose, main returned (empty environment)")
+    assert checks["self-contained"][1].endswith(
+        "hidden (empty environment), the same outputs as with them visible; no file opened "
+        "outside its folder but the C library's, /proc, /sys, /dev and the time zone")
 
 
 def test_a_role_requires_units(tickers):
@@ -81,12 +84,25 @@ def test_an_fmu_that_asks_to_terminate_is_not_a_failure(tickers):
                               "logged: [TickerC_1] status 3 logStatusError: HOME is not set"}),
 ])
 def test_a_broken_fmu_fails_exactly_its_check(tickers, variant, expected):
+    """... and where the C host fails, self-contained (the C host again, with the Pythons
+    hidden) is skipped, naming the C host's check."""
     proc = check(tickers[variant])
     assert proc.returncode == 1
     checks = lines_by_check(proc.stdout)
     assert failing(checks) == expected
+    skipped = 1 + ("C host" in expected)
+    assert (checks["self-contained"][0] == "SKIP") == ("C host" in expected)
     assert proc.stdout.splitlines()[-1].endswith(
-        f"FAIL ({10 - len(expected)} passed, {len(expected)} failed, 1 skipped)")
+        f"FAIL ({12 - len(expected) - skipped} passed, {len(expected)} failed, "
+        f"{skipped} skipped)")
+
+
+def test_an_fmu_that_reads_a_file_outside_its_folder_is_not_self_contained(tickers):
+    proc = check(tickers["reads_outside"])
+    checks = lines_by_check(proc.stdout)
+    assert proc.returncode == 1, proc.stdout
+    assert failing(checks) == {"self-contained": "the FMU opened 1 file(s) outside its "
+                                                 "folder: /etc/passwd"}
 
 
 def test_messages_with_logging_off_are_a_warning(tickers):

@@ -14,7 +14,7 @@ from test_check_command import CHECKS, check, lines_by_check
 from test_check_hosts import failing
 
 ME_CHECKS = ["simulation", "FMU state", "reset", "two instances", "logging off", "exit",
-             "C host"]
+             "C host", "self-contained"]
 STATIC = CHECKS[:4]   # model description ... units
 
 
@@ -69,7 +69,7 @@ def test_both_interfaces_by_default_or_one_with_interface(decays):
     assert checks["model description"][1].startswith("FMI 2.0 co-simulation and Model "
                                                      "Exchange, model Decay")
     assert checks["simulation (CS)"][1] == "10 steps of 0.1 s, 3 outputs, all finite"
-    assert proc.stdout.splitlines()[-1].endswith("PASS (16 passed, 0 failed, 2 skipped)")
+    assert proc.stdout.splitlines()[-1].endswith("PASS (18 passed, 0 failed, 2 skipped)")
     only_me = check(fmu, "--interface", "me", "--json")
     report = json.loads(only_me.stdout)
     assert report["interfaces"] == ["me"]
