@@ -14,6 +14,8 @@ whole process::
     resources/<pkg>/pythonfmu/              pythonfmu's Python side
     binaries/linux64/<model>.so             our FMI binary (fmus/native/fmi2_entry.c)
     binaries/linux64/auvtrack_python.so     its Python side (fmus/native/fmi2_python.c)
+    binaries/linux64/auvtrack_fmu_worker    the worker process for hosts that run another
+                                            Python (fmus/native/fmi2_worker.c)
 
 Beside them, ``VehicleME.fmu``: the Vehicle as an FMI 2.0 Model Exchange FMU in C
 (``fmus/vehicle_me.py``, ``fmus/native/vehicle_me.c``), no Python in it.
@@ -70,6 +72,12 @@ GLUE = ("__init__.py", "contract.py", "slave.py", "store.py", "units.py")
 FMU_OPTIONS = {"canGetAndSetFMUstate": True, "canSerializeFMUstate": True}
 ENTRY, RUNTIME, HEADER = "fmi2_entry.c", "fmi2_python.c", "fmi2_binary.h"
 RUNTIME_LIBRARY = "auvtrack_python.so"  # AUVTRACK_RUNTIME_LIBRARY in fmi2_binary.h
+# the worker process (docs/design.md, "The worker process"): its host side, compiled into
+# the FMI library with ENTRY, the program, and their protocol
+WORKER_CLIENT, WORKER, WORKER_HEADER = ("fmi2_worker_client.c", "fmi2_worker.c",
+                                        "fmi2_worker.h")
+WORKER_EXECUTABLE = "auvtrack_fmu_worker"  # AUVTRACK_WORKER_EXECUTABLE in fmi2_worker.h
+NATIVE_SOURCES = (ENTRY, RUNTIME, HEADER, WORKER_CLIENT, WORKER, WORKER_HEADER)
 # VehicleME (fmus/vehicle_me.py): its C sources and its binary
 ME_MODEL = "VehicleME"
 ME_SOURCES = ("vehicle_me.c", "fmi2_me.h", "vehicle_me_layout.h", HEADER)
@@ -105,7 +113,7 @@ def code_digest() -> str:
     """The first 12 hex digits of the digest of the bundled code and pythonfmu's version."""
     import pythonfmu
     files = [*bundle_sources(),
-             *((f"native/{name}", NATIVE / name) for name in (ENTRY, RUNTIME, HEADER))]
+             *((f"native/{name}", NATIVE / name) for name in NATIVE_SOURCES)]
     return files_digest(files, f"pythonfmu {pythonfmu.__version__}\n")[:12]
 
 
@@ -151,8 +159,9 @@ def _alias_pythonfmu(package: str) -> None:
                 f"pythonfmu.{src.stem}")
 
 
-def compile_binaries(dest: Path) -> tuple[Path, Path]:
-    """Compile our FMI binary for this Python: (the FMI library, its Python runtime)."""
+def compile_binaries(dest: Path) -> tuple[Path, Path, Path]:
+    """Compile our FMI binary for this Python: (the FMI library, its Python runtime, the
+    worker program)."""
     cc = find_cc()
     include = sysconfig.get_paths()["include"]
     if not (Path(include) / "Python.h").is_file():
@@ -160,9 +169,11 @@ def compile_binaries(dest: Path) -> tuple[Path, Path]:
                             "this Python's headers (Debian: apt-get install python3-dev)")
     version = f'-DAUVTRACK_PY_VERSION="{sys.version_info.major}.{sys.version_info.minor}"'
     entry = compile_native(cc, ENTRY, dest / "fmi2_entry.so",
-                     [version, "-Wl,-z,defs", "-ldl", "-lpthread"])
+                     [version, "-Wl,-z,defs", "-ldl", "-lpthread"], sources=[WORKER_CLIENT])
     runtime = compile_native(cc, RUNTIME, dest / RUNTIME_LIBRARY, [version, f"-I{include}"])
-    return entry, runtime
+    worker = compile_native(cc, WORKER, dest / WORKER_EXECUTABLE, [], ["-ldl"],
+                            executable=True)
+    return entry, runtime, worker
 
 
 def compile_me_binary(dest: Path) -> Path:
@@ -186,9 +197,10 @@ def _guid(model_description: bytes) -> str:
     return ElementTree.fromstring(model_description).get("guid", "")
 
 
-def install_binary(fmu: Path, entry: Path, runtime: Path) -> None:
-    """Put our binary in the FMU (binaries/linux64/<id>.so and RUNTIME_LIBRARY in place of
-    pythonfmu's) and resources/auvtrack_python.cfg (rewrites the archive)."""
+def install_binary(fmu: Path, entry: Path, runtime: Path, worker: Path) -> None:
+    """Put our binary in the FMU (binaries/linux64/<id>.so, RUNTIME_LIBRARY and
+    WORKER_EXECUTABLE in place of pythonfmu's) and resources/auvtrack_python.cfg (rewrites
+    the archive)."""
     from fmus.python_config import FILE
     with zipfile.ZipFile(fmu) as zf:
         entries = [(info, zf.read(info)) for info in zf.infolist()]
@@ -201,6 +213,7 @@ def install_binary(fmu: Path, entry: Path, runtime: Path) -> None:
             if name.startswith("binaries/linux64/") and name.endswith(".so"):
                 zf.write(entry, name)
                 zf.write(runtime, f"binaries/linux64/{RUNTIME_LIBRARY}")
+                zf.write(worker, f"binaries/linux64/{WORKER_EXECUTABLE}")  # mode kept
             else:
                 zf.writestr(info, data)
         zf.writestr(f"resources/{FILE}", python_configuration(guid))
@@ -212,7 +225,7 @@ PREBUILT = NATIVE / "prebuilt"   # compiled when a wheel is built (setup.py)
 
 def native_digest() -> str:
     """The digest of the binary's sources and the Python it is compiled for."""
-    return files_digest([(name, NATIVE / name) for name in (ENTRY, RUNTIME, HEADER)],
+    return files_digest([(name, NATIVE / name) for name in NATIVE_SOURCES],
                         f"python {sys.version_info.major}.{sys.version_info.minor}\n")
 
 
@@ -246,10 +259,11 @@ def _prebuilt_or_compiled(stamp: str, digest: str, names: tuple[str, ...], compi
 
 
 @functools.lru_cache(maxsize=None)
-def _compiled() -> tuple[Path, Path]:
+def _compiled() -> tuple[Path, Path, Path]:
     """Our binary for this Python: the wheel's, when it was compiled from these sources
     for this Python, else compiled now (once per process)."""
-    return _prebuilt_or_compiled("digest", native_digest(), ("fmi2_entry.so", RUNTIME_LIBRARY),
+    return _prebuilt_or_compiled("digest", native_digest(), ("fmi2_entry.so", RUNTIME_LIBRARY,
+                                                              WORKER_EXECUTABLE),
                                  compile_binaries)
 
 
@@ -287,7 +301,7 @@ def build_fmus(dest: Path) -> dict[str, Path]:
     built = {}
     with tempfile.TemporaryDirectory(prefix="auvtrack_stage_") as tmp:
         stage = Path(tmp)
-        entry, runtime = _compiled()
+        binaries = _compiled()
         for model, script in SLAVES.items():
             package = bundle_package(digest, model)
             bundle = stage_bundle(stage / model, package)
@@ -296,7 +310,7 @@ def build_fmus(dest: Path) -> dict[str, Path]:
             _copy_rewritten(HERE / script, slave, package)
             fmu = FmuBuilder.build_FMU(slave, dest=dest / f"{model}.fmu",
                                        project_files=[bundle], **FMU_OPTIONS)
-            install_binary(Path(fmu), entry, runtime)
+            install_binary(Path(fmu), *binaries)
             built[model] = Path(fmu)
     built[ME_MODEL] = vehicle_me.build_fmu(dest / f"{ME_MODEL}.fmu", _compiled_me())
     return built

@@ -18,12 +18,16 @@ class FmuBuildError(Exception):
     """The FMU build cannot go on; the message says why."""
 
 
-def compile_native(cc: str, source: str, dest: Path, flags: list[str], libraries=()) -> Path:
-    """``NATIVE/source`` compiled by ``cc`` into the shared library ``dest`` (hidden
+def compile_native(cc: str, source: str, dest: Path, flags: list[str], libraries=(),
+                   sources=(), executable: bool = False) -> Path:
+    """``NATIVE/source`` (and ``NATIVE/sources``, compiled with it) compiled by ``cc`` into
+    the shared library ``dest``, or the program ``dest`` if ``executable`` (hidden
     visibility, -O2, ``flags`` and ``libraries`` added); returns ``dest``."""
-    proc = subprocess.run([cc, "-shared", "-fPIC", "-O2", "-fvisibility=hidden",
+    kind = [] if executable else ["-shared", "-fPIC"]
+    proc = subprocess.run([cc, *kind, "-O2", "-fvisibility=hidden",
                            "-Wall", "-Werror=implicit-function-declaration",
-                           *flags, "-o", str(dest), str(NATIVE / source), *libraries],
+                           *flags, "-o", str(dest), str(NATIVE / source),
+                           *(str(NATIVE / extra) for extra in sources), *libraries],
                           capture_output=True, text=True)
     if proc.returncode != 0:
         errors = [line for line in proc.stderr.splitlines() if "error" in line]

@@ -15,6 +15,11 @@
  * 3. loads auvtrack_python.so beside this file and starts it (it initialises the
  *    interpreter, or joins the host's, and adds the configured site-packages).
  *
+ * Where the host runs a Python this binary cannot join (step 2), every instance runs in a
+ * worker process instead (fmi2_worker_client.c); AUVTRACK_FMU_ISOLATE forces either way
+ * (isolation(): "worker" or "process" always, "never" refuses as before, unset or "auto"
+ * only on a clash).
+ *
  * Nothing is ever unloaded: this library, libpython and the runtime are pinned
  * (RTLD_NODELETE), because Python keeps pointers into them (a host's dlclose is then
  * harmless), and the interpreter is never finalised, so process exit runs no code of ours.
@@ -29,6 +34,7 @@
 #include <string.h>
 
 #include "fmi2_binary.h"
+#include "fmi2_worker.h"
 
 #ifndef AUVTRACK_PY_VERSION
 #error "compile with -DAUVTRACK_PY_VERSION=\"3.x\" (the Python.h the runtime is compiled with)"
@@ -104,6 +110,9 @@ static int read_config(const char *file, AuvtrackConfig *cfg)
 
 /* ---- loading ---------------------------------------------------------------------------- */
 
+#define ISOLATE_ENV "AUVTRACK_FMU_ISOLATE"
+enum { ISOLATE_AUTO, ISOLATE_WORKER, ISOLATE_NEVER };
+
 static int fail(const char *format, const char *a, const char *b)
 {
     snprintf(load_error, sizeof load_error, format, a, b);
@@ -129,6 +138,29 @@ static int host_python(void)
     return -1;
 }
 
+/* AUVTRACK_FMU_ISOLATE: where instances run (docs/design.md, "The worker process"); -1 an
+ * unknown value (refused, naming the accepted ones) */
+static int isolation(void)
+{
+    const char *value = getenv(ISOLATE_ENV);
+    if (!value || !*value || strcmp(value, "auto") == 0)
+        return ISOLATE_AUTO;
+    if (strcmp(value, "worker") == 0 || strcmp(value, "process") == 0)
+        return ISOLATE_WORKER;
+    if (strcmp(value, "never") == 0)
+        return ISOLATE_NEVER;
+    return fail(ISOLATE_ENV " is %.64s; it may be auto (or unset: a worker process only when "
+                "the host runs a Python this FMU cannot join), worker (or process: always) or "
+                "never (in the host's process, else refused)%s", value, "");
+}
+
+/* Every instance in a worker process of its own: the runtime of fmi2_worker_client.c. */
+static int start_worker(const char *self)
+{
+    runtime = auvtrack_worker_runtime(self, load_error, sizeof load_error);
+    return runtime ? 0 : -1;
+}
+
 static int prepare(void)
 {
     Dl_info info;
@@ -136,7 +168,7 @@ static int prepare(void)
     const char *override = getenv(CONFIG_ENV);
     AuvtrackRuntimeFn entry;
     void *lib;
-    int host;
+    int host, isolate = isolation();
 
     if (!dladdr((void *)&prepare, &info) || !info.dli_fname
         || !realpath(info.dli_fname, self))
@@ -163,9 +195,17 @@ static int prepare(void)
                     AUVTRACK_PY_VERSION "; rebuild the FMU with that Python", config.source,
                     config.version[0] ? config.version : "(no version)");
 
-    host = host_python();
-    if (host < 0)
+    if (isolate < 0)
         return -1;
+    host = host_python();
+    if (isolate == ISOLATE_WORKER || (host < 0 && isolate == ISOLATE_AUTO))
+        return start_worker(self);
+    if (host < 0) {
+        size_t n = strlen(load_error);
+        snprintf(load_error + n, sizeof load_error - n, "; " ISOLATE_ENV " is never, else "
+                 "the FMU would run in a worker process");
+        return -1;
+    }
     if (host == 0) {
         if (!config.libpython[0])
             return fail("%s names no libpython (the build's Python has no shared "

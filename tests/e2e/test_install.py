@@ -47,6 +47,7 @@ def test_the_wheel_is_a_platform_wheel_with_the_binary(installed):
                cwd=venv).stdout
     prebuilt = Path(site.strip()) / "native" / "prebuilt"
     assert {p.name for p in prebuilt.iterdir()} == {"fmi2_entry.so", "auvtrack_python.so",
+                                                      "auvtrack_fmu_worker",
                                                       "digest", "VehicleME.so",
                                                       "VehicleME.digest"}
 
