@@ -198,25 +198,40 @@ print(repr(messages))
 """
 
 
-def test_a_host_running_another_python_gets_one_clear_error(folders):
-    exe = other_python()
-    if exe is None:
-        pytest.skip("no Python of another version on this machine")
-    folder = folders["Estimator"]
+def instantiate_in_other_python(exe, folder: Path, env=None) -> tuple[str, list]:
     md = read_model_description(str(folder))
     binary = folder / "binaries" / "linux64" / f"{md.coSimulation.modelIdentifier}.so"
     proc = subprocess.run([exe, "-c", INSTANTIATE_IN_ANOTHER_PYTHON, str(binary), md.guid,
                            (folder / "resources").as_uri()], capture_output=True, text=True,
-                          timeout=60)
+                          timeout=60, env=env)
     assert proc.returncode == 0, proc.stderr
     answer, messages = proc.stdout.splitlines()
+    return answer, eval(messages)
+
+
+def test_a_host_running_another_python_runs_the_fmu_in_a_worker(folders):
+    """Another Python in the host: the instance runs in a worker process (test_worker.py
+    has the numbers), without a message."""
+    exe = other_python()
+    if exe is None:
+        pytest.skip("no Python of another version on this machine")
+    assert instantiate_in_other_python(exe, folders["Estimator"]) == ("INSTANCE", [])
+
+
+def test_a_host_running_another_python_gets_one_clear_error_without_the_worker(folders):
+    exe = other_python()
+    if exe is None:
+        pytest.skip("no Python of another version on this machine")
+    answer, messages = instantiate_in_other_python(exe, folders["Estimator"],
+                                                   env={"AUVTRACK_FMU_ISOLATE": "never"})
     assert answer == "NULL"
-    [(status, fmt, text)] = eval(messages)  # one message
+    [(status, fmt, text)] = messages  # one message
     theirs = subprocess.run([exe, "-c", "import sys; print(sys.version.split()[0])"],
                             capture_output=True, text=True).stdout.strip()
     mine = f"{sys.version_info.major}.{sys.version_info.minor}"
     assert (status, fmt) == (ERROR, "%s")
     assert f"already runs Python {theirs}" in text and f"compiled for Python {mine}" in text
+    assert "AUVTRACK_FMU_ISOLATE is never" in text
 
 
 # --- statuses, logging, foreign pointers ----------------------------------------------------
