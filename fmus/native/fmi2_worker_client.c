@@ -8,8 +8,8 @@
  * fmi2Instantiate starts the worker with posix_spawn (no fork of the host, which may run
  * Python threads): its own process group (a Ctrl-C in the host's terminal reaches the host
  * only), default signal dispositions and an empty signal mask, stdin /dev/null, stdout the
- * host's stderr, and an environment of only what the FMU reads (WORKER_ENVIRONMENT) plus
- * AUVTRACK_FMU_ISOLATE=never. Log messages of the FMU arrive during the call that logged
+ * host's stderr, no other file of the host, and an environment of only what the FMU reads
+ * (WORKER_ENVIRONMENT) plus AUVTRACK_FMU_ISOLATE=never. Log messages of the FMU arrive during the call that logged
  * them and go to the host's logger with their status and category, as "%s"; strings that
  * fmi2GetString/fmi2GetStringStatus return are copies owned by the instance until its next
  * call; FMU states are the worker's, behind a handle of ours; serialized states are copied.
@@ -135,8 +135,20 @@ static int spawn(Remote *r)
     sigfillset(&all);
     posix_spawn_file_actions_init(&actions);
     posix_spawn_file_actions_addopen(&actions, 0, "/dev/null", O_RDONLY, 0);
-    posix_spawn_file_actions_adddup2(&actions, 2, 1);
+    if (fcntl(2, F_GETFD) != -1) {
+        posix_spawn_file_actions_adddup2(&actions, 2, 1);
+    } else { /* the host has no stderr */
+        posix_spawn_file_actions_addopen(&actions, 1, "/dev/null", O_WRONLY, 0);
+        posix_spawn_file_actions_addopen(&actions, 2, "/dev/null", O_WRONLY, 0);
+    }
     posix_spawn_file_actions_adddup2(&actions, child, AUVTRACK_WORKER_FD);
+#ifdef __GLIBC__
+#if __GLIBC_PREREQ(2, 34)
+    /* no other file of the host (a C host's pipes need not be close-on-exec): else the
+     * worker would hold them open, and whoever reads them would wait for it */
+    posix_spawn_file_actions_addclosefrom_np(&actions, AUVTRACK_WORKER_FD + 1);
+#endif
+#endif
     posix_spawnattr_init(&attr);
     posix_spawnattr_setflags(&attr, POSIX_SPAWN_SETSIGMASK | POSIX_SPAWN_SETSIGDEF
                              | POSIX_SPAWN_SETPGROUP);
@@ -396,7 +408,7 @@ LIFE_CYCLE(reset, OP_RESET, "fmi2Reset")
         put_array(&r->tx, vr, n, sizeof *vr);                                             \
         put_u32(&r->tx, value != NULL);                                                   \
         status = call(r, "fmi2Get" #NAME);                                                \
-        if (value && !r->fatal && (got = get(&r->rx, n * sizeof(TYPE))))                  \
+        if (value && status < fmi2Error && (got = get(&r->rx, n * sizeof(TYPE))))        \
             memcpy(value, got, n * sizeof(TYPE));                                         \
         return status;                                                                    \
     }                                                                                     \
@@ -443,7 +455,7 @@ static fmi2Status get_string(fmi2Component c, const fmi2ValueReference vr[], siz
     put_array(&r->tx, vr, n, sizeof *vr);
     put_u32(&r->tx, value != NULL);
     status = call(r, "fmi2GetString");
-    if (value && !r->fatal)
+    if (value && status < fmi2Error)
         take_strings(r, n, value);
     return status;
 }
@@ -569,7 +581,7 @@ static fmi2Status serialize_fmu_state(fmi2Component c, fmi2FMUstate s, fmi2Byte 
     put_u32(&r->tx, out != NULL);
     put_u64(&r->tx, size);
     status = call(r, "fmi2SerializeFMUstate");
-    if (out && !r->fatal && get_u32(&r->rx) && (bytes = get(&r->rx, size)))
+    if (out && status < fmi2Error && get_u32(&r->rx) && (bytes = get(&r->rx, size)))
         memcpy(out, bytes, size);
     return status;
 }
