@@ -25,10 +25,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from fmpy import extract, read_model_description
+from fmpy import read_model_description
 
-from auvtrack.check import c_host
 from fmus.build import SLAVES
+from test_binary import folders, host  # noqa: F401 - fixtures: the C host, the FMUs unzipped
 
 MODELS = list(SLAVES)
 HERE = Path(__file__).resolve().parent
@@ -191,16 +191,6 @@ def test_forced_worker_in_a_python_host_of_the_build_version(build_dir, cases, i
     assert same_bits(result, in_process[model])
 
 
-@pytest.fixture(scope="module")
-def host(tmp_path_factory) -> Path:
-    return c_host.compile_host(tmp_path_factory.mktemp("host"), flags=["-Werror"])
-
-
-@pytest.fixture(scope="module")
-def folders(build_dir) -> dict[str, Path]:
-    return {m: Path(extract(str(build_dir / "fmus" / f"{m}.fmu"))) for m in MODELS}
-
-
 @pytest.mark.parametrize("model", MODELS)
 def test_forced_worker_in_the_c_host_gives_the_same_numbers(host, folders, model):
     folder = folders[model]
@@ -247,7 +237,7 @@ def test_state_reset_and_two_instances_through_the_worker(build_dir, model):
 # A Python host (the build's version, AUVTRACK_FMU_ISOLATE=worker) on one FMU; prints JSON.
 HOST = r"""
 import json, os, signal, sys, threading, time
-from fmpy import extract, read_model_description
+from fmpy import read_model_description
 from auvtrack.check.fmu_instance import Instance
 fmu, what = sys.argv[1:3]
 md = read_model_description(fmu)
