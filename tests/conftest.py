@@ -13,6 +13,16 @@ from auvtrack.build import build
 from shared import shared_folder
 
 
+@pytest.fixture(scope="session", autouse=True)
+def fmu_extractions(tmp_path_factory):
+    """The FMUs the tests run are extracted into one folder of the test run's
+    (``master.fmi.extracted``), shared by its workers and the processes they start, never
+    into the user's cache."""
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setenv("AUVTRACK_FMU_CACHE", str(shared_folder(tmp_path_factory, "extracted")))
+        yield
+
+
 @pytest.fixture(scope="session")
 def build_dir(tmp_path_factory, pytestconfig):
     """A build folder holding the five FMUs, the paper SSP folder and paper.ssp: a new one

@@ -1,4 +1,5 @@
-"""FMU model descriptions: each distinct FMU file extracted once and read with fmpy."""
+"""FMU model descriptions: each distinct FMU file extracted once (``master.fmi.extracted``)
+and read with fmpy."""
 
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ from fmpy.model_description import ModelDescription, ModelVariable
 
 from master.archive import check_members
 from master.errors import MasterError
+from master.fmi.extracted import ENVIRONMENT, cache_root, extracted
 
 
 @dataclass(frozen=True)
@@ -55,34 +57,51 @@ class FmuModel:
 
 
 class ModelCache:
-    """Loads each distinct FMU file once, extracting it under ``workdir``."""
+    """Loads each distinct FMU file once: extracted into the per-user folder of extractions
+    (``master.fmi.extracted``, reused by later runs), or under ``workdir`` when that is
+    switched off."""
 
     def __init__(self, workdir: Path):
         self._workdir = workdir
         self._models: dict[Path, FmuModel] = {}
+        self._extractions = cache_root()
 
     def load(self, path: Path, display: str, implementation: str = "any") -> FmuModel:
         """``implementation``: the SSD's (any, CoSimulation, ModelExchange)."""
         key = (path.resolve(), implementation)
         if key not in self._models:
             unzipdir = self._workdir / f"fmu{len(self._models)}"
-            self._models[key] = load_model(path, display, unzipdir, implementation)
+            self._models[key] = load_model(path, display, unzipdir, implementation,
+                                           self._extractions)
         return self._models[key]
 
 
-def load_model(path: Path, display: str, unzipdir: Path, implementation: str = "any") -> FmuModel:
-    """Extract the FMU at ``path`` into ``unzipdir`` and read its model description; its
-    co-simulation interface unless it has none or ``implementation`` is ModelExchange."""
+def load_model(path: Path, display: str, unzipdir: Path, implementation: str = "any",
+               extractions: Path | None = None) -> FmuModel:
+    """Extract the FMU at ``path`` into ``unzipdir`` (or find its extraction in the folder
+    ``extractions``) and read its model description; its co-simulation interface unless it
+    has none or ``implementation`` is ModelExchange."""
+    def extract(folder: Path) -> None:
+        try:
+            fmpy.extract(path, folder)
+        except Exception as e:  # fmpy raises plain Exceptions with readable text
+            raise MasterError(f"{display}: cannot read the FMU: {e}") from None
+
     try:
         with zipfile.ZipFile(path) as archive:
             check_members(archive, display)
+            if extractions is not None:
+                try:
+                    unzipdir = extracted(archive, extractions, extract)
+                except OSError as e:
+                    raise MasterError(f"{display}: cannot extract the FMU into {extractions}: "
+                                      f"{e.strerror or e} (set {ENVIRONMENT} to another "
+                                      "folder, or to 'off')") from None
     except zipfile.BadZipFile:
         raise MasterError(f"{display}: not an FMU (not a ZIP archive)") from None
-    unzipdir.mkdir(parents=True)
-    try:
-        fmpy.extract(path, unzipdir)
-    except Exception as e:  # fmpy raises plain Exceptions with readable text
-        raise MasterError(f"{display}: cannot read the FMU: {e}") from None
+    if extractions is None:
+        unzipdir.mkdir(parents=True)
+        extract(unzipdir)
     return read_extracted(path, display, unzipdir, implementation)
 
 

@@ -138,6 +138,7 @@ def test_folder_and_ssp_archive_inputs_give_the_same_results(fmus, tmp_path):
 
 
 def test_each_fmu_file_is_extracted_once(fmus, tmp_path, monkeypatch):
+    monkeypatch.setenv("AUVTRACK_FMU_CACHE", str(tmp_path / "extracted"))   # none yet
     calls = []
     real = master.fmi.model.fmpy.extract
     monkeypatch.setattr(master.fmi.model.fmpy, "extract", lambda *a, **k: calls.append(a[0]) or real(*a, **k))
