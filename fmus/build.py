@@ -181,18 +181,13 @@ def python_configuration(guid: str) -> str:
     return python_config.render({**config, "guid": guid})
 
 
-def _guid(model_description: bytes) -> str:
-    from xml.etree import ElementTree
-    return ElementTree.fromstring(model_description).get("guid", "")
-
-
 def install_binary(fmu: Path, entry: Path, runtime: Path) -> None:
     """Put our binary in the FMU (binaries/linux64/<id>.so and RUNTIME_LIBRARY in place of
     pythonfmu's) and resources/auvtrack_python.cfg (rewrites the archive)."""
-    from fmus.python_config import FILE
+    from fmus.python_config import FILE, model_guid
     with zipfile.ZipFile(fmu) as zf:
         entries = [(info, zf.read(info)) for info in zf.infolist()]
-    guid = _guid(next(data for info, data in entries
+    guid = model_guid(next(data for info, data in entries
                       if info.filename == "modelDescription.xml"))
     partial = fmu.with_suffix(".fmu.part")
     with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as zf:
@@ -275,9 +270,12 @@ def bundle_package(digest: str, model: str) -> str:
     return f"auvtrack_{digest}_{model.lower()}"
 
 
-def build_fmus(dest: Path) -> dict[str, Path]:
+def build_fmus(dest: Path, self_contained: bool = True, runtime_dir: Path | None = None,
+               runtime_cache: Path | None = None) -> dict[str, Path]:
     """Build every FMU into ``dest`` (the pythonfmu ones, then VehicleME); returns model name
-    -> .fmu path."""
+    -> .fmu path. Self-contained (``fmus.runtime``): each pythonfmu FMU carries the runtime
+    laid out in ``runtime_dir`` (default ``dest/../runtime``; reused from ``runtime_cache``
+    when it holds one of the same inputs); else tool-coupled: they run in this Python."""
     from pythonfmu.builder import FmuBuilder
 
     from fmus import vehicle_me  # imports pythonfmu: not at module level (setup.py)
@@ -298,15 +296,30 @@ def build_fmus(dest: Path) -> dict[str, Path]:
                                        project_files=[bundle], **FMU_OPTIONS)
             install_binary(Path(fmu), entry, runtime)
             built[model] = Path(fmu)
+    if self_contained:
+        from fmus.runtime.bundle import make_self_contained
+        make_self_contained(built, runtime_dir or dest.parent / "runtime", [entry, runtime],
+                            runtime_cache)
     built[ME_MODEL] = vehicle_me.build_fmu(dest / f"{ME_MODEL}.fmu", _compiled_me())
     return built
 
 
+def main(argv: list[str]) -> None:
+    import argparse
+    parser = argparse.ArgumentParser(prog="python -m fmus.build")
+    parser.add_argument("dest", type=Path, metavar="DEST_DIR")
+    parser.add_argument("--tool-coupled", action="store_true",
+                        help="FMUs that run in this Python (no runtime inside)")
+    parser.add_argument("--runtime", type=Path, help="where to lay out the runtime")
+    parser.add_argument("--runtime-cache", type=Path, help="runtimes kept for later builds")
+    args = parser.parse_args(argv)
+    for path in build_fmus(args.dest, not args.tool_coupled, args.runtime,
+                           args.runtime_cache).values():
+        print(path)
+
+
 if __name__ == "__main__":
-    if len(sys.argv) != 2:
-        sys.exit("usage: python -m fmus.build DEST_DIR")
     try:
-        for path in build_fmus(Path(sys.argv[1])).values():
-            print(path)
+        main(sys.argv[1:])
     except FmuBuildError as e:
         sys.exit(f"fmus.build: error: {e}")

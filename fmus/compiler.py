@@ -9,6 +9,7 @@ from __future__ import annotations
 import os
 import shutil
 import subprocess
+import sys
 from pathlib import Path
 
 NATIVE = Path(__file__).resolve().parent / "native"
@@ -21,7 +22,10 @@ class FmuBuildError(Exception):
 def compile_native(cc: str, source: str, dest: Path, flags: list[str], libraries=()) -> Path:
     """``NATIVE/source`` compiled by ``cc`` into the shared library ``dest`` (hidden
     visibility, -O2, ``flags`` and ``libraries`` added); returns ``dest``."""
-    proc = subprocess.run([cc, "-shared", "-fPIC", "-O2", "-fvisibility=hidden",
+    # no path of this machine in the binary (__FILE__ in Python's headers and ours)
+    prefix_maps = [f"-ffile-prefix-map={NATIVE}=fmus/native",
+                   f"-ffile-prefix-map={sys.base_prefix}=python"]
+    proc = subprocess.run([cc, "-shared", "-fPIC", "-O2", "-fvisibility=hidden", *prefix_maps,
                            "-Wall", "-Werror=implicit-function-declaration",
                            *flags, "-o", str(dest), str(NATIVE / source), *libraries],
                           capture_output=True, text=True)

@@ -11,8 +11,17 @@ binary (``fmus/native/fmi2_entry.c``) and by the bundle's ``__init__`` (``bundle
     site        site-packages folders added with ``site.addsitedir`` (numpy, filterpy)
     guid        the model description's GUID, which fmi2Instantiate must be given
 
+and, in a self-contained FMU (``fmus/runtime``), whose paths start with ``@fmu/`` (the
+unzipped FMU's folder):
+
+    runtime     the digest of the build's runtime: FMUs of one runtime share an interpreter
+    glibc       the oldest glibc the FMU's libraries need, checked by fmi2Instantiate
+    preload     a bundled library loaded before libpython unless the process has one of
+                that file name (the GCC runtime)
+    package     ``name version`` of a bundled package, compared with a Python host's
+
 The build writes one per FMU; ``AUVTRACK_FMU_PYTHON`` may name another file whose keys
-replace the FMU's (all ``path`` lines together, likewise ``site``): ``python -m
+replace the FMU's (all ``path`` lines together, likewise each repeated key): ``python -m
 fmus.python_config > my-python.cfg`` writes it for the Python that runs the command.
 """
 from __future__ import annotations
@@ -24,7 +33,7 @@ import sysconfig
 
 FILE = "auvtrack_python.cfg"
 ENVIRONMENT = "AUVTRACK_FMU_PYTHON"
-REPEATED = ("path", "site")
+REPEATED = ("path", "site", "preload", "package")
 
 
 def parse(text: str) -> dict:
@@ -62,6 +71,12 @@ def effective(resources: str) -> dict:
             text = f.read()
         config = overlay(config, parse(text), text)
     return config
+
+
+def model_guid(model_description: bytes) -> str:
+    """The GUID of a modelDescription.xml ("" none)."""
+    from xml.etree import ElementTree
+    return ElementTree.fromstring(model_description).get("guid", "")
 
 
 def render(config: dict) -> str:

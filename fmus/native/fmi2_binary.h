@@ -43,8 +43,8 @@ typedef struct {
 } fmi2CallbackFunctions;
 
 /* The Python an FMU runs in: resources/auvtrack_python.cfg, written by fmus/build.py, with
- * keys of the same names (`path` and `site` repeated); AUVTRACK_FMU_PYTHON may name a file whose keys
- * replace these (fmus/python_config.py writes one for any Python). */
+ * keys of the same names (`path`, `site`, `preload`, `package` repeated); AUVTRACK_FMU_PYTHON
+ * may name a file whose keys replace these (fmus/python_config.py writes one for any Python). */
 #define AUVTRACK_MAX_PATHS 32
 typedef struct {
     char version[16];                        /* "3.11": major.minor */
@@ -58,14 +58,25 @@ typedef struct {
     char guid[64];                           /* the model description's, "" unchecked */
     char source[PATH_MAX + 64];              /* where it was read, for messages */
     char model[256];                         /* the model identifier (the binary's name) */
+    /* self-contained FMUs (docs/design.md, "Self-contained FMUs") */
+    char fmu_root[PATH_MAX];                 /* the unzipped FMU's folder: "@fmu/" in values */
+    int self_contained;                      /* some value was "@fmu/...": Python is inside */
+    char runtime[80];                        /* the bundled runtime's digest, "" none */
+    char glibc[16];                          /* the oldest glibc the runtime needs, "" any */
+    char preload[AUVTRACK_MAX_PATHS][PATH_MAX]; /* loaded before libpython unless a library
+                                                 * of that file name is in the process */
+    int n_preload;
+    char package[AUVTRACK_MAX_PATHS][PATH_MAX]; /* "numpy 2.4.6": bundled, with its version */
+    int n_package;
 } AuvtrackConfig;
 
 /* fmi2_python.c's functions, as fmi2_entry.c calls them (AUVTRACK_RUNTIME_ABI checks that
  * both come from one build). */
-#define AUVTRACK_RUNTIME_ABI 1
+#define AUVTRACK_RUNTIME_ABI 2
 typedef struct {
     int abi;
-    /* 0: the runtime is ready; else error holds one line saying why */
+    /* 0: the runtime is ready; AUVTRACK_CLASH: the process's Python cannot run this FMU
+     * (another runtime, other package versions); -1 another failure; error says why */
     int (*start)(const AuvtrackConfig *config, char *error, size_t size);
     fmi2Component (*instantiate)(fmi2String, fmi2Type, fmi2String, fmi2String,
                                  const fmi2CallbackFunctions *, fmi2Boolean, fmi2Boolean);
@@ -103,6 +114,8 @@ typedef struct {
     fmi2Status (*do_step)(fmi2Component, fmi2Real, fmi2Real, fmi2Boolean);
     fmi2Status (*get_status)(fmi2Component, fmi2StatusKind, int type, void *value);
 } AuvtrackRuntime;
+
+#define AUVTRACK_CLASH 2
 
 /* The runtime library's one exported symbol. */
 typedef const AuvtrackRuntime *(*AuvtrackRuntimeFn)(void);

@@ -6,12 +6,15 @@
  * function of auvtrack_python.so (fmi2_python.c), which runs the FMU's pythonfmu slave:
  *
  * 1. reads the Python to use: resources/auvtrack_python.cfg (the build's), each key replaced
- *    by the file that AUVTRACK_FMU_PYTHON names, if set;
+ *    by the file that AUVTRACK_FMU_PYTHON names, if set; a value "@fmu/..." is relative to
+ *    the unzipped FMU's folder (a self-contained FMU carries its Python there, and states
+ *    the oldest glibc it needs, checked here);
  * 2. if the process already runs Python (a Python host: Py_GetVersion is in the global
  *    scope), uses that one when its major.minor is the one this binary was compiled for
  *    (AUVTRACK_PY_VERSION), else refuses, naming both; otherwise loads the configured
  *    libpython with RTLD_GLOBAL, so that the extension modules the FMU imports (numpy)
- *    find Python's symbols;
+ *    find Python's symbols (first the bundled GCC runtime, "preload", when the process has
+ *    none);
  * 3. loads auvtrack_python.so beside this file and starts it (it initialises the
  *    interpreter, or joins the host's, and adds the configured site-packages).
  *
@@ -19,10 +22,14 @@
  * (RTLD_NODELETE), because Python keeps pointers into them (a host's dlclose is then
  * harmless), and the interpreter is never finalised, so process exit runs no code of ours.
  * A failure in any step makes every fmi2Instantiate return NULL after logging one fmi2Error
- * that says what is missing and how to point the FMU at another Python.
+ * that says what is missing and how to point the FMU at another Python. A clash (the
+ * process runs another Python, another runtime, other package versions) goes through
+ * auvtrack_clash, the place where a worker process could run the FMU instead.
  */
 #define _GNU_SOURCE
 #include <dlfcn.h>
+#include <gnu/libc-version.h>
+#include <link.h>
 #include <pthread.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -53,13 +60,24 @@ static void copy(char *dest, size_t size, const char *value)
     snprintf(dest, size, "%s", value);
 }
 
+/* A path value: "@fmu/REST" is REST in the unzipped FMU (config.fmu_root). */
+static void copy_path(char *dest, size_t size, const char *value)
+{
+    if (strncmp(value, "@fmu/", 5) == 0) {
+        if (snprintf(dest, size, "%s/%s", config.fmu_root, value + 5) >= (int)size)
+            dest[0] = '\0';  /* too long: reported as missing */
+        config.self_contained = 1;
+    } else
+        copy(dest, size, value);
+}
+
 /* Append VALUE to a repeated key's list (emptied at the key's first line in a file). */
 static void repeated(char list[][PATH_MAX], int *n, int *seen, const char *value)
 {
     if (!(*seen)++)
         *n = 0;
     if (*n < AUVTRACK_MAX_PATHS)
-        copy(list[(*n)++], PATH_MAX, value);
+        copy_path(list[(*n)++], PATH_MAX, value);
 }
 
 /* Read KEY=VALUE lines of FILE into CONFIG ('#' comments); a key present in the file
@@ -68,7 +86,7 @@ static void repeated(char list[][PATH_MAX], int *n, int *seen, const char *value
 static int read_config(const char *file, AuvtrackConfig *cfg)
 {
     char line[PATH_MAX + 64];
-    int paths_seen = 0, site_seen = 0;
+    int paths_seen = 0, site_seen = 0, preload_seen = 0, package_seen = 0;
     FILE *f = fopen(file, "r");
     if (!f)
         return -1;
@@ -86,17 +104,25 @@ static int read_config(const char *file, AuvtrackConfig *cfg)
         if (strcmp(line, "version") == 0)
             copy(cfg->version, sizeof cfg->version, value);
         else if (strcmp(line, "libpython") == 0)
-            copy(cfg->libpython, sizeof cfg->libpython, value);
+            copy_path(cfg->libpython, sizeof cfg->libpython, value);
         else if (strcmp(line, "home") == 0)
-            copy(cfg->home, sizeof cfg->home, value);
+            copy_path(cfg->home, sizeof cfg->home, value);
         else if (strcmp(line, "executable") == 0)
-            copy(cfg->executable, sizeof cfg->executable, value);
+            copy_path(cfg->executable, sizeof cfg->executable, value);
+        else if (strcmp(line, "runtime") == 0)
+            copy(cfg->runtime, sizeof cfg->runtime, value);
+        else if (strcmp(line, "glibc") == 0)
+            copy(cfg->glibc, sizeof cfg->glibc, value);
         else if (strcmp(line, "guid") == 0)
             copy(cfg->guid, sizeof cfg->guid, value);
         else if (strcmp(line, "path") == 0)
             repeated(cfg->path, &cfg->n_paths, &paths_seen, value);
         else if (strcmp(line, "site") == 0)
             repeated(cfg->site, &cfg->n_site, &site_seen, value);
+        else if (strcmp(line, "preload") == 0)
+            repeated(cfg->preload, &cfg->n_preload, &preload_seen, value);
+        else if (strcmp(line, "package") == 0)
+            repeated(cfg->package, &cfg->n_package, &package_seen, value);
     }
     fclose(f);
     return 0;
@@ -108,6 +134,34 @@ static int fail(const char *format, const char *a, const char *b)
 {
     snprintf(load_error, sizeof load_error, format, a, b);
     return -1;
+}
+
+/* The process's Python cannot run this FMU (WHY says how they differ). This is where a
+ * worker process, running the FMU from its bundled runtime, would be started; there is
+ * none yet, so the FMU is refused with WHY. 0 resolved, -1 refused. */
+int auvtrack_clash(const char *why)
+{
+    if (why != load_error)
+        copy(load_error, sizeof load_error, why);
+    return -1;
+}
+
+/* dl_iterate_phdr callback: a library of this file name (a SONAME) is in the process.
+ * (dlopen(name, RTLD_NOLOAD) would open the system's file of that name to compare.) */
+static int named_loaded(struct dl_phdr_info *info, size_t size, void *name)
+{
+    const char *slash = info->dlpi_name ? strrchr(info->dlpi_name, '/') : NULL;
+    (void)size;
+    return slash && strcmp(slash + 1, (const char *)name) == 0;
+}
+
+/* "2.36" older than "2.35"? Compared as major, minor numbers. */
+static int older(const char *have, const char *need)
+{
+    int a = 0, b = 0, c = 0, d = 0;
+    sscanf(have, "%d.%d", &a, &b);
+    sscanf(need, "%d.%d", &c, &d);
+    return a < c || (a == c && b < d);
 }
 
 /* 1 the process runs a Python of this binary's major.minor, 0 none, -1 another (refused) */
@@ -126,7 +180,7 @@ static int host_python(void)
          "Python " AUVTRACK_PY_VERSION ": run the host with Python " AUVTRACK_PY_VERSION
          ", or rebuild the FMU with the host's Python%s", version,
          " (two Pythons cannot share one process)");
-    return -1;
+    return auvtrack_clash(load_error);
 }
 
 static int prepare(void)
@@ -148,6 +202,9 @@ static int prepare(void)
     copy(config.model, sizeof config.model, slash + 1);
     if ((dot = strrchr(config.model, '.')))
         *dot = '\0';
+    snprintf(file, sizeof file, "%s/../..", dir);
+    if (!realpath(file, config.fmu_root))
+        config.fmu_root[0] = '\0';
 
     snprintf(file, sizeof file, "%s/../../resources/%s", dir, CONFIG_FILE);
     if (read_config(file, &config) != 0)
@@ -162,6 +219,10 @@ static int prepare(void)
         return fail("%s describes Python %s, but this FMU's binary is compiled for Python "
                     AUVTRACK_PY_VERSION "; rebuild the FMU with that Python", config.source,
                     config.version[0] ? config.version : "(no version)");
+    if (config.glibc[0] && older(gnu_get_libc_version(), config.glibc))
+        return fail("this FMU's Python needs glibc %s or newer; this system has glibc %s "
+                    "(use a tool-coupled FMU built on this system: auvtrack build "
+                    "--tool-coupled)", config.glibc, gnu_get_libc_version());
 
     host = host_python();
     if (host < 0)
@@ -170,6 +231,12 @@ static int prepare(void)
         if (!config.libpython[0])
             return fail("%s names no libpython (the build's Python has no shared "
                         "library)%s", config.source, HINT);
+        for (int i = 0; i < config.n_preload; ++i) {
+            const char *name = strrchr(config.preload[i], '/');
+            name = name ? name + 1 : config.preload[i];
+            if (!dl_iterate_phdr(named_loaded, (void *)name))
+                dlopen(config.preload[i], RTLD_NOW | RTLD_LOCAL | RTLD_NODELETE);
+        }
         if (!dlopen(config.libpython, RTLD_NOW | RTLD_GLOBAL | RTLD_NODELETE))
             return fail("cannot load Python " AUVTRACK_PY_VERSION " (%s)%s", dlerror(), HINT);
     }
@@ -180,8 +247,14 @@ static int prepare(void)
     entry = (AuvtrackRuntimeFn)dlsym(lib, AUVTRACK_RUNTIME_SYMBOL);
     if (!entry || !entry() || entry()->abi != AUVTRACK_RUNTIME_ABI)
         return fail("%s is not the runtime of this binary (another build?)%s", file, "");
-    if (entry()->start(&config, load_error, sizeof load_error) != 0)
+    switch (entry()->start(&config, load_error, sizeof load_error)) {
+    case 0:
+        break;
+    case AUVTRACK_CLASH:
+        return auvtrack_clash(load_error);
+    default:
         return -1;
+    }
     runtime = entry();
     return 0;
 }

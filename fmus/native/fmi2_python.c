@@ -8,7 +8,10 @@
  * standard library's paths from the FMU's configuration; UTF-8 mode; no signal handlers;
  * unbuffered stdio; no `site` import), then releases the GIL. If the process already runs
  * Python (a Python host, or another FMU of ours), it joins it. Either way it then adds the
- * configured site-packages folders (site.addsitedir) that sys.path lacks. It is never finalised: process exit runs no
+ * configured site-packages folders (site.addsitedir) that sys.path lacks. A self-contained
+ * FMU (its Python inside it, config.self_contained) joins only an interpreter of the same
+ * runtime digest or a host whose packages are the versions it carries (RUNTIME_PY), else
+ * start returns AUVTRACK_CLASH. It is never finalised: process exit runs no
  * Python and no code of ours. Python's initialisation is serialised across every FMU of
  * ours in the process (they are separate libraries that share no memory) by a lock every
  * library in a process shares: the C library's lock on `stderr` (flockfile).
@@ -391,6 +394,10 @@ static int initialize(char *error, size_t size)
     pc.buffered_stdio = 0;
     pc.site_import = 0;
     pc.module_search_paths_set = 1;
+    pc.safe_path = 1;               /* no script folder or working folder on sys.path */
+    pc.user_site_directory = 0;
+    if (config.self_contained)      /* its .pyc are built in; its folder may be read-only */
+        pc.write_bytecode = 0;
     status = PyConfig_SetBytesString(&pc, &pc.home, config.home);
     if (!PyStatus_Exception(status) && config.executable[0])
         status = PyConfig_SetBytesString(&pc, &pc.executable, config.executable);
@@ -446,6 +453,97 @@ static int add_site_folders(char *error, size_t size)
     return result;
 }
 
+/* A self-contained FMU's interpreter and the ones it may join (docs/design.md,
+ * "Self-contained FMUs"). announce: this FMU started it: sys._auvtrack_runtime names its
+ * runtime (digest, home), and sysconfig is imported with the user base inside the runtime,
+ * so that it never looks up the user's home (getpwuid reads /etc/passwd when HOME is
+ * unset). join: "" if this FMU may run in the process's interpreter (the same runtime:
+ * its own stdlib folders are appended; a Python host: every bundled package it already
+ * provides has the bundled version), else why not. */
+static const char RUNTIME_PY[] =
+    "def announce(digest, home):\n"
+    "    import os.path, sys\n"
+    "    sys._auvtrack_runtime = (digest, home)\n"
+    "    expand = os.path.expanduser\n"
+    "    os.path.expanduser = lambda p: home + '/userbase' + p[1:] if p[:1] == '~' else p\n"
+    "    try:\n"
+    "        import sysconfig\n"
+    "        sysconfig.get_config_vars()\n"
+    "    finally:\n"
+    "        os.path.expanduser = expand\n"
+    "    return ''\n"
+    "def join(digest, home, paths, packages):\n"
+    "    import sys\n"
+    "    running = getattr(sys, '_auvtrack_runtime', None)\n"
+    "    if running:\n"
+    "        if running[0] != digest:\n"
+    "            return (f'this process already runs the auvtrack Python runtime {running[0]} '\n"
+    "                    f'({running[1]}); this FMU carries runtime {digest} ({home}): FMUs '\n"
+    "                    'of builds with different runtimes cannot share a process')\n"
+    "        sys.path.extend(p for p in paths if p not in sys.path)\n"
+    "        return ''\n"
+    "    import importlib.metadata, importlib.util\n"
+    "    for item in packages:\n"
+    "        name, version = item.split(' ', 1)\n"
+    "        module = sys.modules.get(name)\n"
+    "        if module is not None:\n"
+    "            have, where = getattr(module, '__version__', None), 'imported'\n"
+    "        elif importlib.util.find_spec(name) is not None:\n"
+    "            try:\n"
+    "                have, where = importlib.metadata.version(name), 'installed'\n"
+    "            except importlib.metadata.PackageNotFoundError:\n"
+    "                continue\n"
+    "        else:\n"
+    "            continue\n"
+    "        if have != version:\n"
+    "            return (f'this process\\'s Python has {name} {have} {where}, but this FMU '\n"
+    "                    f'was built with {name} {version} (its results would differ)')\n"
+    "    return ''\n";
+
+/* RUNTIME_PY's FUNCTION for this FMU (GIL held): 0 done, AUVTRACK_CLASH with error. */
+static int runtime_check(const char *function, char *error, size_t size)
+{
+    PyObject *globals = PyDict_New(), *done = NULL, *paths = PyList_New(0);
+    PyObject *packages = PyList_New(0), *fn, *result = NULL;
+    int status = -1;
+    for (int i = 0; paths && i < config.n_paths; ++i) {
+        PyObject *item = PyUnicode_DecodeFSDefault(config.path[i]);
+        if (!item || PyList_Append(paths, item) != 0)
+            Py_CLEAR(paths);
+        Py_XDECREF(item);
+    }
+    for (int i = 0; packages && i < config.n_package; ++i) {
+        PyObject *item = PyUnicode_FromString(config.package[i]);
+        if (!item || PyList_Append(packages, item) != 0)
+            Py_CLEAR(packages);
+        Py_XDECREF(item);
+    }
+    if (globals && paths && packages
+        && PyDict_SetItemString(globals, "__builtins__", PyEval_GetBuiltins()) == 0)
+        done = PyRun_String(RUNTIME_PY, Py_file_input, globals, globals);
+    fn = done ? PyDict_GetItemString(globals, function) : NULL; /* borrowed */
+    if (fn && strcmp(function, "announce") == 0)
+        result = PyObject_CallFunction(fn, "ss", config.runtime, config.home);
+    else if (fn)
+        result = PyObject_CallFunction(fn, "ssOO", config.runtime, config.home, paths,
+                                       packages);
+    if (result && PyUnicode_Check(result)) {
+        const char *why = PyUnicode_AsUTF8(result);
+        status = why && *why ? AUVTRACK_CLASH : 0;
+        if (status)
+            snprintf(error, size, "%s", why);
+    } else
+        snprintf(error, size, "the runtime check of Python %s failed (%s)", config.version,
+                 config.source);
+    PyErr_Clear();
+    Py_XDECREF(result);
+    Py_XDECREF(done);
+    Py_XDECREF(paths);
+    Py_XDECREF(packages);
+    Py_XDECREF(globals);
+    return status;
+}
+
 static int start(const AuvtrackConfig *cfg, char *error, size_t size)
 {
     int result = 0;
@@ -458,7 +556,10 @@ static int start(const AuvtrackConfig *cfg, char *error, size_t size)
     funlockfile(stderr);
     if (result == 0) {
         PyGILState_STATE gil = PyGILState_Ensure();
-        result = add_site_folders(error, size);
+        if (config.self_contained)
+            result = runtime_check(owned ? "announce" : "join", error, size);
+        if (result == 0)
+            result = add_site_folders(error, size);
         PyGILState_Release(gil);
     }
     return result;

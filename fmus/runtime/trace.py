@@ -1,0 +1,40 @@
+"""What an instance of a (tool-coupled) FMU really uses: ``trace_host.c`` runs it in a
+process with no Python of its own and an empty environment, steps it, uses its FMU state,
+and dumps the interpreter's ``sys.modules`` (with each module's file) and the files mapped
+(``/proc/self/maps``)."""
+from __future__ import annotations
+
+import json
+import subprocess
+import zipfile
+from pathlib import Path
+
+from fmus.compiler import FmuBuildError, find_cc
+
+HOST = Path(__file__).resolve().with_name("trace_host.c")
+STEPS = 100        # steps of 0.1 s: every code path of the slaves has run by then
+
+
+def compile_host(dest: Path) -> Path:
+    """The trace host, compiled into ``dest``."""
+    exe = dest / "trace_host"
+    proc = subprocess.run([find_cc(), "-std=c99", "-O1", "-o", str(exe), str(HOST), "-ldl"],
+                          capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise FmuBuildError(f"compiling {HOST.name} failed: {proc.stderr.strip()}")
+    return exe
+
+
+def trace(fmu: Path, host: Path, work: Path) -> dict:
+    """The trace of ``fmu`` (unzipped into ``work``): {"modules": {name: file or None},
+    "maps": [file, ...]}."""
+    folder = work / fmu.stem
+    with zipfile.ZipFile(fmu) as zf:
+        zf.extractall(folder)
+    out = work / f"{fmu.stem}.trace.json"
+    proc = subprocess.run(["env", "-i", str(host), str(folder), str(out), str(STEPS)],
+                          capture_output=True, text=True, cwd="/", timeout=300)
+    if proc.returncode != 0:
+        raise FmuBuildError(f"tracing {fmu.name} failed (exit {proc.returncode}): "
+                            f"{(proc.stderr.strip().splitlines() or ['no output'])[-1]}")
+    return json.loads(out.read_text())
