@@ -3,14 +3,18 @@
 Layout of ``BUILD_DIR`` (by default the per-user cache folder, ``default_build_dir``)::
 
     fmus/<Name>.fmu          our FMUs (the five of the paper, EkfEstimator, and VehicleME: the
-                             Vehicle as Model Exchange), for other tools
+                             Vehicle as Model Exchange), for other tools; self-contained
+                             unless built tool-coupled (docs/design.md, "Self-contained FMUs")
+    runtime/                 the relocatable Python runtime the self-contained FMUs carry
+                             (linked from ``<cache_root>/runtimes/``, reused across builds)
     paper/                   the SSP as a folder: SystemStructure.ssd, .ssv, resources/*.fmu
     paper.ssp                the same as an SSP archive
     paper_ekf/, paper_ekf.ssp  the same with the EKF in the Estimator's place
     .stamp                   digest of the sources the build was made from
     .lock                    held while a process builds here
 
-A build is skipped when the stamp matches the current sources (``force`` rebuilds). Two
+A build is skipped when the stamp matches the current sources and kind (``force``
+rebuilds); the stamp of a self-contained build also covers the installed packages. Two
 processes building into one folder take turns (an exclusive ``flock`` on ``.lock``); the
 second then finds the build up to date. The stamp is written last, so a build that was
 killed half way is redone.
@@ -22,6 +26,7 @@ import os
 import shutil
 import subprocess
 import sys
+import sysconfig
 import zipfile
 from contextlib import contextmanager
 from pathlib import Path
@@ -45,29 +50,48 @@ class BuildError(Exception):
     """The FMU or SSP build failed; the message says why."""
 
 
-def source_digest() -> str:
-    """SHA-256 over the build's inputs (sources, SSP files, pythonfmu version, and the
-    Python the FMUs are built for)."""
+def source_digest(tool_coupled: bool = False) -> str:
+    """SHA-256 over the build's inputs (sources, SSP files, pythonfmu version, the Python
+    the FMUs are built for, the kind of FMU; for self-contained FMUs, which carry them, the
+    installed distributions and their versions)."""
     files = [(f"{name}/{path.relative_to(folder).as_posix()}", path)
              for name, folder in SOURCES.items() for path in sorted(folder.rglob("*"))
              if path.is_file() and "__pycache__" not in path.parts and path.suffix != ".pyc"]
-    return files_digest(files, f"pythonfmu {pythonfmu.__version__}\n{sys.executable}\n")
+    salt = f"pythonfmu {pythonfmu.__version__}\n{sys.executable}\n"
+    if tool_coupled:
+        salt += "tool-coupled\n"
+    else:
+        salt += "self-contained\n" + _installed()
+    return files_digest(files, salt)
 
 
-def default_build_dir() -> Path:
-    """The per-user cache folder of this version of the sources and this Python,
-    ``<cache_root>/<version>-<digest>``; a build there is reused until the sources or the
-    Python change."""
-    return cache_root() / f"{__version__}-{source_digest()[:16]}"
+def _installed() -> str:
+    """The distributions installed for this Python: their dist-info folders' names
+    (name-version), one a line."""
+    folders = {sysconfig.get_paths()[key] for key in ("purelib", "platlib")}
+    return "".join(sorted(f"{info.name}\n" for folder in folders
+                          for info in Path(folder).glob("*.dist-info")))
+
+
+def default_build_dir(tool_coupled: bool = False) -> Path:
+    """The per-user cache folder of this version of the sources, this Python and this kind
+    of FMU, ``<cache_root>/<version>-<digest>``; a build there is reused until one of them
+    changes."""
+    return cache_root() / f"{__version__}-{source_digest(tool_coupled)[:16]}"
+
+
+def runtime_cache() -> Path:
+    """Where the runtimes of self-contained builds are kept for later builds."""
+    return cache_root() / "runtimes"
 
 
 def ssp_path(build_dir: Path, variant: str = "paper") -> Path:
     return build_dir / f"{variant}.ssp"
 
 
-def is_up_to_date(build_dir: Path) -> bool:
+def is_up_to_date(build_dir: Path, tool_coupled: bool = False) -> bool:
     stamp = build_dir / ".stamp"
-    return (stamp.is_file() and stamp.read_text().strip() == source_digest()
+    return (stamp.is_file() and stamp.read_text().strip() == source_digest(tool_coupled)
             and all(ssp_path(build_dir, v).is_file() for v in scenario.VARIANTS))
 
 
@@ -85,28 +109,31 @@ def _locked(build_dir: Path):
         yield
 
 
-def build(build_dir: Path | None = None, force: bool = False) -> Path:
+def build(build_dir: Path | None = None, force: bool = False,
+          tool_coupled: bool = False) -> Path:
     """Build (if needed) and return the path of the paper scenario's .ssp archive;
-    ``build_dir`` defaults to ``default_build_dir()``."""
-    build_dir = Path(build_dir).resolve() if build_dir is not None else default_build_dir()
-    if not force and is_up_to_date(build_dir):
+    ``build_dir`` defaults to ``default_build_dir(tool_coupled)``. Self-contained FMUs
+    unless ``tool_coupled`` (small FMUs that run in this Python)."""
+    build_dir = (Path(build_dir).resolve() if build_dir is not None
+                 else default_build_dir(tool_coupled))
+    if not force and is_up_to_date(build_dir, tool_coupled):
         return ssp_path(build_dir)
     for variant in scenario.VARIANTS:
         if not (SSP_SOURCES / variant).is_dir():
             raise BuildError(f"no SSP sources at {SSP_SOURCES / variant} (the installation "
                              "is incomplete: reinstall auvtrack)")
     with _locked(build_dir):
-        if not force and is_up_to_date(build_dir):   # built by another process meanwhile
+        if not force and is_up_to_date(build_dir, tool_coupled):   # built meanwhile
             return ssp_path(build_dir)
         try:
-            _build(build_dir)
+            _build(build_dir, tool_coupled)
         except OSError as e:
             raise BuildError(f"cannot write the build folder {build_dir}: "
                              f"{e.strerror or e} ({e.filename or build_dir})") from None
     return ssp_path(build_dir)
 
 
-def _build(build_dir: Path) -> None:
+def _build(build_dir: Path, tool_coupled: bool) -> None:
     (build_dir / ".stamp").unlink(missing_ok=True)
     fmu_dir = build_dir / "fmus"
     shutil.rmtree(fmu_dir, ignore_errors=True)
@@ -115,19 +142,23 @@ def _build(build_dir: Path) -> None:
     here = str(SOURCES["fmus"].parent)
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(
         p for p in (here, os.environ.get("PYTHONPATH")) if p))
-    proc = subprocess.run([sys.executable, "-m", "fmus.build", str(fmu_dir)],
+    kind = (["--tool-coupled"] if tool_coupled else
+            ["--runtime", str(build_dir / "runtime"), "--runtime-cache", str(runtime_cache())])
+    proc = subprocess.run([sys.executable, "-m", "fmus.build", str(fmu_dir), *kind],
                           capture_output=True, text=True, env=env)
     if proc.returncode != 0:
         tail = (proc.stderr.strip().splitlines() or ["(no output)"])[-1]
         raise BuildError(f"building the FMUs failed: {tail}")
     for variant in scenario.VARIANTS:
         _package(SSP_SOURCES / variant, fmu_dir, build_dir / variant, ssp_path(build_dir, variant))
-    (build_dir / ".stamp").write_text(source_digest() + "\n")
+    if tool_coupled:
+        shutil.rmtree(build_dir / "runtime", ignore_errors=True)
+    (build_dir / ".stamp").write_text(source_digest(tool_coupled) + "\n")
 
 
 def _package(source: Path, fmu_dir: Path, folder: Path, archive: Path) -> None:
     """The SSP folder (source's files + the FMUs its SSD names, in resources/) and its
-    archive."""
+    archive (the FMUs stored, the rest deflated)."""
     shutil.rmtree(folder, ignore_errors=True)
     shutil.copytree(source, folder, ignore=shutil.ignore_patterns("__pycache__", "*.py"))
     (folder / "resources").mkdir()
@@ -136,6 +167,7 @@ def _package(source: Path, fmu_dir: Path, folder: Path, archive: Path) -> None:
     partial = archive.with_suffix(".ssp.part")
     with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as zf:
         for path in sorted(folder.rglob("*")):
-            if path.is_file():
-                zf.write(path, path.relative_to(folder).as_posix())
+            if path.is_file():   # an FMU is compressed already: stored as it is
+                zf.write(path, path.relative_to(folder).as_posix(),
+                         zipfile.ZIP_STORED if path.suffix == ".fmu" else None)
     partial.replace(archive)

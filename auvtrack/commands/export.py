@@ -8,6 +8,7 @@ from pathlib import Path
 
 from auvtrack import scenario
 from auvtrack.build import BuildError
+from auvtrack.commands.build import add_kind
 from auvtrack.errors import EXIT_OK
 
 NAME = "export"
@@ -24,13 +25,15 @@ def add_parser(sub):
                        description="Build (if needed) and copy our FMUs (DIR/fmus/*.fmu), "
                        "the paper scenario's .ssp files (DIR/paper.ssp, DIR/paper_ekf.ssp) "
                        "and DIR/README.md: how to load them in FMPy, OSP libcosim, "
-                       "Ecos, OMSimulator or a C host, and what Python the FMUs need.")
+                       "Ecos, OMSimulator or a C host, and what the FMUs need. The FMUs are "
+                       "self-contained unless --tool-coupled.")
     e.add_argument("dir", type=Path, metavar="DIR", help="folder to write (new or empty)")
     e.add_argument("--build-dir", type=Path,
                    help="build folder (default: the per-user cache, as `auvtrack build` "
                    "prints; built when out of date)")
     e.add_argument("--force", action="store_true",
                    help="write into DIR even when it is not empty (our files are replaced)")
+    add_kind(e)
     return e
 
 
@@ -44,7 +47,7 @@ def execute(args) -> int:
         raise ExportError(f"{dest}: folder is not empty (use --force to write into it)")
     if args.build_dir is not None and dest.resolve() == Path(args.build_dir).resolve():
         raise ExportError(f"{dest}: is the build folder; export elsewhere")
-    built = build(args.build_dir).parent
+    built = build(args.build_dir, tool_coupled=args.tool_coupled).parent
     fmus = sorted((built / "fmus").glob("*.fmu"))
     try:
         (dest / "fmus").mkdir(parents=True, exist_ok=True)
@@ -57,7 +60,13 @@ def execute(args) -> int:
         raise ExportError(f"cannot write {dest}: {e.strerror or e}") from None
     print(f"exported {len(fmus)} FMUs, {len(scenario.VARIANTS)} .ssp files and {README} "
           f"to {dest}")
+    for fmu in fmus:
+        print(f"  fmus/{fmu.name:20s} {megabytes(fmu)}")
     return EXIT_OK
+
+
+def megabytes(path: Path) -> str:
+    return f"{path.stat().st_size / 1e6:6.2f} MB"
 
 
 def _environment(fmu: Path) -> dict:
@@ -76,9 +85,10 @@ def _version(package: str) -> str:
 
 
 def readme(fmus: list[Path]) -> str:
-    env = _environment(fmus[0]) if fmus else {}
+    python = [f for f in fmus if "runtime" in _environment(f) or "home" in _environment(f)]
+    env = _environment(python[0]) if python else {}
     names = ", ".join(f"`{f.name}`" for f in fmus)
-    site = "; ".join(f"`{p}`" for p in env.get("site", [])) or "(unknown)"
+    needs = _self_contained(fmus, env) if "runtime" in env else _tool_coupled(env)
     return f"""# auvtrack FMUs and SSP files
 
 Exported by `auvtrack export`. FMI 2.0 co-simulation FMUs (pythonfmu 0.7.0 with our FMI
@@ -99,26 +109,7 @@ The macro step (0.1 s) is in the SSD's `DefaultExperiment` as an OSP
 
 ## What the FMUs need at run time
 
-Each co-simulation FMU runs Python inside the host process. These were built with:
-
-* Python {env.get("version", "?")} at `{env.get("home", "?")}`, loaded from
-  `{env.get("libpython", "?")}` in a host that is not Python; a Python host must run
-  Python {env.get("version", "?")} too (the FMUs then run in its interpreter);
-* the packages numpy ({_version("numpy")}) and filterpy ({_version("filterpy")}, which
-  imports scipy {_version("scipy")}; only the estimators): the FMUs add {site} to
-  `sys.path`, so the same virtual environment at the same path needs no setting;
-  otherwise the host's Python must have them;
-* Linux x86-64 (`binaries/linux64`).
-
-Each FMU records this in `resources/auvtrack_python.cfg`. Where that Python lives
-elsewhere, write the same file for it (`python -m fmus.python_config > my-python.cfg`, run
-with that Python) and set `AUVTRACK_FMU_PYTHON=/path/to/my-python.cfg` for the host; what
-is missing is said by `fmi2Instantiate`, as one error message. Or rebuild from the source
-checkout there (`make build`, or `pip install -e . && auvtrack build`; Python 3.10+ with a
-shared libpython, its headers and a C compiler). Hosts may exit normally (a
-Python script ends or calls `sys.exit`, a C host returns from `main`): free the instances
-and unload the FMUs as usual, or leave them to the process's end.
-
+{needs}
 ## FMPy
 
 GUI: `python -m fmpy.gui`, then File > Open an FMU (`fmus/Target.fmu` runs alone; the
@@ -178,3 +169,73 @@ environment variable is needed (our binary loads libpython itself); the host may
 normally, returning from `main`. The project's C host, `auvtrack/check/hosts/fmi2_host.c`, does
 exactly this.
 """
+
+
+def _tool_coupled(env: dict) -> str:
+    site = "; ".join(f"`{p}`" for p in env.get("site", [])) or "(unknown)"
+    return f"""These FMUs are tool-coupled (`auvtrack export --tool-coupled`,
+`needsExecutionTool="true"`): each co-simulation FMU runs the Python of the machine that
+built it inside the host process. These were built with:
+
+* Python {env.get("version", "?")} at `{env.get("home", "?")}`, loaded from
+  `{env.get("libpython", "?")}` in a host that is not Python; a Python host must run
+  Python {env.get("version", "?")} too (the FMUs then run in its interpreter);
+* the packages numpy ({_version("numpy")}) and filterpy ({_version("filterpy")}, which
+  imports scipy {_version("scipy")}; only the estimators): the FMUs add {site} to
+  `sys.path`, so the same virtual environment at the same path needs no setting;
+  otherwise the host's Python must have them;
+* Linux x86-64 (`binaries/linux64`, our binary). `binaries/win64` holds pythonfmu
+  0.7.0's own binary, as pythonfmu ships it, never run by this project: on Windows it
+  embeds the Python it finds there, which must have numpy and filterpy (and scipy);
+  `resources/auvtrack_python.cfg` and our binary's messages play no part there.
+
+Each FMU records this in `resources/auvtrack_python.cfg`. Where that Python lives
+elsewhere, write the same file for it (`python -m fmus.python_config > my-python.cfg`, run
+with that Python) and set `AUVTRACK_FMU_PYTHON=/path/to/my-python.cfg` for the host; what
+is missing is said by `fmi2Instantiate`, as one error message. Or rebuild from the source
+checkout there (`make build`, or `pip install -e . && auvtrack build`; Python 3.10+ with a
+shared libpython, its headers and a C compiler). Hosts may exit normally (a
+Python script ends or calls `sys.exit`, a C host returns from `main`): free the instances
+and unload the FMUs as usual, or leave them to the process's end.
+
+"""
+
+
+def _self_contained(fmus: list[Path], env: dict) -> str:
+    sizes = "\n".join(f"| `{f.name}` | {megabytes(f).strip()} | {_carried(f)} |" for f in fmus)
+    return f"""These FMUs are self-contained (`needsExecutionTool="false"`): each co-simulation
+FMU carries the Python {env.get("version", "?")} runtime it needs in
+`resources/python/` (libpython, the standard-library modules it imports, their
+extension modules and non-glibc libraries, and the packages it imports), named in
+`resources/auvtrack_python.cfg` relative to the unzipped FMU. No Python needs to be
+installed and nothing outside the unzipped FMU is read, besides glibc and the system's
+`/proc`, `/sys`, `/etc/localtime` (glibc's time zone) and `/etc/ld.so.cache`.
+
+* Linux x86-64 (`binaries/linux64`) with glibc {env.get("glibc", "?")} or newer
+  (checked by `fmi2Instantiate`); there is no Windows binary (no Windows runtime is
+  carried): a Windows host finds no `binaries/win64` and cannot load them;
+* FMUs of these files share one interpreter in a process (runtime
+  `{env.get("runtime", "?")}`); an FMU of another build with a different runtime in
+  the same process is refused with an error naming both runtimes;
+* in a Python host of the same major.minor (e.g. FMPy under Python
+  {env.get("version", "?")}) the FMUs run in the host's interpreter and use the
+  host's numpy, scipy and filterpy where it has them, which must then be the versions
+  the FMUs carry, else `fmi2Instantiate` names both versions; a host running another
+  Python version is refused (run it with Python {env.get("version", "?")} or a C host).
+
+`resources/auvtrack_runtime.txt` states the runtime, the glibc floor and the packages.
+
+| FMU | size | packages carried |
+|---|---|---|
+{sizes}
+
+Hosts may exit normally (a Python script ends or calls `sys.exit`, a C host returns from
+`main`): free the instances and unload the FMUs as usual, or leave them to the process's
+end.
+"""
+
+
+def _carried(fmu: Path) -> str:
+    packages = _environment(fmu).get("package", [])
+    return ", ".join(packages) if packages else ("no Python" if "home" not in
+                                                 _environment(fmu) else "none")

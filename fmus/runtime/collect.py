@@ -66,10 +66,12 @@ def _ldconfig() -> dict[str, Path]:
 def collect(traces: list[dict]) -> Needs:
     """The union of what ``traces`` used, with the libraries their ELF files link."""
     needs, mapped, imported = Needs(), {}, set()
+    for file in sorted({Path(f) for trace in traces for f in trace["maps"]}):
+        # shared libraries outside site-packages and lib-dynload, by SONAME
+        if ".so" in file.name and file.is_file() and "site-packages" not in file.parts \
+                and not file.is_relative_to(DYNLOAD):
+            mapped.setdefault(elf.dynamic(file)[0] or file.name, file)
     for trace in traces:
-        for file in map(Path, trace["maps"]):
-            if ".so" in file.name and file.is_file():
-                mapped.setdefault(elf.dynamic(file)[0] or file.name, file)
         for name, file in trace["modules"].items():
             imported.add(name)
             if not file or name.split(".")[0] in REPLACED:

@@ -8,6 +8,8 @@ from what the FMUs need (``collect.Needs``)::
     python/libs/                           the non-glibc libraries they link, by SONAME
     python/site-packages/<top>[.libs]/     each distribution's needed files, .pyc beside
     MANIFEST                               sha256 and path of every file under python/
+    parts/<part>.zip                       python/ deflated once, as resources/python/...:
+                                           core.zip and one per top-level package
     runtime.json                           digest (of MANIFEST), glibc floor of each part,
                                            package versions, the libraries to preload
 
@@ -32,7 +34,7 @@ from dataclasses import asdict, dataclass
 from importlib import metadata
 from pathlib import Path
 
-from fmus.runtime import elf, relocate
+from fmus.runtime import archive, elf, relocate
 from fmus.runtime.collect import STDLIB, Needs
 
 VERSION = f"{sys.version_info.major}.{sys.version_info.minor}"
@@ -60,12 +62,17 @@ class Runtime:
         """"core", or the top-level package whose part ``rel`` (under python/) is."""
         return rel.parts[1].split(".")[0] if rel.parts[0] == SITE else "core"
 
-    def files(self, packages) -> list[tuple[Path, str]]:
-        """(file, path under python/) of the core and of ``packages``' parts."""
-        base = self.root / FOLDER
-        keep = {"core", *packages}
-        return [(f, f.relative_to(base).as_posix()) for f in sorted(base.rglob("*"))
-                if f.is_file() and self.part(f.relative_to(base)) in keep]
+    def files(self) -> dict[str, list[Path]]:
+        """Each part's files (under python/)."""
+        base, parts = self.root / FOLDER, {}
+        for file in sorted(base.rglob("*")):
+            if file.is_file():
+                parts.setdefault(self.part(file.relative_to(base)), []).append(file)
+        return parts
+
+    def archive(self, part: str) -> Path:
+        """``part`` deflated, its members named resources/python/..."""
+        return self.root / "parts" / f"{part}.zip"
 
     @classmethod
     def load(cls, root: Path) -> "Runtime":
@@ -130,10 +137,13 @@ def _built(needs: Needs, dest: Path) -> Runtime:
         _copy_package(needs.site_roots[top], files, base / SITE)
     runtime = Runtime(root=dest, digest=_manifest(dest), glibc={}, packages=_versions(needs),
                       preload=[so for so in GCC_RUNTIME if so in needs.libs])
-    parts: dict[str, list[Path]] = {}
-    for file, rel in runtime.files(needs.site):
-        parts.setdefault(runtime.part(Path(rel)), []).append(file)
-    runtime.glibc = {part: elf.glibc_floor(files)[0] for part, files in sorted(parts.items())}
+    (dest / "parts").mkdir()
+    for part, files in sorted(runtime.files().items()):
+        runtime.glibc[part] = elf.glibc_floor(files)[0]
+        with archive.Writer(runtime.archive(part)) as zf:
+            for file in files:
+                zf.add(f"resources/{FOLDER}/{file.relative_to(base).as_posix()}",
+                       file.read_bytes(), mode=file.stat().st_mode)
     fields = {k: v for k, v in asdict(runtime).items() if k != "root"}
     (dest / "runtime.json").write_text(json.dumps(fields, indent=1) + "\n")
     return runtime

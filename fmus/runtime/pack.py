@@ -11,7 +11,7 @@ import zipfile
 from pathlib import Path
 
 from fmus import python_config
-from fmus.runtime import elf
+from fmus.runtime import archive, elf
 from fmus.runtime.layout import DYNLOAD, FOLDER, LIBPYTHON, SITE, VERSION, ZIP, Runtime
 
 RUNTIME_FILE = "auvtrack_runtime.txt"
@@ -49,22 +49,23 @@ def pack(fmu: Path, runtime: Runtime, packages: list[str], binaries: list[Path])
     if binaries:
         floors.append(elf.glibc_floor(binaries)[0])
     glibc = _floor(floors)
-    with zipfile.ZipFile(fmu) as zf:
-        entries = [(info, zf.read(info)) for info in zf.infolist()]
-    partial = fmu.with_suffix(".fmu.part")
     cfg = f"resources/{python_config.FILE}"
-    with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as out:
+    with zipfile.ZipFile(fmu) as zf:
+        entries = [(info, zf.read(info)) for info in zf.infolist()
+                   if not info.filename.startswith("binaries/win64/") and info.filename != cfg]
+    partial = fmu.with_suffix(".fmu.part")
+    with archive.Writer(partial) as out:
         for info, data in entries:
-            if info.filename.startswith("binaries/win64/") or info.filename == cfg:
-                continue
             if info.filename == "modelDescription.xml":
                 guid = python_config.model_guid(data)
                 data = re.sub(rb'needsExecutionTool="true"', b'needsExecutionTool="false"',
                               data)
-            out.writestr(info, data)
-        out.writestr(cfg, python_config.render(configuration(runtime, packages, glibc, guid)))
-        out.writestr(f"resources/{RUNTIME_FILE}", describe(runtime, packages, glibc))
-        for file, rel in runtime.files(packages):
-            out.write(file, f"resources/{FOLDER}/{rel}")
+            if not info.is_dir():
+                out.add(info.filename, data, info.external_attr >> 16 or 0o100644)
+        out.add(cfg, python_config.render(configuration(runtime, packages, glibc,
+                                                        guid)).encode())
+        out.add(f"resources/{RUNTIME_FILE}", describe(runtime, packages, glibc).encode())
+        for part in ("core", *packages):
+            out.copy(runtime.archive(part))
     partial.replace(fmu)
     return fmu
