@@ -15,9 +15,17 @@ from shared import shared_folder
 
 @pytest.fixture(scope="session")
 def build_dir(tmp_path_factory):
-    """A build folder holding the five FMUs, the paper SSP folder and paper.ssp."""
+    """A build folder holding the FMUs (self-contained), the paper SSP folder and paper.ssp."""
     folder = shared_folder(tmp_path_factory, "build")
     build(folder)
+    return folder
+
+
+@pytest.fixture(scope="session")
+def tool_coupled_dir(tmp_path_factory):
+    """A build folder of tool-coupled FMUs (``auvtrack build --tool-coupled``)."""
+    folder = shared_folder(tmp_path_factory, "build_tool_coupled")
+    build(folder, tool_coupled=True)
     return folder
 
 
@@ -37,7 +45,8 @@ def pytest_collection_modifyitems(config, items):
     if not config.getoption("--quick"):
         return
     slow = {item for item in items
-            if item.get_closest_marker("slow") or "build_dir" in item.fixturenames}
+            if item.get_closest_marker("slow") or "build_dir" in item.fixturenames
+            or "tool_coupled_dir" in item.fixturenames}
     if slow:
         config.hook.pytest_deselected(items=[item for item in items if item in slow])
         items[:] = [item for item in items if item not in slow]
