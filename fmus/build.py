@@ -1,4 +1,4 @@
-"""Build our FMUs with pythonfmu: ``python -m fmus.build DEST_DIR``.
+"""Build our FMUs with pythonfmu: ``python -m fmus.build DEST_DIR [--tool-coupled]``.
 
 Each FMU carries its code under a package named after a digest of that code and the FMU's
 model (``<pkg>`` = ``auvtrack_<digest>_<model>``), so that FMUs of different builds, other
@@ -15,6 +15,11 @@ whole process::
     binaries/linux64/<model>.so             our FMI binary (fmus/native/fmi2_entry.c)
     binaries/linux64/auvtrack_python.so     its Python side (fmus/native/fmi2_python.c)
 
+Self-contained (the default, ``fmus/runtime``): each pythonfmu FMU then also carries
+``resources/python/`` (the build's Python runtime, relocatable, the parts it uses) and
+``resources/auvtrack_runtime.txt``, its configuration names them by ``@fmu/`` paths,
+``needsExecutionTool="false"`` and no win64 binary. ``--tool-coupled``: as above only.
+
 Beside them, ``VehicleME.fmu``: the Vehicle as an FMI 2.0 Model Exchange FMU in C
 (``fmus/vehicle_me.py``, ``fmus/native/vehicle_me.c``), no Python in it.
 
@@ -24,7 +29,7 @@ canSerializeFMUstate. The linux64 binary is ours (docs/design.md, "Our FMI binar
 one a wheel carries (``PREBUILT``, compiled when the wheel was built) when it matches these
 sources and this Python, else compiled here with the system C compiler against this
 Python's headers; pythonfmu's binary is not shipped for linux64 (its win64 one is left as
-pythonfmu made it). The FMU's Python is written into its resources at build time. VehicleME's
+pythonfmu made it in tool-coupled FMUs). The FMU's Python is written into its resources at build time. VehicleME's
 binary is likewise the wheel's when it matches its sources, else compiled here.
 
 Run it in a fresh process (as ``auvtrack build`` does): pythonfmu imports each slave module

@@ -40,10 +40,13 @@ def test_export_writes_fmus_ssps_and_a_readme(build_dir, tmp_path):
             assert "SystemStructure.ssd" in zf.namelist()
     readme = (dest / "README.md").read_text()
     for topic in ("FMPy", "simulate_fmu", "python -m fmpy.gui", "simulate_ssp", "libcosim",
-                  "ecos simulate", "OMSimulator", "C host", "exit normally", sys.base_prefix,
-                  "Vehicle as an FMI 2.0 Model",
-                  "numpy", "filterpy"):
+                  "ecos simulate", "OMSimulator", "C host", "exit normally",
+                  "Vehicle as an FMI 2.0 Model", "self-contained", "resources/python/",
+                  "glibc 2.", "no Windows binary", "numpy", "filterpy"):
         assert topic in readme, topic
+    assert sys.base_prefix not in readme
+    for fmu in (dest / "fmus").iterdir():   # the summary gives each FMU's size
+        assert f"fmus/{fmu.name}" in proc.stdout and " MB" in proc.stdout
     assert "_exit" not in readme    # hosts need no os._exit / _exit any more
     # the exported FMU runs in a plain FMPy host, which ends normally (exit status 0)
     proc = subprocess.run([sys.executable, "-c", RUN_EXPORTED, str(dest / "fmus" / "Target.fmu")],
@@ -53,6 +56,15 @@ def test_export_writes_fmus_ssps_and_a_readme(build_dir, tmp_path):
     # a second export into the same folder needs --force
     assert "folder is not empty (use --force" in one_line_error(run("export", dest, "--build-dir", build_dir))
     assert run("export", dest, "--build-dir", build_dir, "--force").returncode == 0
+
+
+def test_tool_coupled_export_says_which_python_the_fmus_need(tool_coupled_dir, tmp_path):
+    proc = run("export", tmp_path / "export", "--build-dir", tool_coupled_dir,
+               "--tool-coupled")
+    assert proc.returncode == 0, proc.stderr
+    readme = (tmp_path / "export" / "README.md").read_text()
+    for topic in ("tool-coupled", sys.base_prefix, "AUVTRACK_FMU_PYTHON", "win64"):
+        assert topic in readme, topic
 
 
 def test_export_onto_a_file_is_one_line(build_dir, tmp_path):
