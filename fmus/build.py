@@ -49,6 +49,7 @@ import zipfile
 from pathlib import Path
 
 from fmus.compiler import NATIVE, FmuBuildError, compile_native, find_cc
+from fmus.runtime import trace
 
 HERE = Path(__file__).resolve().parent
 COMPONENTS = HERE.parent / "components"
@@ -222,16 +223,20 @@ def me_digest() -> str:
 
 
 ME_STAMP = f"{ME_MODEL}.digest"
+TRACE_STAMP = "trace_host.digest"
 
 
 def write_prebuilt(dest: Path) -> None:
     """Compile the binaries into ``dest`` (a wheel's fmus/native/prebuilt), each with its
-    digest: ours for this Python (``digest``) and VehicleME's (``VehicleME.digest``)."""
+    digest: ours for this Python (``digest``), VehicleME's (``VehicleME.digest``) and the
+    trace host of self-contained builds (``trace_host.digest``)."""
     dest.mkdir(parents=True, exist_ok=True)
     compile_binaries(dest)
     (dest / "digest").write_text(native_digest() + "\n")
     compile_me_binary(dest)
     (dest / ME_STAMP).write_text(me_digest() + "\n")
+    trace.compile_host(dest)
+    (dest / TRACE_STAMP).write_text(trace.host_digest() + "\n")
 
 
 def _prebuilt_or_compiled(stamp: str, digest: str, names: tuple[str, ...], compile_into):
@@ -251,6 +256,15 @@ def _compiled() -> tuple[Path, Path]:
     for this Python, else compiled now (once per process)."""
     return _prebuilt_or_compiled("digest", native_digest(), ("fmi2_entry.so", RUNTIME_LIBRARY),
                                  compile_binaries)
+
+
+@functools.lru_cache(maxsize=None)
+def _trace_host() -> Path:
+    """The trace host of self-contained builds: the wheel's when compiled from this
+    source, else compiled now."""
+    [host] = _prebuilt_or_compiled(TRACE_STAMP, trace.host_digest(), ("trace_host",),
+                                   lambda folder: (trace.compile_host(folder),))
+    return host
 
 
 @functools.lru_cache(maxsize=None)
@@ -304,7 +318,7 @@ def build_fmus(dest: Path, self_contained: bool = True, runtime_dir: Path | None
     if self_contained:
         from fmus.runtime.bundle import make_self_contained
         make_self_contained(built, runtime_dir or dest.parent / "runtime", [entry, runtime],
-                            runtime_cache)
+                            _trace_host(), runtime_cache)
     built[ME_MODEL] = vehicle_me.build_fmu(dest / f"{ME_MODEL}.fmu", _compiled_me())
     return built
 

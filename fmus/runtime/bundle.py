@@ -11,12 +11,12 @@ from fmus.runtime import collect, layout, pack, trace
 
 
 def make_self_contained(fmus: dict[str, Path], runtime_dir: Path, binaries: list[Path],
-                        cache: Path | None = None) -> layout.Runtime:
+                        host: Path, cache: Path | None = None) -> layout.Runtime:
     """Rewrite ``fmus`` (model -> .fmu) self-contained, the runtime laid out in
-    ``runtime_dir`` (linked from ``cache`` when it holds one of the same inputs)."""
+    ``runtime_dir`` (linked from ``cache`` when it holds one of the same inputs); ``host``
+    is the trace host (``trace.compile_host``)."""
     with tempfile.TemporaryDirectory(prefix="auvtrack_trace_") as tmp:
         work = Path(tmp)
-        host = trace.compile_host(work)
         traces = {model: trace.trace(fmu, host, work) for model, fmu in fmus.items()}
     runtime = layout.runtime_for(collect.collect(list(traces.values())), runtime_dir, cache)
     for model, fmu in fmus.items():

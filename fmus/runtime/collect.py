@@ -5,6 +5,8 @@ link (found by walking DT_NEEDED from the files mapped at run time, then ``ldcon
 cache)."""
 from __future__ import annotations
 
+import os
+import shutil
 import subprocess
 import sysconfig
 from dataclasses import dataclass, field
@@ -55,7 +57,11 @@ def distributions(trace: dict) -> set[str]:
 
 
 def _ldconfig() -> dict[str, Path]:
-    out = subprocess.run(["ldconfig", "-p"], capture_output=True, text=True).stdout
+    """The dynamic linker's cache (``ldconfig -p``): SONAME -> file."""
+    ldconfig = shutil.which("ldconfig") or "/sbin/ldconfig"
+    if not os.access(ldconfig, os.X_OK):
+        return {}
+    out = subprocess.run([ldconfig, "-p"], capture_output=True, text=True).stdout
     found: dict[str, Path] = {}
     for line in out.splitlines():
         if "=>" in line and "x86-64" in line:

@@ -4,6 +4,7 @@ and dumps the interpreter's ``sys.modules`` (with each module's file) and the fi
 (``/proc/self/maps``)."""
 from __future__ import annotations
 
+import hashlib
 import json
 import subprocess
 import zipfile
@@ -13,6 +14,12 @@ from fmus.compiler import FmuBuildError, find_cc
 
 HOST = Path(__file__).resolve().with_name("trace_host.c")
 STEPS = 100        # steps of 0.1 s: every code path of the slaves has run by then
+
+
+def host_digest() -> str:
+    """The digest of the trace host's source (a wheel's prebuilt host is used when it
+    matches, ``fmus.build``)."""
+    return hashlib.sha256(HOST.read_bytes()).hexdigest()
 
 
 def compile_host(dest: Path) -> Path:
@@ -32,7 +39,7 @@ def trace(fmu: Path, host: Path, work: Path) -> dict:
     with zipfile.ZipFile(fmu) as zf:
         zf.extractall(folder)
     out = work / f"{fmu.stem}.trace.json"
-    proc = subprocess.run(["env", "-i", str(host), str(folder), str(out), str(STEPS)],
+    proc = subprocess.run([str(host), str(folder), str(out), str(STEPS)], env={},
                           capture_output=True, text=True, cwd="/", timeout=300)
     if proc.returncode != 0:
         raise FmuBuildError(f"tracing {fmu.name} failed (exit {proc.returncode}): "

@@ -52,7 +52,8 @@ def test_the_wheel_is_a_platform_wheel_with_the_binary(installed):
     prebuilt = Path(site.strip()) / "native" / "prebuilt"
     assert {p.name for p in prebuilt.iterdir()} == {"fmi2_entry.so", "auvtrack_python.so",
                                                       "digest", "VehicleME.so",
-                                                      "VehicleME.digest"}
+                                                      "VehicleME.digest", "trace_host",
+                                                      "trace_host.digest"}
 
 
 @pytest.mark.slow
@@ -74,7 +75,7 @@ def test_installed_commands_run_from_an_empty_folder_without_a_compiler(installe
     (work / "tiny.toml").write_text(CAMPAIGN)
     auvtrack("sweep", "tiny.toml", "--workers", "1", "--no-progress", "--no-plots")
     assert len(pq.read_table(work / "results" / "sweep_tiny" / "runs.parquet")) == 4
-    [built] = (cache / "auvtrack").iterdir()
+    [built] = (p for p in (cache / "auvtrack").iterdir() if p.name != "runtimes")
     auvtrack("check", str(built / "fmus" / "Vehicle.fmu"), "--role", "vehicle")
     auvtrack("export", "exported")
     assert (work / "exported" / "fmus" / "Target.fmu").is_file()
