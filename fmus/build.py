@@ -1,4 +1,4 @@
-"""Build our FMUs with pythonfmu: ``python -m fmus.build DEST_DIR``.
+"""Build our FMUs with pythonfmu: ``python -m fmus.build DEST_DIR [--tool-coupled]``.
 
 Each FMU carries its code under a package named after a digest of that code and the FMU's
 model (``<pkg>`` = ``auvtrack_<digest>_<model>``), so that FMUs of different builds, other
@@ -17,6 +17,11 @@ whole process::
     binaries/linux64/auvtrack_fmu_worker    the worker process for hosts that run another
                                             Python (fmus/native/fmi2_worker.c)
 
+Self-contained (the default, ``fmus/runtime``): each pythonfmu FMU then also carries
+``resources/python/`` (the build's Python runtime, relocatable, the parts it uses) and
+``resources/auvtrack_runtime.txt``, its configuration names them by ``@fmu/`` paths,
+``needsExecutionTool="false"`` and no win64 binary. ``--tool-coupled``: as above only.
+
 Beside them, ``VehicleME.fmu``: the Vehicle as an FMI 2.0 Model Exchange FMU in C
 (``fmus/vehicle_me.py``, ``fmus/native/vehicle_me.c``), no Python in it.
 
@@ -26,7 +31,7 @@ canSerializeFMUstate. The linux64 binary is ours (docs/design.md, "Our FMI binar
 one a wheel carries (``PREBUILT``, compiled when the wheel was built) when it matches these
 sources and this Python, else compiled here with the system C compiler against this
 Python's headers; pythonfmu's binary is not shipped for linux64 (its win64 one is left as
-pythonfmu made it). The FMU's Python is written into its resources at build time. VehicleME's
+pythonfmu made it in tool-coupled FMUs). The FMU's Python is written into its resources at build time. VehicleME's
 binary is likewise the wheel's when it matches its sources, else compiled here.
 
 Run it in a fresh process (as ``auvtrack build`` does): pythonfmu imports each slave module
@@ -46,6 +51,7 @@ import zipfile
 from pathlib import Path
 
 from fmus.compiler import NATIVE, FmuBuildError, compile_native, find_cc
+from fmus.runtime import trace
 
 HERE = Path(__file__).resolve().parent
 COMPONENTS = HERE.parent / "components"
@@ -192,20 +198,15 @@ def python_configuration(guid: str) -> str:
     return python_config.render({**config, "guid": guid})
 
 
-def _guid(model_description: bytes) -> str:
-    from xml.etree import ElementTree
-    return ElementTree.fromstring(model_description).get("guid", "")
-
-
 def install_binary(fmu: Path, entry: Path, runtime: Path, worker: Path) -> None:
     """Put our binary in the FMU (binaries/linux64/<id>.so, RUNTIME_LIBRARY and
     WORKER_EXECUTABLE in place of pythonfmu's) and resources/auvtrack_python.cfg (rewrites
     the archive)."""
-    from fmus.python_config import FILE
+    from fmus.python_config import FILE, model_guid
     with zipfile.ZipFile(fmu) as zf:
         entries = [(info, zf.read(info)) for info in zf.infolist()]
-    guid = _guid(next(data for info, data in entries
-                      if info.filename == "modelDescription.xml"))
+    guid = model_guid(next(data for info, data in entries
+                           if info.filename == "modelDescription.xml"))
     partial = fmu.with_suffix(".fmu.part")
     with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as zf:
         for info, data in entries:
@@ -235,16 +236,20 @@ def me_digest() -> str:
 
 
 ME_STAMP = f"{ME_MODEL}.digest"
+TRACE_STAMP = "trace_host.digest"
 
 
 def write_prebuilt(dest: Path) -> None:
     """Compile the binaries into ``dest`` (a wheel's fmus/native/prebuilt), each with its
-    digest: ours for this Python (``digest``) and VehicleME's (``VehicleME.digest``)."""
+    digest: ours for this Python (``digest``), VehicleME's (``VehicleME.digest``) and the
+    trace host of self-contained builds (``trace_host.digest``)."""
     dest.mkdir(parents=True, exist_ok=True)
     compile_binaries(dest)
     (dest / "digest").write_text(native_digest() + "\n")
     compile_me_binary(dest)
     (dest / ME_STAMP).write_text(me_digest() + "\n")
+    trace.compile_host(dest)
+    (dest / TRACE_STAMP).write_text(trace.host_digest() + "\n")
 
 
 def _prebuilt_or_compiled(stamp: str, digest: str, names: tuple[str, ...], compile_into):
@@ -265,6 +270,15 @@ def _compiled() -> tuple[Path, Path, Path]:
     return _prebuilt_or_compiled("digest", native_digest(), ("fmi2_entry.so", RUNTIME_LIBRARY,
                                                               WORKER_EXECUTABLE),
                                  compile_binaries)
+
+
+@functools.lru_cache(maxsize=None)
+def _trace_host() -> Path:
+    """The trace host of self-contained builds: the wheel's when compiled from this
+    source, else compiled now."""
+    [host] = _prebuilt_or_compiled(TRACE_STAMP, trace.host_digest(), ("trace_host",),
+                                   lambda folder: (trace.compile_host(folder),))
+    return host
 
 
 @functools.lru_cache(maxsize=None)
@@ -289,9 +303,12 @@ def bundle_package(digest: str, model: str) -> str:
     return f"auvtrack_{digest}_{model.lower()}"
 
 
-def build_fmus(dest: Path) -> dict[str, Path]:
+def build_fmus(dest: Path, self_contained: bool = True, runtime_dir: Path | None = None,
+               runtime_cache: Path | None = None) -> dict[str, Path]:
     """Build every FMU into ``dest`` (the pythonfmu ones, then VehicleME); returns model name
-    -> .fmu path."""
+    -> .fmu path. Self-contained (``fmus.runtime``): each pythonfmu FMU carries the runtime
+    laid out in ``runtime_dir`` (default ``dest/../runtime``; reused from ``runtime_cache``
+    when it holds one of the same inputs); else tool-coupled: they run in this Python."""
     from pythonfmu.builder import FmuBuilder
 
     from fmus import vehicle_me  # imports pythonfmu: not at module level (setup.py)
@@ -312,15 +329,30 @@ def build_fmus(dest: Path) -> dict[str, Path]:
                                        project_files=[bundle], **FMU_OPTIONS)
             install_binary(Path(fmu), *binaries)
             built[model] = Path(fmu)
+    if self_contained:
+        from fmus.runtime.bundle import make_self_contained
+        make_self_contained(built, runtime_dir or dest.parent / "runtime", list(binaries),
+                            _trace_host(), runtime_cache)
     built[ME_MODEL] = vehicle_me.build_fmu(dest / f"{ME_MODEL}.fmu", _compiled_me())
     return built
 
 
+def main(argv: list[str]) -> None:
+    import argparse
+    parser = argparse.ArgumentParser(prog="python -m fmus.build")
+    parser.add_argument("dest", type=Path, metavar="DEST_DIR")
+    parser.add_argument("--tool-coupled", action="store_true",
+                        help="FMUs that run in this Python (no runtime inside)")
+    parser.add_argument("--runtime", type=Path, help="where to lay out the runtime")
+    parser.add_argument("--runtime-cache", type=Path, help="runtimes kept for later builds")
+    args = parser.parse_args(argv)
+    for path in build_fmus(args.dest, not args.tool_coupled, args.runtime,
+                           args.runtime_cache).values():
+        print(path)
+
+
 if __name__ == "__main__":
-    if len(sys.argv) != 2:
-        sys.exit("usage: python -m fmus.build DEST_DIR")
     try:
-        for path in build_fmus(Path(sys.argv[1])).values():
-            print(path)
+        main(sys.argv[1:])
     except FmuBuildError as e:
         sys.exit(f"fmus.build: error: {e}")

@@ -25,13 +25,21 @@ def fmu_extractions(tmp_path_factory):
 
 @pytest.fixture(scope="session")
 def build_dir(tmp_path_factory, pytestconfig):
-    """A build folder holding the five FMUs, the paper SSP folder and paper.ssp: a new one
-    for the test run, or with ``--quick`` the per-user build cache (``auvtrack build``'s
-    default folder, rebuilt only when the sources changed)."""
+    """A build folder holding the FMUs (self-contained), the paper SSP folder and
+    paper.ssp: a new one for the test run, or with ``--quick`` the per-user build cache
+    (``auvtrack build``'s default folder, rebuilt only when the sources changed)."""
     if pytestconfig.getoption("--quick"):
         return build().parent
     folder = shared_folder(tmp_path_factory, "build")
     build(folder)
+    return folder
+
+
+@pytest.fixture(scope="session")
+def tool_coupled_dir(tmp_path_factory):
+    """A build folder of tool-coupled FMUs (``auvtrack build --tool-coupled``)."""
+    folder = shared_folder(tmp_path_factory, "build_tool_coupled")
+    build(folder, tool_coupled=True)
     return folder
 
 

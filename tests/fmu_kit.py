@@ -273,6 +273,7 @@ def compile_c_host(dest: Path) -> Path:
     return c_host.compile_host(dest, flags=["-Werror"])
 
 
-def run_c_host(exe: Path, fmu_dirs, *options, timeout: float = 120):
-    """``exe [options] FMU_DIR...``, empty environment, neutral working folder."""
-    return c_host.run_host(exe, fmu_dirs, options, timeout)
+def run_c_host(exe: Path, fmu_dirs, *options, timeout: float = 120, env: dict | None = None):
+    """``exe [options] FMU_DIR...``, empty environment (or only ``env``), neutral working
+    folder."""
+    return c_host.run_host(exe, fmu_dirs, options, timeout, env)

@@ -42,10 +42,11 @@ def compile_host(dest: Path, flags=()) -> Path:
     return exe
 
 
-def run_host(exe: Path, fmu_dirs, options=(), timeout: float | None = None
-             ) -> subprocess.CompletedProcess:
-    """``exe [options] FMU_DIR...`` with an empty environment, in a new empty folder.
-    ``subprocess.TimeoutExpired`` when it does not end within ``timeout`` s."""
+def run_host(exe: Path, fmu_dirs, options=(), timeout: float | None = None,
+             env: dict | None = None) -> subprocess.CompletedProcess:
+    """``exe [options] FMU_DIR...`` with an empty environment (or only ``env``), in a new
+    empty folder. ``subprocess.TimeoutExpired`` when it does not end within ``timeout`` s."""
     with tempfile.TemporaryDirectory(prefix="auvtrack_host_cwd_") as cwd:
-        return subprocess.run([str(exe), *map(str, options), *map(str, fmu_dirs)], env={},
-                              cwd=cwd, capture_output=True, text=True, timeout=timeout)
+        return subprocess.run([str(exe), *map(str, options), *map(str, fmu_dirs)],
+                              env=env or {}, cwd=cwd, capture_output=True, text=True,
+                              timeout=timeout)

@@ -6,19 +6,23 @@
  * function of auvtrack_python.so (fmi2_python.c), which runs the FMU's pythonfmu slave:
  *
  * 1. reads the Python to use: resources/auvtrack_python.cfg (the build's), each key replaced
- *    by the file that AUVTRACK_FMU_PYTHON names, if set;
+ *    by the file that AUVTRACK_FMU_PYTHON names, if set; a value "@fmu/..." is relative to
+ *    the unzipped FMU's folder (a self-contained FMU carries its Python there, and states
+ *    the oldest glibc it needs, checked here);
  * 2. if the process already runs Python (a Python host: Py_GetVersion is in the global
  *    scope), uses that one when its major.minor is the one this binary was compiled for
  *    (AUVTRACK_PY_VERSION), else refuses, naming both; otherwise loads the configured
  *    libpython with RTLD_GLOBAL, so that the extension modules the FMU imports (numpy)
- *    find Python's symbols;
+ *    find Python's symbols (first the bundled GCC runtime, "preload", when the process has
+ *    none);
  * 3. loads auvtrack_python.so beside this file and starts it (it initialises the
  *    interpreter, or joins the host's, and adds the configured site-packages).
  *
- * Where the host runs a Python this binary cannot join (step 2), every instance runs in a
- * worker process instead (fmi2_worker_client.c); AUVTRACK_FMU_ISOLATE forces either way
- * (isolation(): "worker" or "process" always, "never" refuses as before, unset or "auto"
- * only on a clash).
+ * Where the host runs a Python this binary cannot join (step 2: another major.minor), or
+ * one it joined finds a clash in step 3 (another runtime of ours, other versions of the
+ * packages the FMU imports), every instance runs in a worker process instead
+ * (fmi2_worker_client.c); AUVTRACK_FMU_ISOLATE forces either way (isolation(): "worker" or
+ * "process" always, "never" refuses, naming the clash, unset or "auto" only on a clash).
  *
  * Nothing is ever unloaded: this library, libpython and the runtime are pinned
  * (RTLD_NODELETE), because Python keeps pointers into them (a host's dlclose is then
@@ -28,6 +32,8 @@
  */
 #define _GNU_SOURCE
 #include <dlfcn.h>
+#include <gnu/libc-version.h>
+#include <link.h>
 #include <pthread.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -59,13 +65,24 @@ static void copy(char *dest, size_t size, const char *value)
     snprintf(dest, size, "%s", value);
 }
 
+/* A path value: "@fmu/REST" is REST in the unzipped FMU (config.fmu_root). */
+static void copy_path(char *dest, size_t size, const char *value)
+{
+    if (strncmp(value, "@fmu/", 5) == 0) {
+        if (snprintf(dest, size, "%s/%s", config.fmu_root, value + 5) >= (int)size)
+            dest[0] = '\0';  /* too long: reported as missing */
+        config.self_contained = 1;
+    } else
+        copy(dest, size, value);
+}
+
 /* Append VALUE to a repeated key's list (emptied at the key's first line in a file). */
 static void repeated(char list[][PATH_MAX], int *n, int *seen, const char *value)
 {
     if (!(*seen)++)
         *n = 0;
     if (*n < AUVTRACK_MAX_PATHS)
-        copy(list[(*n)++], PATH_MAX, value);
+        copy_path(list[(*n)++], PATH_MAX, value);
 }
 
 /* Read KEY=VALUE lines of FILE into CONFIG ('#' comments); a key present in the file
@@ -74,7 +91,7 @@ static void repeated(char list[][PATH_MAX], int *n, int *seen, const char *value
 static int read_config(const char *file, AuvtrackConfig *cfg)
 {
     char line[PATH_MAX + 64];
-    int paths_seen = 0, site_seen = 0;
+    int paths_seen = 0, site_seen = 0, preload_seen = 0, package_seen = 0;
     FILE *f = fopen(file, "r");
     if (!f)
         return -1;
@@ -92,17 +109,25 @@ static int read_config(const char *file, AuvtrackConfig *cfg)
         if (strcmp(line, "version") == 0)
             copy(cfg->version, sizeof cfg->version, value);
         else if (strcmp(line, "libpython") == 0)
-            copy(cfg->libpython, sizeof cfg->libpython, value);
+            copy_path(cfg->libpython, sizeof cfg->libpython, value);
         else if (strcmp(line, "home") == 0)
-            copy(cfg->home, sizeof cfg->home, value);
+            copy_path(cfg->home, sizeof cfg->home, value);
         else if (strcmp(line, "executable") == 0)
-            copy(cfg->executable, sizeof cfg->executable, value);
+            copy_path(cfg->executable, sizeof cfg->executable, value);
+        else if (strcmp(line, "runtime") == 0)
+            copy(cfg->runtime, sizeof cfg->runtime, value);
+        else if (strcmp(line, "glibc") == 0)
+            copy(cfg->glibc, sizeof cfg->glibc, value);
         else if (strcmp(line, "guid") == 0)
             copy(cfg->guid, sizeof cfg->guid, value);
         else if (strcmp(line, "path") == 0)
             repeated(cfg->path, &cfg->n_paths, &paths_seen, value);
         else if (strcmp(line, "site") == 0)
             repeated(cfg->site, &cfg->n_site, &site_seen, value);
+        else if (strcmp(line, "preload") == 0)
+            repeated(cfg->preload, &cfg->n_preload, &preload_seen, value);
+        else if (strcmp(line, "package") == 0)
+            repeated(cfg->package, &cfg->n_package, &package_seen, value);
     }
     fclose(f);
     return 0;
@@ -117,6 +142,24 @@ static int fail(const char *format, const char *a, const char *b)
 {
     snprintf(load_error, sizeof load_error, format, a, b);
     return -1;
+}
+
+/* dl_iterate_phdr callback: a library of this file name (a SONAME) is in the process.
+ * (dlopen(name, RTLD_NOLOAD) would open the system's file of that name to compare.) */
+static int named_loaded(struct dl_phdr_info *info, size_t size, void *name)
+{
+    const char *slash = info->dlpi_name ? strrchr(info->dlpi_name, '/') : NULL;
+    (void)size;
+    return slash && strcmp(slash + 1, (const char *)name) == 0;
+}
+
+/* "2.36" older than "2.35"? Compared as major, minor numbers. */
+static int older(const char *have, const char *need)
+{
+    int a = 0, b = 0, c = 0, d = 0;
+    sscanf(have, "%d.%d", &a, &b);
+    sscanf(need, "%d.%d", &c, &d);
+    return a < c || (a == c && b < d);
 }
 
 /* 1 the process runs a Python of this binary's major.minor, 0 none, -1 another (refused) */
@@ -161,6 +204,15 @@ static int start_worker(const char *self)
     return runtime ? 0 : -1;
 }
 
+/* The clash in load_error, with AUVTRACK_FMU_ISOLATE=never: refused. */
+static int refuse_clash(void)
+{
+    size_t n = strlen(load_error);
+    snprintf(load_error + n, sizeof load_error - n, "; " ISOLATE_ENV " is never, else the FMU "
+             "would run in a worker process");
+    return -1;
+}
+
 static int prepare(void)
 {
     Dl_info info;
@@ -180,6 +232,9 @@ static int prepare(void)
     copy(config.model, sizeof config.model, slash + 1);
     if ((dot = strrchr(config.model, '.')))
         *dot = '\0';
+    snprintf(file, sizeof file, "%s/../..", dir);
+    if (!realpath(file, config.fmu_root))
+        config.fmu_root[0] = '\0';
 
     snprintf(file, sizeof file, "%s/../../resources/%s", dir, CONFIG_FILE);
     if (read_config(file, &config) != 0)
@@ -194,22 +249,28 @@ static int prepare(void)
         return fail("%s describes Python %s, but this FMU's binary is compiled for Python "
                     AUVTRACK_PY_VERSION "; rebuild the FMU with that Python", config.source,
                     config.version[0] ? config.version : "(no version)");
+    if (config.glibc[0] && older(gnu_get_libc_version(), config.glibc))
+        return fail("this FMU's Python needs glibc %s or newer; this system has glibc %s "
+                    "(use a tool-coupled FMU built on this system: auvtrack build "
+                    "--tool-coupled)", config.glibc, gnu_get_libc_version());
 
     if (isolate < 0)
         return -1;
     host = host_python();
     if (isolate == ISOLATE_WORKER || (host < 0 && isolate == ISOLATE_AUTO))
         return start_worker(self);
-    if (host < 0) {
-        size_t n = strlen(load_error);
-        snprintf(load_error + n, sizeof load_error - n, "; " ISOLATE_ENV " is never, else "
-                 "the FMU would run in a worker process");
-        return -1;
-    }
+    if (host < 0)
+        return refuse_clash();
     if (host == 0) {
         if (!config.libpython[0])
             return fail("%s names no libpython (the build's Python has no shared "
                         "library)%s", config.source, HINT);
+        for (int i = 0; i < config.n_preload; ++i) {
+            const char *name = strrchr(config.preload[i], '/');
+            name = name ? name + 1 : config.preload[i];
+            if (!dl_iterate_phdr(named_loaded, (void *)name))
+                dlopen(config.preload[i], RTLD_NOW | RTLD_LOCAL | RTLD_NODELETE);
+        }
         if (!dlopen(config.libpython, RTLD_NOW | RTLD_GLOBAL | RTLD_NODELETE))
             return fail("cannot load Python " AUVTRACK_PY_VERSION " (%s)%s", dlerror(), HINT);
     }
@@ -220,8 +281,14 @@ static int prepare(void)
     entry = (AuvtrackRuntimeFn)dlsym(lib, AUVTRACK_RUNTIME_SYMBOL);
     if (!entry || !entry() || entry()->abi != AUVTRACK_RUNTIME_ABI)
         return fail("%s is not the runtime of this binary (another build?)%s", file, "");
-    if (entry()->start(&config, load_error, sizeof load_error) != 0)
+    switch (entry()->start(&config, load_error, sizeof load_error)) {
+    case 0:
+        break;
+    case AUVTRACK_CLASH:   /* nothing was changed in the host's interpreter */
+        return isolate == ISOLATE_AUTO ? start_worker(self) : refuse_clash();
+    default:
         return -1;
+    }
     runtime = entry();
     return 0;
 }
