@@ -26,3 +26,8 @@ def safe_extract(archive_path: Path, dest: Path, display: str) -> None:
             archive.extractall(dest)
     except zipfile.BadZipFile:
         raise MasterError(f"{display}: not a ZIP archive") from None
+    except OSError as e:   # a full disk, a file-size limit: not the output folder's fault
+        if e.filename is not None and not str(e.filename).startswith(str(dest)):
+            raise
+        raise MasterError(f"{display}: cannot extract it into {dest}: "
+                          f"{e.strerror or e}") from None

@@ -76,7 +76,7 @@ def test_installed_commands_run_from_an_empty_folder_without_a_compiler(installe
     (work / "tiny.toml").write_text(CAMPAIGN)
     auvtrack("sweep", "tiny.toml", "--workers", "1", "--no-progress", "--no-plots")
     assert len(pq.read_table(work / "results" / "sweep_tiny" / "runs.parquet")) == 4
-    [built] = (p for p in (cache / "auvtrack").iterdir() if p.name != "runtimes")
+    [built] = (p for p in (cache / "auvtrack").iterdir() if (p / ".stamp").is_file())
     auvtrack("check", str(built / "fmus" / "Vehicle.fmu"), "--role", "vehicle")
     auvtrack("export", "exported")
     assert (work / "exported" / "fmus" / "Target.fmu").is_file()

@@ -51,13 +51,20 @@ LIMITS = {"csv": 3 << 20, "parquet": 5 << 20}
 
 
 @pytest.mark.parametrize("fmt", ["csv", "parquet"])
-def test_a_file_size_limit_keeps_what_was_written(paper_ssp, tmp_path, fmt):
+def test_a_file_size_limit_keeps_what_was_written(build_dir, tmp_path, fmt):
+    """The limit meets the results file: the run is of the SSP folder (an archive is
+    extracted first), its FMUs' extractions made beforehand (a self-contained FMU carries
+    files larger than the limit)."""
     limit = LIMITS[fmt]
+    ssp = build_dir / "paper"
+    warm = subprocess.run([*command(ssp, tmp_path / "warm", fmt), "--stop-time", "0.1"],
+                          cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert warm.returncode == 0, warm.stderr
 
     def ulimit():
         resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
     out = tmp_path / "out"
-    proc = subprocess.run(command(paper_ssp, out, fmt), cwd=ROOT, capture_output=True, text=True,
+    proc = subprocess.run(command(ssp, out, fmt), cwd=ROOT, capture_output=True, text=True,
                           preexec_fn=ulimit, timeout=300)
     times = check(proc, out, fmt, "File too large (the file-size limit, ulimit -f)")
     assert (out / f"results.incomplete.{fmt}").stat().st_size <= limit
@@ -92,3 +99,19 @@ def test_a_full_disk_keeps_what_was_written(paper_ssp, tmp_path, fmt):
     proc.stderr = proc.stderr.replace(str(out), str(copy))   # the same files, copied out
     times = check(proc, copy, fmt, "No space left on device")
     assert len(times) > 1000
+
+
+def test_a_file_size_limit_while_extracting_the_ssp_names_the_archive(paper_ssp, tmp_path):
+    """paper.ssp holds FMUs larger than the limit: extracting it fails, and the error says
+    so (not the output folder's fault)."""
+    limit = 1 << 20
+
+    def ulimit():
+        resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
+    out = tmp_path / "out"
+    proc = subprocess.run(command(paper_ssp, out, "csv"), cwd=ROOT, capture_output=True,
+                          text=True, preexec_fn=ulimit, timeout=300)
+    assert proc.returncode == 1
+    assert re.fullmatch(rf"auvtrack: error: {re.escape(str(paper_ssp))}: cannot extract it "
+                        r"into \S+: File too large\n", proc.stderr), proc.stderr
+    assert not out.exists() or list(out.iterdir()) == []

@@ -237,7 +237,7 @@ def test_state_reset_and_two_instances_through_the_worker(build_dir, model):
 # A Python host (the build's version, AUVTRACK_FMU_ISOLATE=worker) on one FMU; prints JSON.
 HOST = r"""
 import json, os, signal, sys, threading, time
-from fmpy import read_model_description
+from fmpy import extract, read_model_description
 from auvtrack.check.fmu_instance import Instance
 fmu, what = sys.argv[1:3]
 md = read_model_description(fmu)
