@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import gc
 import math
+import signal
 import sys
 
 import pytest
@@ -181,7 +182,17 @@ def _raise_keyboard_interrupt(t, h):
 
 
 def _step_interrupted(inst) -> None:
-    """doStep, which must hand a KeyboardInterrupt back to this thread."""
+    """doStep, which must hand a KeyboardInterrupt back to this thread (a host whose Python
+    has its default Ctrl-C handler, as any Python program: whatever an earlier test of this
+    process left)."""
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        _step_raises_keyboard_interrupt(inst)
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+def _step_raises_keyboard_interrupt(inst) -> None:
     with pytest.raises(KeyboardInterrupt):
         inst.call("doStep", 0.0, 0.1)
         for _ in range(10 ** 6):  # the interrupt is raised at the next check of this thread

@@ -208,6 +208,12 @@ stop_time = 10.0
     assert not (tmp_path / "out" / "runs.jsonl").exists()
 
 
+def terminal_signals() -> None:
+    """In the child, before exec: Ctrl-C as a terminal's shell hands it to a command (an
+    ignored SIGINT would be inherited from whatever this test process was left with)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def test_ctrl_c_keeps_what_finished(paper_ssp, tmp_path):
     campaign = write(tmp_path, f"""
 [campaign]
@@ -221,7 +227,7 @@ range = [1, 40]
     proc = subprocess.Popen([sys.executable, "-m", "auvtrack.cli", "sweep", str(campaign),
                              "--workers", "2", "--out", str(out), "--no-progress", "--no-plots"],
                             cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)
+                            start_new_session=True, preexec_fn=terminal_signals)
     journal = out / "runs.jsonl"
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline and not (journal.is_file() and journal.read_text().count("\n") >= 2):
