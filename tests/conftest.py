@@ -7,10 +7,31 @@ wait (``auvtrack.build`` takes turns with a lock and skips an up-to-date build;
 ``shared.once`` does the same for the tests' own FMUs)."""
 from __future__ import annotations
 
+import signal
+import threading
+import warnings
+
 import pytest
 
 from auvtrack.build import build
 from shared import shared_folder
+
+
+@pytest.fixture(autouse=True)
+def default_ctrl_c():
+    """Each test starts with Python's own SIGINT handling, which the processes it starts
+    inherit (an ignored SIGINT would be inherited, and an FMU could not hand a Ctrl-C back
+    to its host). Something in a pytest-xdist worker has left SIGINT ignored for the tests
+    after it (not found yet): a test that leaves it changed is named in a warning."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    left = signal.getsignal(signal.SIGINT)
+    if left is not signal.default_int_handler:
+        warnings.warn(f"the test left SIGINT's handler as {left!r}")
+        signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 @pytest.fixture(scope="session", autouse=True)
