@@ -40,14 +40,20 @@ build: $(STAMP)
 run: $(STAMP)
 	$(VENV)/bin/auvtrack run
 
+# the project's bytecode, written once: the tests start ~200 Python processes, and where
+# PYTHONDONTWRITEBYTECODE is set each would compile the project's modules again
+BYTECODE = $(PY) -m compileall -q auvtrack master fmus components tests >/dev/null
+
 # every test, on every core (pytest-xdist: one worker per core; the FMUs are built once)
 test: $(STAMP) browser tbb strace
+	$(BYTECODE)
 	$(PY) -m pytest -n auto --dist loadgroup
 
 # the inner loop: the components, the master on small test FMUs, the layout and the CLI's
 # errors, none marked slow; the paper FMUs from the per-user build cache
 QUICK = tests/components tests/master tests/test_layout.py tests/e2e/test_cli_errors.py
 test-quick: $(STAMP)
+	$(BYTECODE)
 	$(PY) -m pytest -n auto --dist loadgroup --quick $(QUICK)
 
 clean:

@@ -7,8 +7,10 @@ Modules, each doing one thing (SI units, radians):
 - ``target``: ``CircularTarget``, the target's circle, eq. (21).
 - ``vehicle``: ``Vehicle``, INFANTE 3-DOF dynamics with current, eqs. (1)-(8), RK4.
 - ``sonar``: ``Sonar``, noisy range/bearing pings on a schedule.
-- ``estimator``: ``TargetEstimator``, filterpy UKF, eqs. (9)-(20) (the only
-  module that imports filterpy).
+- ``estimator``: ``TargetEstimator``, filterpy UKF, eqs. (9)-(20); ``ekf``: an EKF
+  for comparison.
+- ``filterpy_deferred``: filterpy's filters without the scipy subpackages they never
+  call (the only module that imports filterpy).
 - ``guidance``: ``pure_pursuit``.
 - ``controller``: ``PID`` and ``TrackingController`` (heading, surge, strategy).
 

@@ -11,10 +11,10 @@ and the constant-velocity transition F(dt); bearing residuals wrapped to (-pi, p
 import math
 
 import numpy as np
-from filterpy.kalman import ExtendedKalmanFilter
 
 from components.estimator import (_DIM_X, PingFilter, measurement_residual,
                                   range_bearing)
+from components.filterpy_deferred import ExtendedKalmanFilter
 
 
 def range_bearing_jacobian(state, sx, sy, spsi):

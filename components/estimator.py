@@ -26,12 +26,12 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from filterpy.common import Q_continuous_white_noise
-from filterpy.kalman import MerweScaledSigmaPoints, UnscentedKalmanFilter
 from scipy.linalg import lapack
 
 from components import validation
 from components.angles import wrap_angle, wrap_angles
+from components.filterpy_deferred import (MerweScaledSigmaPoints, Q_continuous_white_noise,
+                                          UnscentedKalmanFilter)
 
 _DIM_X = 4
 # Most process-noise matrices kept (one per distinct dt).

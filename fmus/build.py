@@ -50,6 +50,7 @@ import tempfile
 import zipfile
 from pathlib import Path
 
+from fmus import bytecode
 from fmus.compiler import NATIVE, FmuBuildError, compile_native, find_cc
 from fmus.runtime import trace
 
@@ -200,8 +201,8 @@ def python_configuration(guid: str) -> str:
 
 def install_binary(fmu: Path, entry: Path, runtime: Path, worker: Path) -> None:
     """Put our binary in the FMU (binaries/linux64/<id>.so, RUNTIME_LIBRARY and
-    WORKER_EXECUTABLE in place of pythonfmu's) and resources/auvtrack_python.cfg (rewrites
-    the archive)."""
+    WORKER_EXECUTABLE in place of pythonfmu's), resources/auvtrack_python.cfg, and a
+    checked-hash .pyc beside each Python file under resources/ (rewrites the archive)."""
     from fmus.python_config import FILE, model_guid
     with zipfile.ZipFile(fmu) as zf:
         entries = [(info, zf.read(info)) for info in zf.infolist()]
@@ -217,6 +218,10 @@ def install_binary(fmu: Path, entry: Path, runtime: Path, worker: Path) -> None:
                 zf.write(worker, f"binaries/linux64/{WORKER_EXECUTABLE}")  # mode kept
             else:
                 zf.writestr(info, data)
+                if name.startswith("resources/") and name.endswith(".py"):
+                    zf.writestr(zipfile.ZipInfo(bytecode.cache_name(name), info.date_time),
+                                bytecode.compiled(data, name[len("resources/"):]),
+                                zipfile.ZIP_DEFLATED)
         zf.writestr(f"resources/{FILE}", python_configuration(guid))
     partial.replace(fmu)
 

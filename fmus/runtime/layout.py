@@ -24,7 +24,6 @@ import hashlib
 import importlib.util
 import json
 import os
-import py_compile
 import shutil
 import sys
 import sysconfig
@@ -34,6 +33,7 @@ from dataclasses import asdict, dataclass
 from importlib import metadata
 from pathlib import Path
 
+from fmus import bytecode
 from fmus.runtime import archive, elf, relocate
 from fmus.runtime.collect import STDLIB, Needs
 
@@ -151,11 +151,7 @@ def _built(needs: Needs, dest: Path) -> Runtime:
 
 def _pyc(source: Path, name: str) -> bytes:
     """``source`` compiled, unchecked-hash .pyc, its code's file name ``name``."""
-    with tempfile.TemporaryDirectory() as tmp:
-        out = Path(tmp) / "module.pyc"
-        py_compile.compile(str(source), cfile=str(out), dfile=name, doraise=True,
-                           invalidation_mode=py_compile.PycInvalidationMode.UNCHECKED_HASH)
-        return out.read_bytes()
+    return bytecode.compiled(source.read_bytes(), name, bytecode.UNCHECKED)
 
 
 def _stdlib_zip(files: set[Path], dest: Path) -> None:
