@@ -50,7 +50,7 @@ import tempfile
 import zipfile
 from pathlib import Path
 
-from fmus import bytecode
+from fmus.runtime import bytecode
 from fmus.compiler import NATIVE, FmuBuildError, compile_native, find_cc
 from fmus.runtime import trace
 

@@ -33,7 +33,7 @@ from dataclasses import asdict, dataclass
 from importlib import metadata
 from pathlib import Path
 
-from fmus import bytecode
+from fmus.runtime import bytecode
 from fmus.runtime import archive, elf, relocate
 from fmus.runtime.collect import STDLIB, Needs
 

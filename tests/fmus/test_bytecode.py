@@ -1,5 +1,5 @@
 """Each Python file an FMU carries has its bytecode beside it, so a process that loads the
-FMU compiles none of the FMU's code (``fmus.bytecode``)."""
+FMU compiles none of the FMU's code (``fmus.runtime.bytecode``)."""
 import importlib.util
 import subprocess
 import sys
@@ -8,7 +8,7 @@ import zipfile
 
 import pytest
 
-from fmus import bytecode
+from fmus.runtime import bytecode
 
 
 @pytest.mark.parametrize("model", ["Controller", "Estimator"])
