@@ -36,6 +36,7 @@ import pythonfmu
 import components
 import fmus
 from auvtrack import scenario
+from auvtrack.errors import BuildError
 from auvtrack.paths import SSP_SOURCES, cache_root
 from auvtrack.ssd import fmu_models
 from auvtrack.version import __version__
@@ -44,10 +45,6 @@ from fmus.build import files_digest
 SOURCES = {"components": Path(components.__file__).resolve().parent,
            "fmus": Path(fmus.__file__).resolve().parent,
            **{f"ssp/{v}": SSP_SOURCES / v for v in scenario.VARIANTS}}
-
-
-class BuildError(Exception):
-    """The FMU or SSP build failed; the message says why."""
 
 
 def source_digest(tool_coupled: bool = False) -> str:

@@ -9,7 +9,7 @@ import sys
 
 from auvtrack import interrupt
 from auvtrack.commands import build, check, export, plot, report, run, sweep
-from auvtrack.errors import EXIT_ERROR, EXIT_USAGE, UsageError
+from auvtrack.errors import EXIT_ERROR, EXIT_USAGE, BuildError, ReportError, UsageError
 
 COMMANDS = (build, run, report, plot, check, sweep, export)
 
@@ -34,10 +34,22 @@ def versions() -> str:
     return f"auvtrack {__version__} (Python {sys.version.split()[0]}; {others})"
 
 
+class _Versions(argparse.Action):
+    """``--version``: the versions looked up only when asked (``importlib.metadata`` reads
+    every installed distribution's metadata)."""
+
+    def __init__(self, option_strings, dest, help=None):
+        super().__init__(option_strings, dest, nargs=0, default=argparse.SUPPRESS, help=help)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        print(versions())
+        parser.exit()
+
+
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="auvtrack", description=DESCRIPTION,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--version", action="version", version=versions(),
+    parser.add_argument("--version", action=_Versions,
                         help="print the versions of auvtrack, fmpy, pythonfmu, numpy and "
                         "filterpy, and exit")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
@@ -47,9 +59,7 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from auvtrack.build import BuildError
-    from auvtrack.report import ReportError
-    from master import MasterError
+    from master.errors import MasterError
 
     args = _parser().parse_args(argv)
     command = {c.NAME: c for c in COMMANDS}[args.command]

@@ -10,15 +10,12 @@ from pathlib import Path
 import jinja2
 
 from auvtrack import claims, scenario
+from auvtrack.errors import ReportError
 from auvtrack.plots import PAPER_FIGURES, write_paper_figures
 from auvtrack.provenance import read_run_record
 
 REPORT = "report.html"
 _VERDICT = {True: ("PASS", "pass"), False: ("FAIL", "fail"), None: ("n/a", "na")}
-
-
-class ReportError(Exception):
-    """The folder does not hold a tracking run that can be reported."""
 
 
 def load_tracking_run(results_dir: Path) -> dict:

@@ -1,7 +1,4 @@
-"""The installed distribution's version (``0+unknown`` in a checkout that is not installed)."""
-from importlib import metadata
+"""auvtrack's version: the one place it is written (pyproject.toml reads it from here), so
+that knowing it costs no ``importlib.metadata`` scan of the installed distributions."""
 
-try:
-    __version__ = metadata.version("auvtrack")
-except metadata.PackageNotFoundError:   # a checkout that is not installed
-    __version__ = "0+unknown"
+__version__ = "0.1.0"

@@ -1,11 +1,17 @@
 """What the workers of one test run share (pytest-xdist runs each worker as a session of
-its own): a folder (``shared_folder``) and a build made in it by one of them (``once``)."""
+its own): a folder (``shared_folder``), a build made in it by one of them (``once``), and
+fresh venvs of this machine's other Pythons (``other_pythons``, ``venv_with``)."""
 from __future__ import annotations
 
 import fcntl
 import json
 import os
+import shutil
+import subprocess
+import sys
 from pathlib import Path
+
+MINE = f"{sys.version_info.major}.{sys.version_info.minor}"
 
 
 def shared_folder(tmp_path_factory, name: str) -> Path:
@@ -27,3 +33,38 @@ def once(folder: Path, make) -> dict:
         if not done.is_file():
             done.write_text(json.dumps(make(folder)))
         return json.loads(done.read_text())
+
+
+def other_pythons() -> dict[str, str]:
+    """major.minor -> a Python of that version on this machine, other than the build's."""
+    found = {}
+    candidates = [shutil.which(f"python3.{m}") for m in range(8, 16)]
+    candidates += sorted(str(p) for p in Path.home().glob(".pyenv/versions/3.*/bin/python3"))
+    for exe in filter(None, candidates):
+        out = subprocess.run([exe, "-c", "import sys; print('%d.%d' % sys.version_info[:2])"],
+                             capture_output=True, text=True)
+        version = out.stdout.strip()
+        if out.returncode == 0 and version and version != MINE and version not in found \
+                and tuple(map(int, version.split("."))) >= (3, 9):
+            found[version] = exe
+    return found
+
+
+def venv_with(tmp_path_factory, python: str, version: str, packages: tuple[str, ...]) -> dict:
+    """A fresh venv of ``python`` (Python ``version``) with only ``packages`` pip-installed,
+    made once per test run for all workers: ``{"python": path}`` or ``{"error": line}``."""
+    folder = shared_folder(tmp_path_factory, f"venv{version}-{'-'.join(packages)}")
+
+    def make(dest: Path) -> dict:
+        proc = subprocess.run([python, "-m", "venv", str(dest / "venv")], capture_output=True,
+                              text=True)
+        if proc.returncode != 0:
+            return {"error": f"python{version} -m venv failed: {proc.stderr.strip()[-300:]}"}
+        exe = str(dest / "venv" / "bin" / "python")
+        proc = subprocess.run([exe, "-m", "pip", "install", "--quiet", *packages],
+                              capture_output=True, text=True, timeout=600)
+        if proc.returncode != 0:
+            return {"error": f"pip install {' '.join(packages)} failed under Python {version}: "
+                             f"{proc.stderr.strip().splitlines()[-1:]}"}
+        return {"python": exe}
+    return once(folder, make)

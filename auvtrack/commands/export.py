@@ -3,13 +3,11 @@ from __future__ import annotations
 
 import shutil
 import zipfile
-from importlib import metadata
 from pathlib import Path
 
 from auvtrack import scenario
-from auvtrack.build import BuildError
 from auvtrack.commands.build import add_kind
-from auvtrack.errors import EXIT_OK
+from auvtrack.errors import EXIT_OK, BuildError
 
 NAME = "export"
 README = "README.md"
@@ -78,6 +76,7 @@ def _environment(fmu: Path) -> dict:
 
 
 def _version(package: str) -> str:
+    from importlib import metadata
     try:
         return metadata.version(package)
     except metadata.PackageNotFoundError:

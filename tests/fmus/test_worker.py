@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import json
 import os
-import shutil
 import signal
 import subprocess
 import sys
@@ -28,6 +27,7 @@ import pytest
 from fmpy import read_model_description
 
 from fmus.build import SLAVES
+from shared import MINE, other_pythons, venv_with
 from test_binary import folders, host  # noqa: F401 - fixtures: the C host, the FMUs unzipped
 
 MODELS = list(SLAVES)
@@ -35,7 +35,6 @@ HERE = Path(__file__).resolve().parent
 RUNNER = HERE / "worker_runner.py"
 H, N = 0.1, 100                    # 10 s of the 30 s input signals
 T = np.arange(301) * H
-MINE = f"{sys.version_info.major}.{sys.version_info.minor}"
 ROOT = HERE.parent.parent
 
 
@@ -120,58 +119,28 @@ def in_process(build_dir, cases, tmp_path_factory) -> dict[str, np.ndarray]:
 
 # --- other Pythons, each a fresh venv with only fmpy ------------------------------------------
 
-def other_pythons() -> dict[str, str]:
-    """major.minor -> a Python of that version on this machine, other than the build's."""
-    found = {}
-    candidates = [shutil.which(f"python3.{m}") for m in range(8, 16)]
-    candidates += sorted(str(p) for p in Path.home().glob(".pyenv/versions/3.*/bin/python3"))
-    for exe in filter(None, candidates):
-        out = subprocess.run([exe, "-c", "import sys; print('%d.%d' % sys.version_info[:2])"],
-                             capture_output=True, text=True)
-        version = out.stdout.strip()
-        if out.returncode == 0 and version and version != MINE and version not in found \
-                and tuple(map(int, version.split("."))) >= (3, 9):
-            found[version] = exe
-    return found
-
-
 # the two newest (3.12 and 3.13 here): fmpy is pip-installed into a venv of each
 OTHERS = dict(sorted(other_pythons().items(),
                      key=lambda item: tuple(map(int, item[0].split("."))))[-2:])
 
 
-@pytest.fixture(scope="session")
-def fmpy_venvs(tmp_path_factory) -> dict[str, str]:
-    """major.minor -> the python of a fresh venv of that version with only fmpy (and what
-    it depends on) installed: made once per test run."""
-    return {}
-
-
-def fmpy_python(fmpy_venvs, tmp_path_factory, version: str) -> str:
-    if version not in fmpy_venvs:
-        folder = tmp_path_factory.mktemp(f"venv{version}")
-        proc = subprocess.run([OTHERS[version], "-m", "venv", str(folder)],
-                              capture_output=True, text=True)
-        assert proc.returncode == 0, proc.stderr
-        python = str(folder / "bin" / "python")
-        proc = subprocess.run([python, "-m", "pip", "install", "--quiet", "fmpy"],
-                              capture_output=True, text=True, timeout=600)
-        if proc.returncode != 0:
-            pytest.skip(f"pip install fmpy failed under Python {version}: "
-                        f"{proc.stderr.strip().splitlines()[-1:]}")
-        fmpy_venvs[version] = python
-    return fmpy_venvs[version]
+def fmpy_python(tmp_path_factory, version: str) -> str:
+    """The python of a fresh venv of ``version`` with only fmpy (and what it depends on)."""
+    made = venv_with(tmp_path_factory, OTHERS[version], version, ("fmpy",))
+    if "error" in made:
+        pytest.skip(made["error"])
+    return made["python"]
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("version", sorted(OTHERS) or ["none"])
 @pytest.mark.parametrize("model", MODELS)
 def test_fmpy_under_another_python_runs_in_a_worker_bit_for_bit(build_dir, cases, in_process,
-                                                                fmpy_venvs, tmp_path_factory,
+                                                                tmp_path_factory,
                                                                 tmp_path, model, version):
     if version == "none":
         pytest.skip(f"no Python other than {MINE} on this machine")
-    python = fmpy_python(fmpy_venvs, tmp_path_factory, version)
+    python = fmpy_python(tmp_path_factory, version)
     result, workers = simulate(python, build_dir / "fmus" / f"{model}.fmu", cases[model],
                                tmp_path / "out.npy")
     assert workers == {"during": 1, "after": 0}, workers

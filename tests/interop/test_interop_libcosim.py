@@ -7,12 +7,15 @@ import signal
 import subprocess
 import zipfile
 
+import numpy as np
 import pytest
 
 import fmu_kit
-from interop_kit import ROOT, auvtrack, differences, input_columns, run_all
+from interop_kit import HERE, ROOT, auvtrack, differences, input_columns, run_all
 from auvtrack.claims import load_columns
 from auvtrack.engines import libcosim
+from master import simulate
+from shared import MINE, other_pythons, venv_with
 
 LENGTHS = ("Vehicle.x", "Vehicle.y", "Target.x", "Target.y", "Estimator.x", "Estimator.y",
            "Sonar.range", "Controller.distance")
@@ -153,3 +156,36 @@ def test_step_that_is_not_whole_nanoseconds(paper_ssp, tmp_path):
                                    "1e-8", "--step", "5e-10", "--out", tmp_path / "o"),
                           capture_output=True, text=True, cwd=ROOT)
     assert "whole nanoseconds" in one_line_error(proc)
+
+
+# one other Python of this machine (3.12, the one the issue names, where there is one), in a
+# fresh venv with only libcosimpy
+_OTHERS = other_pythons()
+LIBCOSIM_PYTHONS = {v: _OTHERS[v] for v in (["3.12"] if "3.12" in _OTHERS else
+                                             sorted(_OTHERS, key=lambda v: v.split(".")[1].zfill(3))[-1:])}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("version", sorted(LIBCOSIM_PYTHONS) or ["none"])
+def test_libcosim_under_another_python_runs_our_ssp_with_our_numbers(paper_ssp, tmp_path,
+                                                                     tmp_path_factory, version):
+    """libcosimpy in a venv of another Python than the FMUs' (nothing of ours installed:
+    ``libcosim_plain_runner.py``) runs the exported paper SSP, its FMUs each in a worker
+    process (docs/design.md, "The worker process"): 20 s, every recorded value bit for bit
+    ours."""
+    if version == "none":
+        pytest.skip(f"no Python other than {MINE} on this machine")
+    made = venv_with(tmp_path_factory, LIBCOSIM_PYTHONS[version], version, ("libcosimpy",))
+    if "error" in made:
+        pytest.skip(made["error"])
+    names = [*LENGTHS, *ANGLES]
+    theirs_csv = tmp_path / "theirs.csv"
+    proc = subprocess.run([made["python"], str(HERE / "libcosim_plain_runner.py"),
+                           str(paper_ssp), "200", str(theirs_csv), *names],
+                          capture_output=True, text=True, timeout=600, cwd="/")
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    ours = simulate(paper_ssp, stop_time=20, record=names, parallel=()).data
+    theirs = load_columns(theirs_csv)
+    assert len(theirs["time"]) == 200 and theirs["time"][-1] == 20.0
+    for name in names:
+        assert np.array_equal(theirs[name], np.asarray(ours[name])[1:]), name
