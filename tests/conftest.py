@@ -37,7 +37,7 @@ def default_ctrl_c():
 @pytest.fixture(scope="session", autouse=True)
 def fmu_extractions(tmp_path_factory):
     """The FMUs the tests run are extracted into one folder of the test run's
-    (``master.fmi.extracted``), shared by its workers and the processes they start, never
+    (``master.extracted``), shared by its workers and the processes they start, never
     into the user's cache."""
     with pytest.MonkeyPatch.context() as patch:
         patch.setenv("AUVTRACK_FMU_CACHE", str(shared_folder(tmp_path_factory, "extracted")))

@@ -1,4 +1,4 @@
-"""FMU model descriptions: each distinct FMU file extracted once (``master.fmi.extracted``)
+"""FMU model descriptions: each distinct FMU file extracted once (``master.extracted``)
 and read with fmpy."""
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ from fmpy.model_description import ModelDescription, ModelVariable
 
 from master.archive import check_members
 from master.errors import MasterError
-from master.fmi.extracted import ENVIRONMENT, cache_root, extracted
+from master.extracted import ENVIRONMENT, cache_root, extracted
 
 
 @dataclass(frozen=True)
@@ -58,7 +58,7 @@ class FmuModel:
 
 class ModelCache:
     """Loads each distinct FMU file once: extracted into the per-user folder of extractions
-    (``master.fmi.extracted``, reused by later runs), or under ``workdir`` when that is
+    (``master.extracted``, reused by later runs), or under ``workdir`` when that is
     switched off."""
 
     def __init__(self, workdir: Path):

@@ -1,7 +1,8 @@
 """Locating the SSD of an SSP input: a ``.ssp`` archive, a ``.ssd`` file or a folder.
 
-An archive is extracted into a caller-owned work folder (``master.archive``: members that
-would escape it are refused).
+An archive is extracted once into the per-user folder of extractions and reused by later
+runs (``master.extracted``, as FMUs are), or, with that folder switched off, into a
+caller-owned work folder; members that would escape it are refused (``master.archive``).
 """
 
 from __future__ import annotations
@@ -12,8 +13,9 @@ import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
-from master.archive import safe_extract
+from master.archive import check_members, safe_extract
 from master.errors import MasterError
+from master.extracted import ENVIRONMENT, cache_root, extracted
 
 SSD_NAME = "SystemStructure.ssd"
 
@@ -54,9 +56,7 @@ def open_source(path: str | Path, workdir: Path) -> SspSource:
             raise MasterError(f"{given}: folder holds no {SSD_NAME}")
         return SspSource(ssd.resolve(), path.resolve(), given.rstrip("/\\") or ".", False)
     if path.suffix.lower() == ".ssp" or (path.suffix.lower() != ".ssd" and zipfile.is_zipfile(path)):
-        root = workdir / "ssp"
-        root.mkdir()
-        safe_extract(path, root, given)
+        root = _extraction(path, workdir, given)
         ssd = root / SSD_NAME
         if not ssd.is_file():
             raise MasterError(f"{given}: archive has no {SSD_NAME} at its root")
@@ -68,3 +68,23 @@ def open_source(path: str | Path, workdir: Path) -> SspSource:
     raise MasterError(
         f"{given}: expected a .ssp archive, a .ssd file or a folder holding {SSD_NAME}"
     )
+
+
+def _extraction(path: Path, workdir: Path, given: str) -> Path:
+    """The folder holding the archive's files: its extraction in the per-user folder (made
+    now if there is none), or ``workdir/ssp`` when that folder is switched off."""
+    cache = cache_root()
+    if cache is None:
+        root = workdir / "ssp"
+        root.mkdir()
+        safe_extract(path, root, given)
+        return root
+    try:
+        with zipfile.ZipFile(path) as archive:
+            check_members(archive, given)
+            return extracted(archive, cache, lambda folder: safe_extract(path, folder, given))
+    except zipfile.BadZipFile:
+        raise MasterError(f"{given}: not a ZIP archive") from None
+    except OSError as e:
+        raise MasterError(f"{given}: cannot extract it into {cache}: {e.strerror or e} (set "
+                          f"{ENVIRONMENT} to another folder, or to 'off')") from None

@@ -102,16 +102,20 @@ def test_a_full_disk_keeps_what_was_written(paper_ssp, tmp_path, fmt):
 
 
 def test_a_file_size_limit_while_extracting_the_ssp_names_the_archive(paper_ssp, tmp_path):
-    """paper.ssp holds FMUs larger than the limit: extracting it fails, and the error says
-    so (not the output folder's fault)."""
+    """paper.ssp holds FMUs larger than the limit: extracting it (into a folder of
+    extractions that has none of it yet) fails, and the error says so (not the output
+    folder's fault); nothing half-extracted is left to be taken for an extraction."""
     limit = 1 << 20
 
     def ulimit():
         resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
-    out = tmp_path / "out"
+    out, cache = tmp_path / "out", tmp_path / "extractions"
     proc = subprocess.run(command(paper_ssp, out, "csv"), cwd=ROOT, capture_output=True,
-                          text=True, preexec_fn=ulimit, timeout=300)
+                          text=True, preexec_fn=ulimit, timeout=300,
+                          env={**os.environ, "AUVTRACK_FMU_CACHE": str(cache)})
     assert proc.returncode == 1
     assert re.fullmatch(rf"auvtrack: error: {re.escape(str(paper_ssp))}: cannot extract it "
-                        r"into \S+: File too large\n", proc.stderr), proc.stderr
+                        rf"into {re.escape(str(cache))}/\S+: File too large\n",
+                        proc.stderr), proc.stderr
     assert not out.exists() or list(out.iterdir()) == []
+    assert list(cache.iterdir()) == []

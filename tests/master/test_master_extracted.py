@@ -1,4 +1,4 @@
-"""FMUs extracted once and reused (master/fmi/extracted.py): by the same FMU's later runs
+"""FMUs extracted once and reused (master/extracted.py): by the same FMU's later runs
 and by a copy of it anywhere; switched off; a race of two processes; the oldest removed past
 the size limit; a folder that cannot be written is one error naming it."""
 from __future__ import annotations
@@ -13,7 +13,7 @@ import mastertest_kit as kit
 import pytest
 
 from master import MasterError, simulate
-from master.fmi import extracted as ex
+from master import extracted as ex
 
 
 def system(fmus, folder):
@@ -43,6 +43,21 @@ def test_later_runs_and_copies_reuse_the_extraction(fmus, tmp_path, cache):
     assert len(calls) == 2 and len(extractions(folder)) == 2
     again = simulate(system(fmus, tmp_path / "b"), tmp_path / "out_b")   # copies of the FMUs
     assert len(calls) == 2 and len(extractions(folder)) == 2
+    assert first.results_path.read_bytes() == again.results_path.read_bytes()
+
+
+def test_an_ssp_archive_is_extracted_once_too(fmus, tmp_path, cache):
+    """A .ssp's own files (its SSD, its FMUs) are extracted on its first run only; its
+    copy elsewhere finds them again."""
+    folder, calls = cache
+    ssp = kit.zip_folder(system(fmus, tmp_path / "a").parent, tmp_path / "system.ssp")
+    first = simulate(ssp, tmp_path / "out_a")
+    made = extractions(folder)
+    assert len(made) == 3 and len(calls) == 2          # the SSP and its two FMUs
+    copy = shutil.copy(ssp, tmp_path / "copy.ssp")
+    again = simulate(copy, tmp_path / "out_b")
+    assert extractions(folder) == made and len(calls) == 2
+    assert not list(folder.glob("*.part-*"))
     assert first.results_path.read_bytes() == again.results_path.read_bytes()
 
 

@@ -1,10 +1,10 @@
-"""FMUs extracted once and reused by every later run: a per-user folder of extractions,
-each named after the FMU's contents.
+"""FMUs and SSP archives extracted once and reused by every later run: a per-user folder of
+extractions, each named after the archive's contents.
 
-An FMU is a ZIP archive whose central directory lists every member's name, size and
-CRC-32; their SHA-256 (``fingerprint``, read from the directory alone, no member is
-decompressed) names the extraction, so a copy of the same FMU anywhere (the copy an SSP
-archive brings each run, the same file in another folder) finds it again. A new FMU is
+An FMU or ``.ssp`` is a ZIP archive whose central directory lists every member's name, size
+and CRC-32; their SHA-256 (``fingerprint``, read from the directory alone, no member is
+decompressed) names the extraction, so a copy of the same archive anywhere (the FMUs an SSP
+archive holds, the same file in another folder) finds it again. A new FMU is
 extracted into a temporary folder beside the others and renamed into place (two processes
 extracting the same FMU at once: the first rename wins, the other's copy is removed), then
 marked ready; a use touches the mark. When the extractions together exceed ``MAX_BYTES``,
@@ -13,7 +13,8 @@ the least recently used ones not used within ``KEEP_S`` are removed.
 The folder is ``$AUVTRACK_FMU_CACHE``, else ``<user cache>/auvtrack/fmus-extracted``
 (``platformdirs``: on Linux ``$XDG_CACHE_HOME``, by default ``~/.cache``);
 ``AUVTRACK_FMU_CACHE=off`` extracts into each run's own temporary folder instead (for an FMU
-that writes into its own folder while it runs: runs of one FMU share the extraction).
+that writes into its own folder while it runs: runs of one FMU share the extraction). Users
+only read an extraction.
 """
 from __future__ import annotations
 
