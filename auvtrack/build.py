@@ -106,11 +106,26 @@ def _locked(build_dir: Path):
         yield
 
 
+KIND_FILE = ".kind"   # "tool-coupled" or "self-contained": what the folder was built as
+
+
+def holds_tool_coupled(build_dir: Path) -> bool:
+    """Whether ``build_dir`` was last built with tool-coupled FMUs."""
+    try:
+        return (Path(build_dir) / KIND_FILE).read_text().strip() == "tool-coupled"
+    except OSError:
+        return False
+
+
 def build(build_dir: Path | None = None, force: bool = False,
-          tool_coupled: bool = False) -> Path:
+          tool_coupled: bool | None = None) -> Path:
     """Build (if needed) and return the path of the paper scenario's .ssp archive;
     ``build_dir`` defaults to ``default_build_dir(tool_coupled)``. Self-contained FMUs
-    unless ``tool_coupled`` (small FMUs that run in this Python)."""
+    unless ``tool_coupled`` (small FMUs that run in this Python); None: the kind the
+    folder was built as (``auvtrack build --tool-coupled --build-dir X``, then ``auvtrack
+    run --build-dir X`` keeps X tool-coupled), self-contained for a new folder."""
+    if tool_coupled is None:
+        tool_coupled = build_dir is not None and holds_tool_coupled(build_dir)
     build_dir = (Path(build_dir).resolve() if build_dir is not None
                  else default_build_dir(tool_coupled))
     if not force and is_up_to_date(build_dir, tool_coupled):
@@ -150,6 +165,7 @@ def _build(build_dir: Path, tool_coupled: bool) -> None:
         _package(SSP_SOURCES / variant, fmu_dir, build_dir / variant, ssp_path(build_dir, variant))
     if tool_coupled:
         shutil.rmtree(build_dir / "runtime", ignore_errors=True)
+    (build_dir / KIND_FILE).write_text("tool-coupled\n" if tool_coupled else "self-contained\n")
     (build_dir / ".stamp").write_text(source_digest(tool_coupled) + "\n")
 
 

@@ -152,7 +152,8 @@ def add_parser(sub):
                    help="output folder (default: ./results)")
     r.add_argument("--build-dir", type=Path,
                    help="build folder for the paper scenario (default: the per-user cache, "
-                   "as `auvtrack build` prints)")
+                   "as `auvtrack build` prints); a folder built with `auvtrack build "
+                   "--tool-coupled` stays tool-coupled")
     r.add_argument("--no-progress", action="store_true", help="no progress bar")
     r.add_argument("--no-report", action="store_true",
                    help="for a tracking run, do not write Figs. 4-9 and OUT/report.html")

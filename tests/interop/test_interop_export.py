@@ -67,6 +67,22 @@ def test_tool_coupled_export_says_which_python_the_fmus_need(tool_coupled_dir, t
         assert topic in readme, topic
 
 
+def test_a_run_in_a_tool_coupled_build_folder_keeps_it_tool_coupled(tool_coupled_dir, tmp_path):
+    """``auvtrack run --build-dir X`` on a folder ``auvtrack build --tool-coupled`` made: the
+    build is up to date as it is, nothing is rebuilt (before, the run rebuilt it
+    self-contained)."""
+    import shutil
+    folder = shutil.copytree(tool_coupled_dir, tmp_path / "built")
+    stamp = (folder / ".stamp").read_text()
+    proc = run("run", "--build-dir", folder, "--stop-time", "0.1", "--no-report",
+               "--no-progress", "--out", tmp_path / "out")
+    assert proc.returncode == 0, proc.stderr
+    assert (folder / ".stamp").read_text() == stamp and (folder / ".kind").read_text() == \
+        "tool-coupled\n"
+    assert not (folder / "runtime").exists()
+    assert (folder / "fmus" / "Estimator.fmu").stat().st_size < 2e6
+
+
 def test_export_onto_a_file_is_one_line(build_dir, tmp_path):
     target = tmp_path / "a_file"
     target.write_text("x")
