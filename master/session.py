@@ -198,7 +198,7 @@ class Session:
                               table if observer is None else observer, extra_ops=self._extra_ops,
                               timed=timed, record_every=options["record_every"], progress=progress)
             for s in ex.slaves:  # a complete run ends as one: fmi2Terminate
-                s.call("fmi2Terminate", s.fmu.terminate, when=f"at t={ex.time!r}")
+                s.call("fmi2Terminate", s.fmu.terminate, when=s.when())
                 s.state = "terminated"
         finally:
             ex.free_states()
@@ -220,6 +220,8 @@ class Session:
         setup = (experiment.start_time, max(experiment.stop_time, experiment.end_time))
         self._log.clear()
         ex.time = None
+        for s in ex.slaves:
+            s.time = experiment.start_time
         if not self._dirty and setup == self._setup:
             return
         try:

@@ -65,7 +65,7 @@ def simulate(ssp_path: str | Path, out_dir: str | Path | None = None, *,
              record: list[str] = (), record_every: int = 1, results_format: str = "csv",
              real_time: float | None = None, rollback: bool = False,
              parallel: Sequence[str] | None = None, fmu_stop_time: str = "given",
-             solvers: Sequence[str] = (),
+             solvers: Sequence[str] = (), fmu_timeout: float | None = None,
              progress: Callable[[int], object] | None = None,
              warn: Callable[[str], object] | None = None) -> SimulationResult:
     """Simulate the system of ``ssp_path`` (a .ssp, a .ssd or a folder holding
@@ -91,6 +91,9 @@ def simulate(ssp_path: str | Path, out_dir: str | Path | None = None, *,
     ``fmu_stop_time``: "given" (default, as FMI intends) passes the stop time to
     ``fmi2SetupExperiment``; "none" passes none (stopTimeDefined false), for FMUs that
     misuse it (some jump to their stop-time state; libcosim never passes it).
+    ``fmu_timeout``: seconds each FMI call of an FMU in a worker process may take (None: no
+    limit); a call that takes longer is named in the error, its worker is killed and the
+    rows so far are kept. (An FMU in the master's process cannot be stopped inside a call.)
     ``progress(total_steps)`` may return a bar with ``update(n)`` and ``close()``;
     ``warn(message)`` receives warnings (default: the ``master`` logger).
 
@@ -104,6 +107,10 @@ def simulate(ssp_path: str | Path, out_dir: str | Path | None = None, *,
     began = _time.perf_counter()
     warn = warn or _LOG.warning
     options = _check_options(record_every, real_time)
+    if fmu_timeout is not None and not (isinstance(fmu_timeout, (int, float))
+                                        and math.isfinite(fmu_timeout) and fmu_timeout > 0):
+        raise MasterError(f"--fmu-timeout must be a finite number of seconds > 0 "
+                          f"(got {fmu_timeout!r})")
     if fmu_stop_time not in ("given", "none"):
         raise MasterError(f"--fmu-stop-time must be 'given' or 'none' (got {fmu_stop_time!r})")
     with tempfile.TemporaryDirectory(prefix="master-", ignore_cleanup_errors=True) as tmp:
@@ -119,8 +126,12 @@ def simulate(ssp_path: str | Path, out_dir: str | Path | None = None, *,
         spin = usable_cores() > len(remote)
         # worker processes start now: they import fmpy while the FMUs are extracted here
         # the annotated ones (not those named) may fall back to this process on a busy machine
-        workers = {name: RemoteFmu(name, spin=spin, label=str(work), fallback=parallel is None)
+        workers = {name: RemoteFmu(name, spin=spin, label=str(work), fallback=parallel is None,
+                                   timeout=fmu_timeout)
                    for name in sorted(remote)}
+        if fmu_timeout is not None and not remote:
+            warn("--fmu-timeout applies to FMUs in worker processes (--parallel); "
+                 "no component runs in one")
         try:
             cache = ModelCache(work / "fmus")
             models = [cache.load(c.path, source.display(c.path), c.implementation) for c in system.components]
@@ -155,6 +166,9 @@ def simulate(ssp_path: str | Path, out_dir: str | Path | None = None, *,
                               record_every=options["record_every"],
                               real_time=options["real_time"], progress=progress)
             end_time = recorder.last_time if ended is not None else None
+            failure = execution.close()  # fmi2Terminate, fmi2FreeInstance: failures count
+            if failure is not None:
+                raise failure
             results_path = recorder.commit()
             rows, done = recorder.rows, True
             data = None
@@ -179,7 +193,7 @@ def simulate(ssp_path: str | Path, out_dir: str | Path | None = None, *,
         finally:
             if recorder is not None and not done:
                 recorder.discard()
-            execution.close()
+            execution.close(hurry=True)  # nothing left to do after a complete run
     order = [names[i] for i in getattr(algo, "order", range(len(names)))]
     return SimulationResult(
         results_path=results_path, steps=ended.k if ended else experiment.steps, start_time=experiment.start_time,

@@ -5,7 +5,8 @@
 * ``build_c_fmu``: a hand-written FMI 2.0 co-simulation FMU in C (``c_fmu/``): the target
   circle of eq. (21) with outputs x, y [m] and heading in degrees, no FMU state;
   ``build_ticker``: ``c_fmu/ticker.c``, no units, an Enumeration, and its broken variants
-  (``TICKER``); ``compile_c_fmu``: any one-file C FMU with its modelDescription.xml.
+  (``TICKER``); ``build_faulty``: ``c_fmu/faulty.c``, which fails on request at any one
+  FMI call (the environment variable ``FAULTY_FMU``, see there); ``compile_c_fmu``: any one-file C FMU with its modelDescription.xml.
 * ``build_ramp1``, ``build_types3``, ``build_decay``, ``build_bounce3``, ``build_tank1``:
   hand-written FMUs of the other FMI versions and interfaces (``c_fmu/fmi1/``: FMI 1.0
   co-simulation, ``c_fmu/fmi3/``: FMI 3.0 co-simulation, ``c_fmu/me/``: FMI 2.0 Model
@@ -90,6 +91,12 @@ def build_ticker(dest: Path, variant: str = "") -> Path:
     """``dest/TickerC[_variant].fmu`` from c_fmu/ticker.c and c_fmu/ticker.xml."""
     return compile_c_fmu(C_FMU / "ticker.c", C_FMU / "ticker.xml", "TickerC", dest,
                          flags=TICKER[variant], suffix=f"_{variant}" if variant else "")
+
+
+def build_faulty(dest: Path) -> Path:
+    """``dest/FaultyC.fmu`` from c_fmu/faulty.c and c_fmu/faulty.xml: fails at the FMI call
+    and in the way ``FAULTY_FMU`` names when it is instantiated (see faulty.c)."""
+    return compile_c_fmu(C_FMU / "faulty.c", C_FMU / "faulty.xml", "FaultyC", dest)
 
 
 def _with_fmpy_headers(source: Path, model_identifier: str, dest: Path,

@@ -23,6 +23,7 @@ from master.run.slave import FmuLog, Slave
 from master.run.wiring import Wiring, WriteGroup, access_type
 
 DISCARD = 2
+CLEANUP_S = 5.0  # seconds a worker may take per call while cleaning up after a failure
 
 
 class StepDiscarded(Exception):
@@ -142,24 +143,39 @@ class Execution:
     def set_start_values(self, values: list[StartValue]) -> None:
         """Set parameter/start values (before initialization), in order."""
         for v in values:
-            self.set(v.index, v.variable, v.value, when=f"setting '{v.variable.name}'")
+            s = self.slaves[v.index]
+            self.set(v.index, v.variable, v.value, when=f"setting '{v.variable.name}' {s.when()}")
 
     def enter_initialization(self) -> None:
         for s in self.slaves:
-            s.call("fmi2EnterInitializationMode", s.fmu.enterInitializationMode)
             s.state = "initializing"
+            s.call("fmi2EnterInitializationMode", s.fmu.enterInitializationMode, when=s.when())
 
     def exit_initialization(self) -> None:
         for s in self.slaves:
-            s.call("fmi2ExitInitializationMode", s.fmu.exitInitializationMode)
+            s.call("fmi2ExitInitializationMode", s.fmu.exitInitializationMode, when=s.when())
             s.state = "initialized"
 
-    def close(self) -> None:
-        """Free saved states, terminate and free every instance (never raises)."""
-        self.free_states()
-        fatal = {id(s.model) for s in self.slaves if s.status == "fatal"}
-        for s in reversed(self.slaves):
-            s.close(corrupted=id(s.model) in fatal)
+    def close(self, hurry: bool = False) -> MasterError | None:
+        """Free saved states, terminate and free every instance; never raises an FMU's
+        failure: returns the first failure of fmi2FreeFMUstate, fmi2Terminate or
+        fmi2FreeInstance (each instance is still terminated and freed). Every worker
+        process is stopped, also when this is interrupted. ``hurry`` (a clean-up after a
+        failure or an interruption): each worker gets at most ``CLEANUP_S`` per call, then
+        it is killed (a signal that came is no longer acted on while cleaning up)."""
+        if hurry:
+            for s in self.slaves:
+                if s.remote and s.fmu is not None:
+                    s.fmu.timeout = min(s.fmu.timeout or CLEANUP_S, CLEANUP_S)
+        try:
+            failure = self.free_states()
+            fatal = {id(s.model) for s in self.slaves if s.status == "fatal"}
+            for s in reversed(self.slaves):
+                failure = s.close(corrupted=id(s.model) in fatal) or failure
+            return failure
+        finally:
+            for s in self.slaves:
+                s.kill()
 
     # --- exchange (hot path) ------------------------------------------------------
 
@@ -174,7 +190,7 @@ class Execution:
                     raise FMICallException(function=f"fmi2Get{kind}", status=status)
                 values[first:end] = of()
         except FMICallException as e:
-            raise slave.failure(f"fmi2Get{kind}", e.status, self._when()) from None
+            raise slave.failure(f"fmi2Get{kind}", e.status, slave.when()) from None
 
     def read_ops(self, index: int) -> list[tuple]:
         """The read operations of component ``index`` (for ``read``)."""
@@ -199,7 +215,7 @@ class Execution:
                 if status > _WARNING:
                     raise FMICallException(function=f"fmi2Set{kind}", status=status)
         except FMICallException as e:
-            raise slave.failure(f"fmi2Set{kind}", e.status, self._when()) from None
+            raise slave.failure(f"fmi2Set{kind}", e.status, slave.when()) from None
 
     def step(self, index: int, t: float, h: float) -> None:
         """``fmi2DoStep(t, h)`` on one FMU; a discard raises ``StepDiscarded``."""
@@ -212,6 +228,7 @@ class Execution:
         status = do_step(c, t, h, fmi2True)
         if status > _WARNING:
             self._step_failed(index, status, t, h)
+        s.time = t + h
 
     def post_remote(self, t: float, h: float) -> None:
         """Start the remote slaves' ``fmi2DoStep(t, h)`` now (if not yet started), with the
@@ -247,14 +264,21 @@ class Execution:
                 self._step_failed(index, status, t, h)
         for index, join in self._joins:
             self._joined(index, *join(), t, h)
+        end = t + h
+        for s in self.slaves:
+            s.time = end
 
     def _joined(self, index: int, status: int, function: str, t: float, h: float) -> None:
-        """Check a remote step's outcome (its pending sets, doStep, gets)."""
+        """Check a remote step's outcome (its pending sets, doStep, gets: after the step,
+        the FMU is at t + h)."""
+        s = self.slaves[index]
         if status <= _WARNING:
+            s.time = t + h
             return
         if function == "fmi2DoStep":
             self._step_failed(index, status, t, h)
-        raise self.slaves[index].failure(function, status, f"at t={t!r}")
+        s.time = t + h if function.startswith("fmi2Get") else t
+        raise s.failure(function, status, s.when())
 
     def _step_failed(self, index: int, status: int, t: float, h: float):
         error = self.slaves[index].failure("fmi2DoStep", status,
@@ -275,38 +299,45 @@ class Execution:
 
     def get(self, index: int, kind: str, vrs: list[int]) -> list:
         s = self.slaves[index]
-        return s.call(f"fmi2Get{kind}", getattr(s.fmu, f"get{kind}"), vrs, when=self._when())
+        return s.call(f"fmi2Get{kind}", getattr(s.fmu, f"get{kind}"), vrs, when=s.when())
 
     def set(self, index: int, variable, value, when: str = "") -> None:
         s = self.slaves[index]
         t = access_type(variable.type)
         s.call(f"fmi2Set{t}", getattr(s.fmu, f"set{t}"), [variable.valueReference], [value],
-               when=when or self._when())
+               when=when or s.when())
 
     # --- FMU state (rollback) -------------------------------------------------------
 
     def save_states(self) -> None:
         """fmi2GetFMUstate of every FMU (the previous states are freed)."""
-        self.free_states()
+        failure = self.free_states()
+        if failure is not None:
+            raise failure
         for i, s in enumerate(self.slaves):
-            self._states[i] = s.call("fmi2GetFMUstate", s.fmu.getFMUstate, when=self._when())
+            self._states[i] = (s.call("fmi2GetFMUstate", s.fmu.getFMUstate, when=s.when()),
+                               s.time)
 
     def restore_states(self) -> None:
-        for s, state in zip(self.slaves, self._states):
+        for s, (state, time) in zip(self.slaves, self._states):
             s.status = "ok" if s.status == "discard" else s.status
-            s.call("fmi2SetFMUstate", s.fmu.setFMUstate, state, when=self._when())
+            s.call("fmi2SetFMUstate", s.fmu.setFMUstate, state, when=s.when())
+            s.time = time
 
-    def free_states(self) -> None:
-        for i, (s, state) in enumerate(zip(self.slaves, self._states)):
-            if state is not None and s.fmu is not None and s.status != "fatal":
-                try:
-                    s.fmu.freeFMUstate(state)
-                except Exception:
-                    pass
+    def free_states(self) -> MasterError | None:
+        """fmi2FreeFMUstate of every saved state; the first failure, if any (never raises
+        an FMU's failure)."""
+        failure = None
+        for i, (s, saved) in enumerate(zip(self.slaves, self._states)):
             self._states[i] = None
-
-    def _when(self) -> str:
-        return "during initialization" if self.time is None else f"at t={self.time!r}"
+            if saved is not None and s.fmu is not None and s.status != "fatal":
+                try:
+                    s.call("fmi2FreeFMUstate", s.fmu.freeFMUstate, saved[0], when=s.when())
+                except MasterError as e:
+                    failure = failure or e
+                except Exception:  # noqa: BLE001
+                    pass
+        return failure
 
 
 def _slots(slots: tuple[int, ...]):

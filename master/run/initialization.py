@@ -123,8 +123,10 @@ class _Plan:
                 value = _convert(inp.convert, values[inp.source_slot])
                 values[slot] = value
                 s = ex.slaves[inp.index]
+                if type(value) is bytes:  # a String as fmi2GetString gave it; fmpy's set takes text
+                    value = value.decode("utf-8")
                 s.call(f"fmi2Set{inp.type}", getattr(s.fmu, f"set{inp.type}"), [inp.vr], [value],
-                       when="during initialization")
+                       when=s.when())
 
     def solve_loop(self, graph, members, models, max_iterations: int) -> None:
         values = self.ex.values

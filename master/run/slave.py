@@ -3,7 +3,9 @@
 FMI 2.0 rules for failures are kept: after ``fmi2Error`` the instance is only
 freed; after ``fmi2Fatal`` no function of that FMU is called again (not even
 ``fmi2FreeInstance``; pythonfmu 0.7.0 double-frees Python objects if one
-does), so such instances are deliberately left allocated.
+does), so such instances are deliberately left allocated. A failure names the FMI
+function and the time the FMU was at (``Slave.time``: the start time until its first
+step, then the end of its last step).
 """
 
 from __future__ import annotations
@@ -69,6 +71,7 @@ class Slave:
         self.solver = None  # a Model Exchange FMU's master.fmi.me.Solver (None: the default)
         self.state = "new"  # new, instantiated, initializing, initialized, terminated
         self.status = "ok"  # ok, or the worst failure seen: discard, error, fatal
+        self.time = 0.0  # the FMU's time [s]: the start time, then where its last step ended
 
     def start(self) -> None:
         """A remote slave's worker process (started here unless given) starts loading the
@@ -84,6 +87,7 @@ class Slave:
         cs = md.coSimulation
         adapter = {"display": model.display, "implementation": model.interface,
                    "solver": self.solver} if model.adapted else None
+        self.fmu.when = self.when
         self.fmu.load(guid=md.guid, unzipDirectory=str(model.unzipdir),
                       modelIdentifier=model.model_identifier, adapted=adapter,
                       serializable=bool(cs and cs.canGetAndSetFMUstate and cs.canSerializeFMUstate))
@@ -91,6 +95,7 @@ class Slave:
     def instantiate(self, start_time: float, stop_time: float) -> None:
         """Load the binary, instantiate (logging on) and set up the experiment."""
         md = self.model.description
+        self.time = start_time
         try:
             if self.remote and self.fmu is not None and self.fmu.crowded():
                 self.fmu, self.remote = None, False  # no core to spare: in this process
@@ -119,9 +124,17 @@ class Slave:
         except Exception:
             self.fmu.freeLibrary()
             self.fmu = None
-            raise self.failure("fmi2Instantiate", None, "") from None
+            raise self.failure("fmi2Instantiate", None, self.when()) from None
         self.state = "instantiated"
-        self.call("fmi2SetupExperiment", self.fmu.setupExperiment, None, start_time, stop_time)
+        self.call("fmi2SetupExperiment", self.fmu.setupExperiment, None, start_time, stop_time,
+                  when=self.when())
+
+    def when(self) -> str:
+        """When a call is made, for messages: the FMU's time and, before its first step,
+        the phase, e.g. ``at t=0.0 (during initialization)``."""
+        phase = {"new": " (before initialization)", "instantiated": " (before initialization)",
+                 "initializing": " (during initialization)"}.get(self.state, "")
+        return f"at t={self.time!r}{phase}"
 
     def termination(self) -> str | None:
         """How an adapted FMU asked to end the run, in its standard's words (None: an FMI
@@ -154,6 +167,8 @@ class Slave:
         if self.remote and self.fmu is not None:
             told, raised = self.fmu.step_failure()
             failed = failed or told
+            if getattr(self.fmu, "failed", None) and not self.model.adapted:
+                function, self.fmu.failed = self.fmu.failed, None  # e.g. a pending set's
         if self.model.adapted:
             if not self.remote and self.fmu is not None:
                 failed = failed or getattr(self.fmu, "failed_call", None)
@@ -166,7 +181,8 @@ class Slave:
                 pass
         if raised is not None:
             return MasterError(raised)
-        label = STATUS[status] if status is not None and 0 <= status < len(STATUS) else "failure"
+        label = STATUS[status] if status is not None and 0 <= status < len(STATUS) else (
+            "NULL instance" if function.endswith("Instantiate") else "failure")
         if label in ("discard", "error", "fatal") and STATUS.index(label) > STATUS.index(self.status):
             self.status = label
         message = self.log.last(self.name)
@@ -174,30 +190,43 @@ class Slave:
         text += f" {when}" if when else ""
         return MasterError(text + (f": {message}" if message else ""))
 
-    def close(self, corrupted: bool = False) -> None:
-        """Terminate (if initialized and healthy) and free the instance; never raises.
+    def close(self, corrupted: bool = False) -> MasterError | None:
+        """Terminate (if initialized and healthy) and free the instance; never raises an
+        FMU's failure: returns the failure of fmi2Terminate or fmi2FreeInstance, if any (a
+        worker that crashes, hangs past its time limit or no longer answers included).
 
         ``corrupted`` (another instance of the same FMU reported fmi2Fatal) or a
-        fatal status of its own leaves the instance allocated, as FMI 2.0 asks.
+        fatal status of its own (fmi2Terminate's included) leaves the instance
+        allocated, as FMI 2.0 asks: no further call, not even fmi2FreeInstance.
         """
+        if self.fmu is None:
+            return None
+        failure = None
+        if not corrupted and self.status != "fatal":
+            if self.state == "initialized" and self.status in ("ok", "discard"):
+                try:
+                    self.call("fmi2Terminate", self.fmu.terminate, when=self.when())
+                    self.state = "terminated"
+                except MasterError as e:
+                    failure = e
+                except Exception:  # noqa: BLE001 - a bug of fmpy's: the instance is freed anyway
+                    pass
+            if self.status != "fatal":
+                try:
+                    self.call("fmi2FreeInstance", self.fmu.freeInstance, when=self.when())
+                except MasterError as e:
+                    failure = failure or e
+                except Exception:  # noqa: BLE001
+                    pass
         fmu, self.fmu = self.fmu, None
-        if fmu is None:
-            return
-        if corrupted or self.status == "fatal":
-            if self.remote:  # its process ends with it
-                fmu.close()
-            else:
-                _ABANDONED.append((fmu, self.log))
-            return
-        if self.state == "initialized" and self.status in ("ok", "discard"):
-            try:
-                fmu.terminate()
-                self.state = "terminated"
-            except Exception:
-                pass
-        try:
-            fmu.freeInstance()
-        except Exception:
-            pass
-        if self.remote:
+        if self.remote:  # its process ends with it (fatal: it frees nothing more)
             fmu.close()
+        elif corrupted or self.status == "fatal":
+            _ABANDONED.append((fmu, self.log))
+        return failure
+
+    def kill(self) -> None:
+        """Stop a remote slave's worker process now, whatever it is doing (never raises)."""
+        if self.fmu is not None and self.remote:
+            fmu, self.fmu = self.fmu, None
+            fmu.kill()

@@ -36,7 +36,11 @@ spawn), as soon as the master knows it is wanted; it imports fmpy meanwhile and 
 instantiates the FMU ``load`` names while the master instantiates the others. It
 ignores Ctrl-C, SIGTERM and SIGHUP (the master handles them and stops the worker) and
 ends when the master's process does (checked whenever it blocks, at least every
-``_POLL_S``).
+``_POLL_S``). Before each FMU call the worker notes which one it makes (stage and group
+in the shared control words), so a worker that dies or hangs is reported with the FMI
+function it was in. ``timeout``: seconds the master waits for any one call (None: no
+limit); past it the worker is killed and the call named. A wait interrupted (Ctrl-C, a
+signal) leaves the worker out of step: it is killed, never waited for again.
 """
 
 from __future__ import annotations
@@ -75,10 +79,15 @@ _CONTROL = 16        # c_int32[4]: command, status, failed stage, failed group
 _PENDING = 32        # c_int8[_MAX_SETS]: set group g has new values
 _MAX_SETS = 96
 _GO = 128            # sem_t: the master posted a step or a request
+_BEGUN = 160         # c_int32: the worker has read the request sent last (its time limit runs)
 _DONE = 192          # sem_t: the worker finished a step
 _DATA = 256
 STEP, REQUEST = 1, 2
-_STAGE_SET, _STAGE_STEP, _STAGE_GET = 1, 2, 3
+_STAGE_SET, _STAGE_STEP, _STAGE_GET, _STAGE_REQUEST = 1, 2, 3, 4
+# a request's FMI function (the worker's own requests: the calls they make), for messages
+_FMI_NAME = {"load": "fmi2Instantiate", "instantiated": "fmi2Instantiate",
+             "getFMUstate": "fmi2GetFMUstate", "setFMUstate": "fmi2SetFMUstate",
+             "freeFMUstate": "fmi2FreeFMUstate", "serialize": "fmi2SerializeFMUstate"}
 
 _KEPT_MESSAGES = 1000  # log messages a worker holds between two requests
 _SPIN = 200          # at most this many non-blocking tries before blocking (50-120 us)
@@ -189,6 +198,7 @@ class _Shared:
         self.control = (c_int32 * 4).from_buffer(memory, _CONTROL)
         self.pending = (c_int8 * _MAX_SETS).from_buffer(memory, _PENDING)
         self.busy = c_double.from_buffer(memory, _BUSY)
+        self.begun = c_int32.from_buffer(memory, _BEGUN)
         self.go = _Semaphore(memory, _GO, create)
         self.done = _Semaphore(memory, _DONE, create)
 
@@ -219,13 +229,17 @@ class RemoteFmu:
     move into the master's process when the hand-over does not pay (``localize``)."""
 
     def __init__(self, instanceName: str, sink=None, spin: bool = True, label: str = "",
-                 fallback: bool = False):
+                 fallback: bool = False, timeout: float | None = None):
         """Start the worker process; it imports what it needs meanwhile and loads the FMU
         that ``load`` names. ``label`` (e.g. the run's folder) goes into the worker's
         command line, to tell workers apart in ``ps``."""
         self.name = instanceName
         self.sink = sink
         self._spin = spin
+        self.timeout = timeout
+        self.when = lambda: ""  # the FMU's time and phase, for messages (the Slave's ``when``)
+        self._method, self._group = "load", None  # the request last sent (for messages)
+        self.failed = None  # the FMI function of a failed requested get/set (pending sets first)
         self.fallback = fallback
         if fallback:
             from master.workers.handover import Usage
@@ -310,20 +324,33 @@ class RemoteFmu:
         if self._in_flight:
             self.join()
         self._fresh = False
+        self._method, self._group = method, (args[0] if method == "get" else None)
+        self._shared.control[2] = _STAGE_REQUEST  # until the worker says which call it is in
+        self._shared.begun.value = 0
         try:
             self._conn.send((method, args))
             self._shared.control[0] = REQUEST
             self._shared.go.release()
         except OSError:
             self._broken = True
-            raise self._gone(f"during {method}") from None
+            raise self._gone() from None
 
     def _receive(self, method: str):
+        """The worker's answer to ``method``, waited for at most ``timeout`` from when the
+        worker read the request (the first, ``load``, waits for the worker's start-up)."""
+        deadline = None
         try:
+            while not self._conn.poll(_POLL_S):
+                if not self._alive():
+                    break
+                if deadline is None and self.timeout is not None and self._shared.begun.value:
+                    deadline = time.monotonic() + self.timeout
+                if deadline is not None and time.monotonic() > deadline:
+                    raise self._hung()
             return self._conn.recv()
         except (EOFError, OSError):
             self._broken = True
-            raise self._gone(f"during {method}") from None
+            raise self._gone() from None
         except BaseException:
             self._broken = True
             raise
@@ -360,14 +387,42 @@ class RemoteFmu:
     def _alive(self) -> bool:
         return self._local is not None or self._process.poll() is None
 
-    def _gone(self, when: str) -> MasterError:
+    def _call(self) -> tuple[str, str]:
+        """(the FMI function the worker was in, when) from its control words: a step's
+        sets and doStep at t, its gets at t + h; a request at the FMU's time."""
+        command, _, stage, group = self._shared.control
+        if stage == _STAGE_REQUEST:
+            method = self._method
+            label = _FMI_NAME.get(method) or (self._labels.get((_STAGE_GET, self._group))
+                                              if method == "get" else None)
+            return label or "fmi2" + method[0].upper() + method[1:], self.when()
+        t, h = self._shared.time
+        label = "fmi2DoStep" if stage == _STAGE_STEP else self._labels.get((stage, group),
+                                                                          "fmi2DoStep")
+        if command == REQUEST:  # the inputs set before a request
+            return label, self.when()
+        return label, f"at t={t + h if stage == _STAGE_GET else t!r}"
+
+    def _gone(self) -> MasterError:
+        """The error of a worker that ended (crashed, was killed) inside an FMU call."""
         try:
             code = self._process.wait(1.0)
         except subprocess.TimeoutExpired:
             code = None
         how = f"exit code {code}" if code is not None and code >= 0 else (
-            f"signal {-code}" if code is not None else "no exit code")
-        return MasterError(f"component '{self.name}': its worker process ended ({how}) {when}")
+            f"signal {-code}: {_signal_name(-code)}" if code is not None else "no exit code")
+        function, when = self._call()
+        return MasterError(f"component '{self.name}': its worker process ended ({how}) during "
+                           f"{function} {when}".rstrip())
+
+    def _hung(self) -> MasterError:
+        """Kill the worker whose call took longer than ``timeout``; the error naming it."""
+        self._broken = True
+        function, when = self._call()
+        self.kill()
+        return MasterError(f"component '{self.name}': {function} did not return within "
+                           f"{self.timeout:g} s {when} (--fmu-timeout; its worker process "
+                           "was killed)")
 
     def __getattr__(self, method: str):
         if method not in _METHODS:
@@ -495,6 +550,7 @@ class RemoteFmu:
                     self._request(f"set{kind}", vrs, values)
                 return 0
             except FMICallException as e:
+                self.failed = e.function if isinstance(e.function, str) else None
                 return e.status
         return call
 
@@ -519,15 +575,28 @@ class RemoteFmu:
             self._local.step()
             return self._outcome()
         began = time.perf_counter()
-        if not self._shared.done.wait(self._spin, self._alive):
-            self._broken = True
-            raise self._gone("during fmi2DoStep")
+        self._wait_step()
         outcome = self._outcome()
         if self._watch is not None and self._watch.joined(time.perf_counter() - began):
             self._watch = None
             if outcome[0] <= WARNING:
                 self.localize()
         return outcome
+
+    def _wait_step(self) -> None:
+        """Wait for the worker's step (at most ``timeout``); MasterError if it died or took
+        too long."""
+        deadline = None if self.timeout is None else time.monotonic() + self.timeout
+        alive = self._alive if deadline is None else (
+            lambda: self._alive() and time.monotonic() <= deadline)
+        try:
+            done = self._shared.done.wait(self._spin, alive)
+        except BaseException:  # interrupted: the worker is left inside its step
+            self._broken = True
+            raise
+        if not done:
+            self._broken = True
+            raise self._gone() if not self._alive() else self._hung()
 
     def _outcome(self) -> tuple[int, str]:
         control = self._shared.control
@@ -549,9 +618,7 @@ class RemoteFmu:
             return False
         posted = self._in_flight
         if posted:  # the step posted runs to its end in the worker; join gives its outcome
-            if not self._shared.done.wait(self._spin, self._alive):
-                self._broken = True
-                raise self._gone("during fmi2DoStep")
+            self._wait_step()
             self._in_flight, self._stepped = False, True
         try:
             moved = self._take_over(self._made, self._request("serialize"))
@@ -622,6 +689,25 @@ class RemoteFmu:
             process.kill()
             process.wait()
         self._conn.close()
+
+    def kill(self) -> None:
+        """Stop the worker now, whatever it is doing (never raises; again: nothing)."""
+        if self._closed:
+            return
+        self._closed = True
+        if self._local is not None:
+            return
+        if self._process.poll() is None:
+            self._process.kill()
+            self._process.wait()
+        self._conn.close()
+
+
+def _signal_name(number: int) -> str:
+    try:
+        return signal.Signals(number).name
+    except ValueError:
+        return "unknown"
 
 
 # --- the worker ---------------------------------------------------------------------------
@@ -703,10 +789,11 @@ class _Worker:
 
     def apply_pending(self) -> tuple[int, int]:
         """Set the pending input groups: (worst status, group of a failure or -1)."""
-        pending = self.shared.pending
+        pending, control = self.shared.pending, self.shared.control
         for g, (function, component, vrs, n, buffer) in enumerate(self.sets):
             if pending[g]:
                 pending[g] = 0
+                control[2], control[3] = _STAGE_SET, g
                 status = function(component, vrs, n, buffer)
                 if status > WARNING:
                     return status, g
@@ -719,6 +806,7 @@ class _Worker:
         if status <= WARNING:
             t, h = self.shared.time
             stage, group = _STAGE_STEP, 0
+            control[2], control[3] = stage, group
             try:
                 status = self.do_step(self.component, t, h, fmi2True)
             except Exception as e:  # noqa: BLE001 - an adapter's (e.g. CVode's) failure
@@ -728,6 +816,7 @@ class _Worker:
             if status <= WARNING:
                 worst = status
                 for g, (function, component, vrs, n, buffer) in enumerate(self.gets):
+                    control[2], control[3] = _STAGE_GET, g
                     status = function(component, vrs, n, buffer)
                     if status > WARNING:
                         stage, group = _STAGE_GET, g
@@ -769,6 +858,7 @@ class _Worker:
         status, group = self.apply_pending()
         if status > WARNING:
             raise _Failed(self.set_functions[group], status)
+        self.shared.control[2] = _STAGE_REQUEST
         if method == "bind":
             return self.bind(*args)
         if method == "get":
@@ -844,6 +934,7 @@ def serve(spec: dict) -> None:
             method, args = conn.recv()
         except (EOFError, OSError):
             break
+        shared.begun.value = 1
         if method == "exit":
             break
         try:

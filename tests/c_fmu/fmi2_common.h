@@ -5,7 +5,9 @@
  * puts this folder on the include path. An FMU that has Integer variables defines
  * FMU_HAS_INTEGER first (and its own fmi2Get/SetInteger), one that reports fmi2Terminated
  * FMU_HAS_BOOLEAN_STATUS (and its own fmi2GetBooleanStatus), one that reports its last
- * successful time FMU_HAS_REAL_STATUS (and its own fmi2GetRealStatus). */
+ * successful time FMU_HAS_REAL_STATUS (and its own fmi2GetRealStatus); likewise
+ * FMU_HAS_BOOLEAN, FMU_HAS_STRING, FMU_HAS_FMU_STATE (get, set, free; no serialization) and
+ * FMU_HAS_FREE_INSTANCE for an FMU with its own functions of those. */
 EXPORT const char *fmi2GetTypesPlatform(void) { return "default"; }
 EXPORT const char *fmi2GetVersion(void) { return "2.0"; }
 EXPORT S fmi2SetDebugLogging(C c, int on, size_t n, const char *const cat[])
@@ -13,20 +15,28 @@ EXPORT S fmi2SetDebugLogging(C c, int on, size_t n, const char *const cat[])
     (void)c; (void)on; (void)n; (void)cat;
     return OK;
 }
+#ifndef FMU_HAS_FREE_INSTANCE
 EXPORT void fmi2FreeInstance(C c) { free(c); }
+#endif
 #define UNSUPPORTED(NAME, ...) \
     EXPORT S NAME(C c, __VA_ARGS__) { (void)c; return ERROR; }
 #ifndef FMU_HAS_INTEGER
 UNSUPPORTED(fmi2GetInteger, const VR *vr, size_t n, int *v)
 UNSUPPORTED(fmi2SetInteger, const VR *vr, size_t n, const int *v)
 #endif
+#ifndef FMU_HAS_BOOLEAN
 UNSUPPORTED(fmi2GetBoolean, const VR *vr, size_t n, int *v)
-UNSUPPORTED(fmi2GetString, const VR *vr, size_t n, const char **v)
 UNSUPPORTED(fmi2SetBoolean, const VR *vr, size_t n, const int *v)
+#endif
+#ifndef FMU_HAS_STRING
+UNSUPPORTED(fmi2GetString, const VR *vr, size_t n, const char **v)
 UNSUPPORTED(fmi2SetString, const VR *vr, size_t n, const char *const *v)
+#endif
+#ifndef FMU_HAS_FMU_STATE
 UNSUPPORTED(fmi2GetFMUstate, void **s)
 UNSUPPORTED(fmi2SetFMUstate, void *s)
 UNSUPPORTED(fmi2FreeFMUstate, void **s)
+#endif
 UNSUPPORTED(fmi2SerializedFMUstateSize, void *s, size_t *n)
 UNSUPPORTED(fmi2SerializeFMUstate, void *s, char *b, size_t n)
 UNSUPPORTED(fmi2DeSerializeFMUstate, const char *b, size_t n, void **s)

@@ -356,10 +356,11 @@ def test_fmu_that_cannot_load_in_a_worker_reads_as_in_serial(fmus, tmp_path, mar
 
 @pytest.mark.parametrize("params, match", [
     ([("crash_at", "Real", "0.25")],
-     r"^component 'K': its worker process ended \(exit code 23\) during fmi2DoStep "
+     r"^component 'K': its worker process ended \(exit code 23\) during fmi2DoStep at t=0\.3 "
      r"\(results up to t=0\.3 kept in .*results\.incomplete\.csv\)$"),
     ([("crash_in_init", "Boolean", "true")],
-     r"^component 'K': its worker process ended \(exit code 23\) during exitInitializationMode$"),
+     r"^component 'K': its worker process ended \(exit code 23\) during "
+     r"fmi2ExitInitializationMode at t=0\.0 \(during initialization\)$"),
 ])
 def test_fmu_crashing_its_worker_stops_the_run(fmus, faulty, tmp_path, marker, params, match):
     path = faulty_system(fmus, faulty, tmp_path / "sys", params + [("exit_code", "Integer", "23")])
@@ -400,8 +401,9 @@ def test_killed_worker_stops_the_run(fmus, tmp_path, marker):
     # the kill comes while the workers' step from t=0.3 runs (Jacobi starts it before the
     # master records t=0.3) or after it finished: the run stops at the first step that
     # finds the worker gone
-    with pytest.raises(MasterError, match=r"^component 'I1': its worker process ended \(signal 9\) "
-                                          r"during fmi2DoStep \(results up to t=0\.[34] kept in ") as e:
+    with pytest.raises(MasterError, match=r"^component 'I1': its worker process ended \(signal 9: "
+                                          r"SIGKILL\) during fmi2DoStep at t=0\.[34] \(results up "
+                                          r"to t=0\.[34] kept in ") as e:
         simulate(path, tmp_path / "out", parallel=["I1", "I2"], progress=spy)
     last = float(re.search(r"up to t=(0\.[34])", str(e.value)).group(1))
     assert killed and set(spy.seen) == {"I1", "I2"}

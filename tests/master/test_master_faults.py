@@ -1,0 +1,272 @@
+"""The fault matrix (issue 24, docs/master.md "Faults at FMI calls"): the FMU of
+tests/c_fmu/faulty.c fails at one FMI call (every call the master makes) in each way
+(fmi2Error, fmi2Fatal, fmi2Discard, a NULL instance, SIGSEGV, a hang), in each mode
+(default: the component annotated OwnProcess, so in a worker when the machine has a core
+to spare; --serial; --parallel; --rollback). Each combination: one line naming the
+component, the FMI call and the FMU's time, the rows so far kept, no worker left; an FMU
+in the master's process that crashes or hangs takes the master with it (tested in a forked
+child: what the docs say); a signal ends the master and its workers whatever they do.
+
+Cost: the in-process cases run ``simulate`` here (~30 ms each); a case with a worker costs
+its start-up (~0.3 s of CPU: Python, fmpy and numpy), so those are marked slow (they still
+run in CI), as are the command-line cases.
+"""
+from __future__ import annotations
+
+import faulthandler
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from fmpy.fmi2 import FMU2Slave
+
+import fmu_kit
+import mastertest_kit as kit
+from master import MasterError, simulate
+from master.ssp.xmlio import MASTER_ANNOTATION, MASTER_NS
+from master.workers.remote import available, usable_cores
+from shared import once, shared_folder
+from test_master_remote import remaining_workers
+
+ROOT = Path(__file__).resolve().parents[2]
+TIMEOUT = 0.3  # --fmu-timeout of the hang cases [s]
+AT = 0.25      # the exchange, step and FMU-state faults fire at the first call from here on
+
+CONNECTORS = [(f"{t}_{d}", kind, family) for t, family in
+              (("r", "Real"), ("i", "Integer"), ("b", "Boolean"), ("s", "String"))
+              for d, kind in (("in", "input"), ("out", "output"))]
+MODES = {"default": {}, "serial": {"parallel": ()}, "parallel": {"parallel": ["F"]},
+         "rollback": {"rollback": True}}
+
+LIFE = ["fmi2Instantiate", "fmi2SetupExperiment", "fmi2EnterInitializationMode",
+        "fmi2ExitInitializationMode"]
+EXCHANGE = [f"fmi2{d}{t}" for t in ("Real", "Integer", "Boolean", "String") for d in ("Get", "Set")]
+STATE = ["fmi2GetFMUstate", "fmi2SetFMUstate", "fmi2FreeFMUstate"]  # called under rollback only
+END = ["fmi2Terminate", "fmi2FreeInstance"]
+
+
+def kinds(function: str) -> list[str]:
+    if function == "fmi2Instantiate":
+        return ["null", "crash", "hang"]
+    if function == "fmi2FreeInstance":  # returns void
+        return ["crash", "hang"]
+    return ["error", "fatal", "discard", "crash", "hang"]
+
+
+CASES = ([(f, k, m) for f in LIFE + EXCHANGE + ["fmi2DoStep"] + END for k in kinds(f)
+          for m in MODES]
+         + [(f, k, "rollback") for f in STATE for k in kinds(f)])
+
+
+def in_worker(mode: str) -> bool:
+    """Whether F runs in a worker in ``mode`` (default: the annotation, honoured when a
+    core is to spare; F cannot serialize its state, so it never moves back)."""
+    return available() is None and (mode == "parallel" or (mode == "default" and usable_cores() > 1))
+
+
+def spec(function: str, kind: str) -> str:
+    """FAULTY_FMU for the case (faulty.c): SetFMUstate needs a discarded step first."""
+    at = f"@{AT}" if function in EXCHANGE + STATE + ["fmi2DoStep"] else ""
+    first = f"F:fmi2DoStep:discard@{AT};" if function == "fmi2SetFMUstate" else ""
+    return f"{first}F:{function}:{kind}{at}"
+
+
+def expected(function: str, kind: str, mode: str) -> tuple[str, float | None]:
+    """(the message without the kept rows, the time of the last row kept or None)."""
+    if function in LIFE:
+        phase = "before" if function in LIFE[:2] else "during"
+        when, fmu_t, kept = f"at t=0.0 ({phase} initialization)", "0", None
+    elif function in END:
+        when, fmu_t, kept = "at t=0.5", "0.5", 0.5
+    else:  # the first call from AT on: the FMU at 0.3
+        when, fmu_t = "at t=0.3", "0.3"
+        kept = 0.2 if function in EXCHANGE else 0.3  # a get or set fails before the row of 0.3
+    if kind == "crash":
+        return (f"component 'F': its worker process ended (signal 11: SIGSEGV) during "
+                f"{function} {when}", kept)
+    if kind == "hang":
+        return (f"component 'F': {function} did not return within {TIMEOUT:g} s {when} "
+                "(--fmu-timeout; its worker process was killed)", kept)
+    if kind == "null":
+        return ("component 'F': fmi2Instantiate failed (NULL instance) at t=0.0 (before "
+                "initialization): injected null in fmi2Instantiate", kept)
+    step = " (step size 0.1)" if function == "fmi2DoStep" else ""
+    text = (f"component 'F': {function} failed ({kind}) {when}{step}: injected {kind} in "
+            f"{function} at t = {fmu_t}")
+    return text + (" (rollback is off)" if function == "fmi2DoStep" and kind == "discard" else ""), kept
+
+
+@pytest.fixture(scope="module")
+def system(tmp_path_factory) -> Path:
+    """F, the faulty FMU, each output connected to its own input of that type (so every
+    get and set of every type is on the exchange's path), annotated OwnProcess."""
+    def make(dest: Path) -> dict:
+        fmu = fmu_kit.build_faulty(dest)
+        comp = kit.component("F", "faulty", connectors=CONNECTORS)
+        comp = comp.removesuffix("</ssd:Component>") + (
+            f'<ssd:Annotations><ssc:Annotation type="{MASTER_ANNOTATION}">'
+            f'<mst:OwnProcess xmlns:mst="{MASTER_NS}"/></ssc:Annotation></ssd:Annotations>'
+            "</ssd:Component>")
+        links = [kit.connection(f"F.{t}_out", f"F.{t}_in") for t in "ribs"]
+        ssd = kit.system_folder(dest / "sys", {"faulty": fmu}, kit.ssd([comp], links, stop="0.5"))
+        return {"ssd": str(ssd)}
+    return Path(once(shared_folder(tmp_path_factory, "faulty_system"), make)["ssd"])
+
+
+@pytest.fixture
+def calls(monkeypatch):
+    """fmi2Terminate and fmi2FreeInstance calls of in-process FMUs."""
+    made = []
+    for method in ("terminate", "freeInstance"):
+        original = getattr(FMU2Slave, method)
+
+        def counted(self, _original=original, _name=method):
+            made.append(_name)
+            return _original(self)
+        monkeypatch.setattr(FMU2Slave, method, counted)
+    return made
+
+
+def check_kept(out: Path, kept: float | None, message: str) -> None:
+    """The rows up to ``kept`` in results.incomplete.csv (and said so), or no file."""
+    assert not (out / "results.csv").exists()
+    if kept is None:
+        assert "kept in" not in message
+        assert not (out / "results.incomplete.csv").exists()
+        return
+    times = kit.column(out / "results.incomplete.csv", "time")
+    assert times == [round(0.1 * k, 10) for k in range(round(kept * 10) + 1)]
+    assert kit.column(out / "results.incomplete.csv", "F.r_out") == times  # r_out: the FMU's time
+
+
+def run_case(system, tmp_path, monkeypatch, function, kind, mode):
+    monkeypatch.setenv("FAULTY_FMU", spec(function, kind))
+    out = tmp_path / "out"
+    with pytest.raises(MasterError) as e:
+        simulate(system, out, fmu_timeout=TIMEOUT if kind == "hang" else None,
+                 warn=lambda w: None, **MODES[mode])
+    message = str(e.value).replace(str(out), "OUT")
+    text, kept = expected(function, kind, mode)
+    suffix = f" (results up to t={kept!r} kept in OUT/results.incomplete.csv)" if kept is not None else ""
+    assert message == text + suffix
+    check_kept(out, kept, message)
+    assert remaining_workers(str(tmp_path)) == {}
+    return message
+
+
+def fast(case) -> bool:
+    function, kind, mode = case
+    return kind not in ("crash", "hang") and not in_worker(mode)
+
+
+def param(case, slow: bool):
+    return pytest.param(*case, id="-".join(case), marks=[pytest.mark.slow] if slow else [])
+
+
+# --- FMI failures in the master's process (cheap) and in workers (slow) ----------------------
+
+@pytest.mark.parametrize("function, kind, mode", [
+    param(c, slow=in_worker(c[2])) for c in CASES if c[1] not in ("crash", "hang")])
+def test_fmi_failure(system, tmp_path, monkeypatch, calls, function, kind, mode, private_tempdir):
+    if function == "fmi2DoStep" and kind == "discard" and mode == "rollback":  # rollback's job
+        monkeypatch.setenv("FAULTY_FMU", spec(function, kind))
+        r = simulate(system, tmp_path / "out", **MODES[mode])
+        assert r.retried_steps == 1 and r.rows == 6 and (tmp_path / "out" / "results.csv").exists()
+        return
+    run_case(system, tmp_path, monkeypatch, function, kind, mode)
+    if in_worker(mode):
+        return
+    # FMI 2.0: after fmi2Error only fmi2FreeInstance (fmi2Terminate is allowed, not needed);
+    # after fmi2Fatal nothing at all; a NULL instance has nothing to free; after a discard
+    # an initialized FMU ends as usual
+    if kind == "fatal":
+        assert calls == (["terminate"] if function == "fmi2Terminate" else [])
+    elif kind == "null":
+        assert calls == []
+    elif function == "fmi2Terminate" or (kind == "discard" and function not in LIFE):
+        assert calls == ["terminate", "freeInstance"]
+    else:
+        assert calls == ["freeInstance"]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("function, kind, mode", [
+    param(c, slow=True) for c in CASES if c[1] in ("crash", "hang") and in_worker(c[2])])
+def test_worker_crash_or_hang(system, tmp_path, monkeypatch, function, kind, mode, private_tempdir):
+    started = time.monotonic()
+    run_case(system, tmp_path, monkeypatch, function, kind, mode)
+    assert time.monotonic() - started < 15
+
+
+# --- an FMU in the master's process that crashes or hangs --------------------------------------
+
+def forked_run(system, out: Path, mode: str, faults: str, hanging: Path | None = None,
+               interrupt: bool = False) -> tuple[int, Path]:
+    """A child of this process runs ``simulate`` (after ``auvtrack.interrupt.install``, as
+    the command line does, when ``interrupt``), its output into ``out``.log: (pid, log)."""
+    log = out.with_suffix(".log")
+    pid = os.fork()
+    if pid == 0:  # pragma: no cover - the child
+        try:
+            faulthandler.disable()  # pytest's: it would print the crash's traceback
+            fd = os.open(log, os.O_WRONLY | os.O_CREAT | os.O_TRUNC)
+            os.dup2(fd, 1)
+            os.dup2(fd, 2)
+            os.environ["FAULTY_FMU"] = faults
+            if hanging is not None:
+                os.environ["FAULTY_FMU_HANGING"] = str(hanging)
+            if interrupt:
+                from auvtrack import interrupt as stop
+                stop.install()
+            simulate(system, out, warn=lambda w: None, **MODES[mode])
+            os._exit(0)
+        except BaseException as e:  # noqa: BLE001
+            print(f"{type(e).__name__}: {e}", flush=True)
+            os._exit(1)
+    return pid, log
+
+
+IN_PROCESS = [c for c in CASES if c[1] in ("crash", "hang") and not in_worker(c[2])]
+
+
+@pytest.mark.parametrize("function, kind, mode", [
+    param(c, slow=False) for c in IN_PROCESS if c[1] == "crash"])
+def test_crash_in_the_masters_process_ends_it(system, tmp_path, function, kind, mode,
+                                               private_tempdir):
+    # no worker between the FMU and the master: SIGSEGV ends the master's process at once,
+    # silently; no results file is finished (the hidden temporary one stays, removed by the
+    # next run into that folder); --parallel contains it (test_worker_crash_or_hang)
+    pid, log = forked_run(system, tmp_path / "out", mode, spec(function, kind))
+    _, status = os.waitpid(pid, 0)
+    assert os.WIFSIGNALED(status) and os.WTERMSIG(status) == signal.SIGSEGV
+    assert log.read_text() == ""
+    assert not (tmp_path / "out" / "results.csv").exists()
+    assert not (tmp_path / "out" / "results.incomplete.csv").exists()
+
+
+@pytest.mark.parametrize("function, kind, mode", [
+    param(c, slow=False) for c in IN_PROCESS if c[1] == "hang"])
+def test_hang_in_the_masters_process_holds_it(system, tmp_path, function, kind, mode,
+                                              private_tempdir):
+    # Python acts on a signal only between bytecodes of its main thread: while an FMU call
+    # in the master's process never returns, SIGTERM is noted and never acted on (the
+    # command line's handler), and only SIGKILL ends the master; --parallel with
+    # --fmu-timeout names the call and goes on (test_worker_crash_or_hang)
+    hanging = tmp_path / "hanging"
+    pid, log = forked_run(system, tmp_path / "out", mode, spec(function, kind), hanging, interrupt=True)
+    try:
+        deadline = time.monotonic() + 20
+        while not hanging.exists() and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert hanging.exists(), log.read_text()
+        os.kill(pid, signal.SIGTERM)
+        time.sleep(0.3)
+        assert os.waitpid(pid, os.WNOHANG) == (0, 0)  # still inside the FMU's call
+    finally:
+        os.kill(pid, signal.SIGKILL)
+        os.waitpid(pid, 0)
+    assert log.read_text() == ""
