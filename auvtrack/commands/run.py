@@ -5,7 +5,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from auvtrack.commands.argtypes import positive_int
+from auvtrack.commands.argtypes import positive_int, positive_number
 from auvtrack.engines import DEFAULT_ENGINE, ENGINES
 from auvtrack.errors import EXIT_CLAIMS, EXIT_OK, UsageError
 
@@ -53,7 +53,7 @@ MASTER_ONLY = (("algorithm", "--algorithm gauss-seidel", "jacobi"),
                ("parameter_set", "--parameter-set", []), ("events", "--events", None),
                ("record", "--record", []), ("real_time", "--real-time", None),
                ("parallel", "--parallel", None), ("serial", "--serial", False),
-               ("solver", "--solver", []))
+               ("solver", "--solver", []), ("fmu_timeout", "--fmu-timeout", None))
 
 
 def parse_param(text: str) -> tuple[str, str]:
@@ -78,13 +78,11 @@ def parse_multiple(text: str) -> tuple[str, int]:
 
 
 def _factor(text: str) -> float:
-    try:
-        x = float(text)
-    except ValueError:
-        x = 0.0
-    if not (x > 0 and x < float("inf")):
-        raise argparse.ArgumentTypeError(f"expected a factor > 0, got {text!r}")
-    return x
+    return positive_number(text, "a factor")
+
+
+def _seconds(text: str) -> float:
+    return positive_number(text, "a number of seconds")
 
 
 def add_parser(sub):
@@ -125,6 +123,11 @@ def add_parser(sub):
                    "annotation (repeatable)")
     r.add_argument("--serial", action="store_true",
                    help="run every FMU in this process, one after the other")
+    r.add_argument("--fmu-timeout", type=_seconds, metavar="S",
+                   help="the longest any one FMI call of an FMU in a worker process (--parallel, "
+                   "or the SSD's OwnProcess) may take: a call that takes longer is named, its "
+                   "worker killed, the rows so far kept (exit 1); default: no limit. FMUs in "
+                   "this process cannot be stopped inside a call (docs/master.md)")
     r.add_argument("--fmu-stop-time", choices=["given", "none"], default="given",
                    help="whether fmi2SetupExperiment receives the stop time (default given, as "
                    "FMI intends); none helps with FMUs that misuse it, e.g. OpenModelica 1.13 "
@@ -161,6 +164,22 @@ def add_parser(sub):
     return r
 
 
+def _simulate(args, ssp, parameters: dict, multiples: dict):
+    """The run by our master (``master.simulate``) as the options say."""
+    from master import simulate
+
+    return simulate(ssp, args.out, stop_time=args.stop_time, step_size=args.step,
+                    parameters=parameters, parameter_sets=args.parameter_set,
+                    algorithm=args.algorithm, step_multiples=multiples, events=args.events,
+                    record=args.record, record_every=args.record_every,
+                    results_format=args.format, real_time=args.real_time,
+                    rollback=args.rollback, parallel=() if args.serial else args.parallel,
+                    fmu_stop_time=args.fmu_stop_time, solvers=args.solver,
+                    fmu_timeout=args.fmu_timeout,
+                    progress=_progress_factory(not args.no_progress),
+                    warn=lambda message: print(f"auvtrack: warning: {message}", file=sys.stderr))
+
+
 def _progress_factory(enabled: bool):
     if not enabled:
         return None
@@ -191,9 +210,8 @@ def execute(args) -> int:
 
 
 def _execute(args) -> int:
-    from auvtrack import claims
+    from auvtrack import claims, interrupt
     from auvtrack.api import summarise, write_records
-    from master import simulate
     from master.output.results import read_results
 
     parameters = dict(parse_param(p) for p in args.param)
@@ -212,15 +230,8 @@ def _execute(args) -> int:
     if args.engine == "libcosim":
         result = _run_libcosim(args, ssp, parameters)
     else:
-        result = simulate(ssp, args.out, stop_time=args.stop_time, step_size=args.step,
-                          parameters=parameters, parameter_sets=args.parameter_set,
-                          algorithm=args.algorithm, step_multiples=multiples, events=args.events,
-                          record=args.record, record_every=args.record_every,
-                          results_format=args.format, real_time=args.real_time,
-                          rollback=args.rollback, parallel=() if args.serial else args.parallel,
-                          fmu_stop_time=args.fmu_stop_time, solvers=args.solver,
-                          progress=_progress_factory(not args.no_progress),
-                          warn=lambda message: print(f"auvtrack: warning: {message}", file=sys.stderr))
+        with interrupt.unstuck("an FMU call in this process"):
+            result = _simulate(args, ssp, parameters, multiples)
     if getattr(result, "ended", None):
         print(f"{result.ended}: results up to t={result.end_time!r}")
     end = result.end_time if getattr(result, "end_time", None) is not None else result.stop_time

@@ -19,6 +19,7 @@ import signal
 import subprocess
 import sys
 import time
+from contextlib import nullcontext
 from pathlib import Path
 
 import pytest
@@ -205,9 +206,10 @@ def test_worker_crash_or_hang(system, tmp_path, monkeypatch, function, kind, mod
 # --- an FMU in the master's process that crashes or hangs --------------------------------------
 
 def forked_run(system, out: Path, mode: str, faults: str, hanging: Path | None = None,
-               interrupt: bool = False) -> tuple[int, Path]:
-    """A child of this process runs ``simulate`` (after ``auvtrack.interrupt.install``, as
-    the command line does, when ``interrupt``), its output into ``out``.log: (pid, log)."""
+               grace: float | None = None) -> tuple[int, Path]:
+    """A child of this process runs ``simulate``, its output into ``out``.log: (pid, log).
+    ``grace``: as the command line runs it (``auvtrack.interrupt.install`` and ``unstuck``,
+    whose grace is made that many seconds)."""
     log = out.with_suffix(".log")
     pid = os.fork()
     if pid == 0:  # pragma: no cover - the child
@@ -219,10 +221,12 @@ def forked_run(system, out: Path, mode: str, faults: str, hanging: Path | None =
             os.environ["FAULTY_FMU"] = faults
             if hanging is not None:
                 os.environ["FAULTY_FMU_HANGING"] = str(hanging)
-            if interrupt:
-                from auvtrack import interrupt as stop
-                stop.install()
-            simulate(system, out, warn=lambda w: None, **MODES[mode])
+            from auvtrack import interrupt
+            if grace is not None:
+                interrupt.install()
+                interrupt.GRACE_S = grace
+            with interrupt.unstuck("an FMU call in this process") if grace else nullcontext():
+                simulate(system, out, warn=lambda w: None, **MODES[mode])
             os._exit(0)
         except BaseException as e:  # noqa: BLE001
             print(f"{type(e).__name__}: {e}", flush=True)
@@ -248,25 +252,146 @@ def test_crash_in_the_masters_process_ends_it(system, tmp_path, function, kind, 
     assert not (tmp_path / "out" / "results.incomplete.csv").exists()
 
 
+def wait_for(path: Path, pid: int, log: Path, seconds: float = 20) -> None:
+    deadline = time.monotonic() + seconds
+    while not path.exists() and time.monotonic() < deadline:
+        time.sleep(0.01)
+    assert path.exists(), log.read_text()
+
+
 @pytest.mark.parametrize("function, kind, mode", [
     param(c, slow=False) for c in IN_PROCESS if c[1] == "hang"])
-def test_hang_in_the_masters_process_holds_it(system, tmp_path, function, kind, mode,
-                                              private_tempdir):
-    # Python acts on a signal only between bytecodes of its main thread: while an FMU call
-    # in the master's process never returns, SIGTERM is noted and never acted on (the
-    # command line's handler), and only SIGKILL ends the master; --parallel with
-    # --fmu-timeout names the call and goes on (test_worker_crash_or_hang)
+def test_hang_in_the_masters_process_ends_on_a_signal(system, tmp_path, function, kind, mode,
+                                                      private_tempdir):
+    # Python acts on a signal only between bytecodes of its main thread, which is inside
+    # the FMU's call: the command line's watcher (auvtrack.interrupt.unstuck) ends the
+    # process once the signal has waited its grace (here 0.3 s), without clean-up;
+    # --parallel with --fmu-timeout names the call and goes on (test_worker_crash_or_hang)
     hanging = tmp_path / "hanging"
-    pid, log = forked_run(system, tmp_path / "out", mode, spec(function, kind), hanging, interrupt=True)
+    pid, log = forked_run(system, tmp_path / "out", mode, spec(function, kind), hanging, grace=0.3)
+    done = (0, 0)
     try:
-        deadline = time.monotonic() + 20
-        while not hanging.exists() and time.monotonic() < deadline:
-            time.sleep(0.01)
-        assert hanging.exists(), log.read_text()
+        wait_for(hanging, pid, log)
         os.kill(pid, signal.SIGTERM)
-        time.sleep(0.3)
+        deadline = time.monotonic() + 10
+        while (done := os.waitpid(pid, os.WNOHANG)) == (0, 0) and time.monotonic() < deadline:
+            time.sleep(0.02)
+    finally:
+        if done == (0, 0):
+            os.kill(pid, signal.SIGKILL)
+            os.waitpid(pid, 0)
+    assert os.WIFEXITED(done[1]) and os.WEXITSTATUS(done[1]) == 128 + signal.SIGTERM
+    assert log.read_text() == ("auvtrack: interrupted by SIGTERM; an FMU call in this process "
+                               "did not return within 0.3 s, so this process ends without its "
+                               "clean-up\n")
+
+
+def test_hang_in_the_masters_process_holds_simulate_alone(system, tmp_path, private_tempdir):
+    # without the command line's watcher (a script calling simulate, with SIGTERM made a
+    # KeyboardInterrupt as the command line makes it) nothing can act on the signal
+    hanging = tmp_path / "hanging"
+    pid, log = forked_run(system, tmp_path / "out", "serial", spec("fmi2DoStep", "hang"),
+                          hanging, grace=0)
+    try:
+        wait_for(hanging, pid, log)
+        os.kill(pid, signal.SIGTERM)
+        time.sleep(0.5)
         assert os.waitpid(pid, os.WNOHANG) == (0, 0)  # still inside the FMU's call
     finally:
         os.kill(pid, signal.SIGKILL)
         os.waitpid(pid, 0)
-    assert log.read_text() == ""
+
+
+# --- the command line: signals, whatever a worker's FMU does; --fmu-timeout --------------------
+
+def cli_run(system, tmp_path, faults: str, *options, where: str = "--parallel"
+            ) -> tuple[subprocess.Popen, Path, Path]:
+    """``auvtrack run`` of the system with F in a worker (``where``; "--serial": in the
+    master's process), in a temporary folder of its own (so that its workers and leftovers
+    are told apart): (process, output folder, hang marker)."""
+    child_tmp = tmp_path / "child_tmp"
+    child_tmp.mkdir()
+    hanging, out = tmp_path / "hanging", tmp_path / "out"
+    env = dict(os.environ, TMPDIR=str(child_tmp), FAULTY_FMU=faults,
+               FAULTY_FMU_HANGING=str(hanging),
+               PYTHONPATH=os.pathsep.join(p for p in (str(ROOT), os.environ.get("PYTHONPATH")) if p))
+    # output to files, not pipes: a worker left behind would hold a pipe open
+    stdout, stderr = open(tmp_path / "stdout", "w+"), open(tmp_path / "stderr", "w+")
+    proc = subprocess.Popen([sys.executable, "-m", "auvtrack.cli", "run", str(system), "--out",
+                             str(out), "--no-progress", "--no-report", where,
+                             *(["F"] if where == "--parallel" else []), *options], env=env, stdout=stdout, stderr=stderr)
+    return proc, out, hanging
+
+
+def ended(proc, tmp_path, timeout: float = 30, clean: bool = True) -> tuple[int, str, str]:
+    try:
+        code = proc.wait(timeout)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait()
+        raise AssertionError("the master did not end") from None
+    left = remaining_workers(str(tmp_path / "child_tmp"))
+    for pid in left.values():  # not to leave them behind when this fails
+        os.kill(pid, signal.SIGKILL)
+    assert left == {}, "a worker outlived its master"
+    assert not clean or not list((tmp_path / "child_tmp").iterdir()), "temporary files left"
+    return code, (tmp_path / "stdout").read_text(), (tmp_path / "stderr").read_text()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("function, kept", [
+    ("fmi2Instantiate", None), ("fmi2ExitInitializationMode", None), ("fmi2DoStep", 0.3),
+    ("fmi2GetReal", 0.2), ("fmi2SetBoolean", 0.2), ("fmi2GetString", 0.2),
+    ("fmi2Terminate", 0.5), ("fmi2FreeInstance", 0.5)])
+def test_sigterm_ends_the_master_and_a_hung_worker(system, tmp_path, function, kept):
+    proc, out, hanging = cli_run(system, tmp_path, spec(function, "hang"))
+    deadline = time.monotonic() + 30
+    while not hanging.exists() and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.02)
+    assert hanging.exists(), (tmp_path / "stderr").read_text()
+    proc.send_signal(signal.SIGTERM)
+    code, stdout, stderr = ended(proc, tmp_path, timeout=15)
+    assert code == 128 + signal.SIGTERM, stderr
+    line = "auvtrack: interrupted by SIGTERM"
+    if kept is not None:
+        line += f"; results up to t={kept!r} kept in {out / 'results.incomplete.csv'}"
+    assert stderr == line + "\n" and stdout == ""
+    check_kept(out, kept, stderr)
+
+
+@pytest.mark.slow
+def test_cli_fmu_timeout_names_the_hung_call(system, tmp_path):
+    proc, out, _ = cli_run(system, tmp_path, spec("fmi2DoStep", "hang"), "--fmu-timeout", "0.5")
+    code, stdout, stderr = ended(proc, tmp_path)
+    assert code == 1 and stdout == ""
+    assert stderr == (f"auvtrack: error: component 'F': fmi2DoStep did not return within 0.5 s "
+                      f"at t=0.3 (--fmu-timeout; its worker process was killed) (results up to "
+                      f"t=0.3 kept in {out / 'results.incomplete.csv'})\n")
+    check_kept(out, 0.3, stderr)
+
+
+@pytest.mark.slow
+def test_cli_worker_crash_is_one_line(system, tmp_path):
+    proc, out, _ = cli_run(system, tmp_path, spec("fmi2SetInteger", "crash"))
+    code, stdout, stderr = ended(proc, tmp_path)
+    assert code == 1 and stdout == ""
+    assert stderr == (f"auvtrack: error: component 'F': its worker process ended (signal 11: "
+                      f"SIGSEGV) during fmi2SetInteger at t=0.3 (results up to t=0.2 kept in "
+                      f"{out / 'results.incomplete.csv'})\n")
+
+
+@pytest.mark.slow
+def test_sigterm_ends_the_master_whose_own_fmu_hangs(system, tmp_path):
+    # the FMU in the master's process: after its grace (5 s) the watcher ends the process
+    # without clean-up (the extracted SSP's temporary folder stays)
+    proc, out, hanging = cli_run(system, tmp_path, spec("fmi2DoStep", "hang"), where="--serial")
+    deadline = time.monotonic() + 30
+    while not hanging.exists() and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.02)
+    assert hanging.exists(), (tmp_path / "stderr").read_text()
+    proc.send_signal(signal.SIGTERM)
+    code, stdout, stderr = ended(proc, tmp_path, timeout=15, clean=False)
+    assert code == 128 + signal.SIGTERM and stdout == ""
+    assert stderr == ("auvtrack: interrupted by SIGTERM; an FMU call in this process did not "
+                      "return within 5 s, so this process ends without its clean-up\n")
+    assert not (out / "results.csv").exists()

@@ -173,7 +173,8 @@ def test_fmi1_me_in_a_session_runs_alike_twice(tank_system):
 
 
 @pytest.mark.parametrize("inline, message", [
-    ([("period", "Real", "-1")], r"^component 'T': fmiInitialize failed \(error\) during initialization: .*period = -1"),
+    ([("period", "Real", "-1")], r"^component 'T': fmiInitialize failed \(error\) at t=0\.0 \(during initialization\): "
+      r".*period = -1"),
 ])
 def test_fmi1_me_failures_name_the_fmi1_function(tank_system, inline, message):
     with pytest.raises(MasterError, match=message):
@@ -183,7 +184,8 @@ def test_fmi1_me_failures_name_the_fmi1_function(tank_system, inline, message):
 def test_fmi3_me_failures_name_the_fmi3_function(tmp_path, kit, fmus):
     path = ball_system(tmp_path, kit, fmus)
     with pytest.raises(MasterError, match=r"^component 'B': fmi3ExitInitializationMode failed "
-                                          r"\(error\): .*g = -1"):
+                                          r"\(error\) at t=0\.0 \(during initialization\): "
+                                          r".*g = -1"):
         master.simulate(path, parameters={"B.g": "-1"}, warn=lambda w: None)
 
 
