@@ -265,10 +265,10 @@ def test_hang_in_the_masters_process_ends_on_a_signal(system, tmp_path, function
                                                       private_tempdir):
     # Python acts on a signal only between bytecodes of its main thread, which is inside
     # the FMU's call: the command line's watcher (auvtrack.interrupt.unstuck) ends the
-    # process once the signal has waited its grace (here 0.3 s), without clean-up;
+    # process once the signal has waited its grace (here 0.1 s), without clean-up;
     # --parallel with --fmu-timeout names the call and goes on (test_worker_crash_or_hang)
     hanging = tmp_path / "hanging"
-    pid, log = forked_run(system, tmp_path / "out", mode, spec(function, kind), hanging, grace=0.3)
+    pid, log = forked_run(system, tmp_path / "out", mode, spec(function, kind), hanging, grace=0.1)
     done = (0, 0)
     try:
         wait_for(hanging, pid, log)
@@ -282,7 +282,7 @@ def test_hang_in_the_masters_process_ends_on_a_signal(system, tmp_path, function
             os.waitpid(pid, 0)
     assert os.WIFEXITED(done[1]) and os.WEXITSTATUS(done[1]) == 128 + signal.SIGTERM
     assert log.read_text() == ("auvtrack: interrupted by SIGTERM; an FMU call in this process "
-                               "did not return within 0.3 s, so this process ends without its "
+                               "did not return within 0.1 s, so this process ends without its "
                                "clean-up\n")
 
 
