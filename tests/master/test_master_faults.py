@@ -339,20 +339,22 @@ def ended(proc, tmp_path, timeout: float = 30, clean: bool = True) -> tuple[int,
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("function, kept", [
-    ("fmi2Instantiate", None), ("fmi2ExitInitializationMode", None), ("fmi2DoStep", 0.3),
-    ("fmi2GetReal", 0.2), ("fmi2SetBoolean", 0.2), ("fmi2GetString", 0.2),
-    ("fmi2Terminate", 0.5), ("fmi2FreeInstance", 0.5)])
-def test_sigterm_ends_the_master_and_a_hung_worker(system, tmp_path, function, kept):
+@pytest.mark.parametrize("function, kept, stop", [
+    ("fmi2Instantiate", None, signal.SIGTERM), ("fmi2ExitInitializationMode", None, signal.SIGTERM),
+    ("fmi2DoStep", 0.3, signal.SIGTERM), ("fmi2DoStep", 0.3, signal.SIGINT),
+    ("fmi2GetReal", 0.2, signal.SIGTERM), ("fmi2SetBoolean", 0.2, signal.SIGHUP),
+    ("fmi2GetString", 0.2, signal.SIGTERM), ("fmi2Terminate", 0.5, signal.SIGTERM),
+    ("fmi2FreeInstance", 0.5, signal.SIGTERM)])
+def test_a_signal_ends_the_master_and_a_hung_worker(system, tmp_path, function, kept, stop):
     proc, out, hanging = cli_run(system, tmp_path, spec(function, "hang"))
     deadline = time.monotonic() + 30
     while not hanging.exists() and proc.poll() is None and time.monotonic() < deadline:
         time.sleep(0.02)
     assert hanging.exists(), (tmp_path / "stderr").read_text()
-    proc.send_signal(signal.SIGTERM)
+    proc.send_signal(stop)
     code, stdout, stderr = ended(proc, tmp_path, timeout=15)
-    assert code == 128 + signal.SIGTERM, stderr
-    line = "auvtrack: interrupted by SIGTERM"
+    assert code == 128 + stop, stderr
+    line = f"auvtrack: interrupted by {stop.name}" + (" (Ctrl-C)" if stop == signal.SIGINT else "")
     if kept is not None:
         line += f"; results up to t={kept!r} kept in {out / 'results.incomplete.csv'}"
     assert stderr == line + "\n" and stdout == ""
