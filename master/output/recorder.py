@@ -63,8 +63,8 @@ import errno
 import io
 import os
 import resource
+import secrets
 import struct
-import tempfile
 from operator import itemgetter
 from pathlib import Path
 from typing import Protocol
@@ -97,6 +97,24 @@ def results_path(out_dir: Path, fmt: str, incomplete: bool = False) -> Path:
     return Path(out_dir) / f"{RESULTS_STEM}{'.incomplete' if incomplete else ''}.{fmt}"
 
 
+def _create_temporary(out: Path, fmt: str) -> tuple[int, str]:
+    """Create and open a new, empty temporary results file in ``out`` (a random name
+    matching ``_TEMPORARY``); return its descriptor and path.
+
+    Mode 0666 less the umask, as any file the user writes: the file keeps its mode when it
+    is renamed to ``results.<ext>`` (``tempfile.mkstemp`` makes 0600 files, unreadable to a
+    colleague, a web server or a worker running as another user)."""
+    prefix, suffix = _TEMPORARY.split("*")
+    flags = os.O_RDWR | os.O_CREAT | os.O_EXCL | getattr(os, "O_CLOEXEC", 0)
+    for _ in range(100):
+        path = out / f"{prefix}{secrets.token_hex(6)}.{fmt}{suffix}"
+        try:
+            return os.open(path, flags, 0o666), str(path)
+        except FileExistsError:
+            continue
+    raise FileExistsError(errno.EEXIST, "no free temporary file name", str(out))
+
+
 def _string(v) -> str:
     return v.decode("utf-8", "replace") if isinstance(v, bytes) else str(v)
 
@@ -126,8 +144,7 @@ class Recorder:
                     results_path(out, f, incomplete).unlink(missing_ok=True)
             for stale in out.glob(_TEMPORARY):  # left by a killed run
                 stale.unlink(missing_ok=True)
-            fd, tmp = tempfile.mkstemp(dir=out, prefix=_TEMPORARY.split("*")[0],
-                                       suffix=f".{fmt}{_TEMPORARY.split('*')[1]}")
+            fd, tmp = _create_temporary(out, fmt)
         except OSError as e:
             self._release()
             raise MasterError(f"cannot write {self.path}: {e.strerror or e}") from None

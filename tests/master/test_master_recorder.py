@@ -5,7 +5,9 @@ import csv
 import errno
 import io
 import math
+import os
 import re
+import stat
 import struct
 import subprocess
 import sys
@@ -366,3 +368,19 @@ def test_arrow_memory_of_every_block_is_released(tmp_path, fmt):
         rec.observe(k * 0.1, [k / (i + 3) for i in range(20)])
     rec.commit()
     assert pa.total_allocated_bytes() - base < 100_000
+
+
+@pytest.mark.parametrize("umask, mode", [(0o022, 0o644), (0o077, 0o600), (0o002, 0o664)])
+@pytest.mark.parametrize("fmt", ["csv", "parquet"])
+def test_results_files_get_the_mode_the_umask_gives(tmp_path, mixed, fmt, umask, mode):
+    """As any file the user writes (0666 less the umask), complete or incomplete: the
+    temporary file's mode survives the rename (mkstemp's 0600 did)."""
+    columns, rows = mixed
+    before = os.umask(umask)
+    try:
+        done = record(tmp_path / "done", columns, rows[:30], fmt, 10).commit()
+        kept = record(tmp_path / "kept", columns, rows[:30], fmt, 10).keep_incomplete()
+    finally:
+        os.umask(before)
+    assert stat.S_IMODE(done.stat().st_mode) == mode
+    assert stat.S_IMODE(kept.stat().st_mode) == mode
