@@ -1,19 +1,30 @@
-# Set-up, build, run and test. `make run` and `make test` each create the virtual
-# environment and install the project first, so either works on a fresh clone.
+# Set-up, build, run and test. `make run`, `make build` and `make test` each create the
+# virtual environment and install the project first, so any works on a fresh clone: `run` and
+# `build` the package alone (what running needs), `test` the package and the dev extra (pytest,
+# playwright, libcosimpy, ecospy, hypothesis), added to the same environment.
 VENV   ?= .venv
 PYTHON ?= python3
 PY      = $(VENV)/bin/python
 STAMP   = $(VENV)/.installed-stamp
+DEV_STAMP = $(VENV)/.installed-dev-stamp
 
 .PHONY: install browser tbb strace build run test test-quick clean distclean
 
+# the package (editable) and what it needs to run
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -e .
+	touch $@
+
+# the package and the dev extra: what the tests need (after the package, so a change of
+# pyproject.toml installs both again)
+$(DEV_STAMP): $(STAMP)
 	$(PY) -m pip install --quiet -e '.[dev]'
 	touch $@
 
-install: $(STAMP)
+# a developer's set-up: everything `make test` installs into the environment
+install: $(DEV_STAMP)
 
 # headless Chromium renders the HTML report in the tests (Debian's package, as root)
 browser:
@@ -41,13 +52,13 @@ run: $(STAMP)
 	$(VENV)/bin/auvtrack run
 
 # every test, on every core (pytest-xdist: one worker per core; the FMUs are built once)
-test: $(STAMP) browser tbb strace
+test: $(DEV_STAMP) browser tbb strace
 	$(PY) -m pytest -n auto --dist loadgroup
 
 # the inner loop: the components, the master on small test FMUs, the layout and the CLI's
 # errors, none marked slow; the paper FMUs from the per-user build cache
 QUICK = tests/components tests/master tests/test_layout.py tests/e2e/test_cli_errors.py
-test-quick: $(STAMP)
+test-quick: $(DEV_STAMP)
 	$(PY) -m pytest -n auto --dist loadgroup --quick $(QUICK)
 
 clean:
