@@ -39,9 +39,10 @@ and whether it is within the tolerance:
 
 A run that ends early (an FMU that asks to terminate) is compared up to the last time
 both have. The last times must be equal, except that when the FMU ended the master's
-run, fmpy's last row may be up to one step later: the master ends at the communication
-point the discarded step started from, fmpy adds a row at the FMU's last successful time
-(docs/master.md, "An FMU that ends the simulation"). A line per variable, then one per
+run, fmpy's last row may be up to one step later: fmpy adds a row at the FMU's last
+successful time, the master only when that time ends the macro step (else it ends at the
+communication point the discarded step started from; docs/master.md, "An FMU that ends
+the simulation"). A line per variable, then one per
 case and a summary line. Exit status 0, whatever the differences (2 on a usage error).
 """
 from __future__ import annotations

@@ -239,6 +239,11 @@ def run_steps(execution: Execution, algo, experiment: Experiment, models: list, 
             if pace is not None:
                 pace(experiment.time(k + 1))
     except SimulationEnded as e:
+        if e.exchanged:  # the values of the step's end, which every FMU reached: the last row
+            execution.read(extra_ops)
+            recorder.observe(experiment.time(e.k), values)
+            if bar is not None:
+                bar.update(1)
         return e
     finally:
         if bar is not None:

@@ -83,7 +83,9 @@ TICKER = {"": [], "shared": ["-DSHARED_STATE"], "chatty": ["-DLOG_WHEN_OFF"],
           "abort_at_exit": ["-DABORT_AT_EXIT", "-Wl,-z,nodelete"],
           "segv_at_unload": ["-DSEGV_AT_UNLOAD"], "needs_home": ["-DNEEDS_HOME"],
           "stops": ["-DSTOP_AT=0.5"], "fatal": ["-DFATAL_AT=0.15"],
-          "reads_outside": ['-DREADS_OUTSIDE="/etc/passwd"']}
+          "reads_outside": ['-DREADS_OUTSIDE="/etc/passwd"'],
+          "ends": ["-DEND_AT=0.5"], "ends_inside": ["-DEND_AT=0.45"],
+          "ends_unasked": ["-DEND_AT=0.5", "-DNO_BOOLEAN_STATUS"]}
 
 
 def build_ticker(dest: Path, variant: str = "") -> Path:
@@ -108,11 +110,15 @@ def build_ramp1(dest: Path) -> Path:
     return _with_fmpy_headers(C_FMU / "fmi1" / "ramp1.c", "Ramp1", dest)
 
 
-def build_types3(dest: Path) -> Path:
+def build_types3(dest: Path, end_at: float | None = None) -> Path:
     """``dest/Types3.fmu``: FMI 3.0 co-simulation with every FMI 3.0 type but Clock
     (Float64, Float32, Int8, UInt8, Int16, UInt16, Int32, UInt32, Int64, UInt64, Boolean,
-    String, Binary, an Enumeration) and Float64 and Int32 arrays (c_fmu/fmi3/types3.c)."""
-    return _with_fmpy_headers(C_FMU / "fmi3" / "types3.c", "Types3", dest, "x86_64-linux")
+    String, Binary, an Enumeration) and Float64 and Int32 arrays (c_fmu/fmi3/types3.c);
+    ``end_at``: ``dest/Types3_ends.fmu``, which ends the simulation at that time."""
+    if end_at is None:
+        return _with_fmpy_headers(C_FMU / "fmi3" / "types3.c", "Types3", dest, "x86_64-linux")
+    return _with_fmpy_headers(C_FMU / "fmi3" / "types3.c", "Types3", dest, "x86_64-linux",
+                              flags=[f"-DEND_AT={end_at!r}"], suffix="_ends")
 
 
 # decay.c's variants: the compile flags of each (the source says what each one does)

@@ -202,6 +202,10 @@ class Fmi3Slave(Adapter):
     def getBooleanStatus(self, _kind):
         return self.terminated
 
+    def getRealStatus(self, _kind):
+        """fmi3DoStep's lastSuccessfulTime of the last step (FMI 2.0's fmi2LastSuccessfulTime)."""
+        return self._flags[3].value
+
     def getFMUstate(self): return self._slave.getFMUState()
     def setFMUstate(self, state): self._slave.setFMUState(state)
     def freeFMUstate(self, state): self._slave.freeFMUState(state)

@@ -18,7 +18,12 @@ k = 0, N, 2N, ..., over N h (shorter at the end), from the inputs of that
 moment; its outputs are published when the master's time has reached its own.
 
 An FMU that discards a step and then reports ``fmi2Terminated`` ends the run:
-``SimulationEnded`` (the results up to the step's start stand). Rollback: when an FMU
+``SimulationEnded``. When its ``fmi2LastSuccessfulTime`` is the step's end t_{k+1} (on the
+nanosecond grid) and every FMU steps every macro step (no step multiples, no sub-steps),
+the other FMUs complete their steps and the values of t_{k+1} are exchanged (without
+setting the ended FMU's inputs): the run's last row is then t_{k+1}, as fmpy records a
+last row at the FMU's last successful time; otherwise (the FMU stopped inside the step,
+another FMU discarded too, or it cannot say) the rows up to the step's start stand. Rollback: when an FMU
 discards a step otherwise and every FMU can get and set its FMU state, the macro step
 is restored and retried in 2, 4, ... sub-steps (each FMU's interval divided equally,
 exchanging after each sub-step), at most ``max_halvings`` times; otherwise the run
@@ -34,7 +39,7 @@ import networkx as nx
 
 from master.errors import MasterError
 from master.fmi.model import FmuModel
-from master.run.execution import Execution, SimulationEnded, StepDiscarded
+from master.run.execution import FMI2_ENDED, Execution, SimulationEnded, StepDiscarded
 from master.run.experiment import Experiment
 from master.run.initialization import initialize
 from master.run.wiring import write_groups
@@ -97,7 +102,7 @@ class _FixedStep:
         try:
             self.advance(k, 1)
         except StepDiscarded as e:
-            self._ended(k, e)
+            self._ended(k, e, whole=True)
             if not self.rollback:
                 why = (f"(no rollback: {', '.join(self.stateless)} cannot get and set "
                        "FMU state)") if self.rollback_requested else "(rollback is off)"
@@ -119,13 +124,50 @@ class _FixedStep:
         raise MasterError(f"{last.error} (still discarded after rollback with "
                           f"{2 ** self.max_halvings} sub-steps)")
 
-    def _ended(self, k: int, discarded: StepDiscarded) -> None:
-        """Raise ``SimulationEnded`` when the FMU that discarded macro step k asks to end."""
-        if self.ex.terminated(discarded.index):
-            slave = self.ex.slaves[discarded.index]
-            how = slave.termination()
-            raise SimulationEnded(slave.name, self.exp.time(k), k,
-                                  *([how] if how else [])) from None
+    def _ended(self, k: int, discarded: StepDiscarded, whole: bool = False) -> None:
+        """Raise ``SimulationEnded`` when the FMU that discarded macro step k (``whole``: in
+        one step, not in sub-steps) asks to end: at t_{k+1} when it and every other FMU
+        got there (see the module), else at t_k."""
+        index = discarded.index
+        if not self.ex.terminated(index):
+            return
+        slave = self.ex.slaves[index]
+        how = slave.termination() or FMI2_ENDED
+        if whole and self._ends_at_step_end(k, index):
+            raise SimulationEnded(slave.name, self.exp.time(k + 1), k + 1, how,
+                                  exchanged=True) from None
+        raise SimulationEnded(slave.name, self.exp.time(k), k, how) from None
+
+    def _ends_at_step_end(self, k: int, index: int) -> bool:
+        """Whether component ``index``, which ended the run in macro step k, reached
+        t_{k+1} and every other FMU completed its step there (or also ended it there); if
+        so the values of t_{k+1} are exchanged (``Execution.settle``)."""
+        if not self.uniform or not self._reached(k, index):
+            return False
+        ended = {index}
+        while True:
+            try:
+                self.finish(k, index)
+                break
+            except StepDiscarded as e:
+                if not (self.ex.terminated(e.index) and self._reached(k, e.index)):
+                    return False
+                index = e.index
+                ended.add(index)
+        self.ex.settle(ended)
+        return True
+
+    def _reached(self, k: int, index: int) -> bool:
+        """Whether component ``index``'s fmi2LastSuccessfulTime is t_{k+1} (on the
+        master's nanosecond grid)."""
+        last = self.ex.last_successful_time(index)
+        return last is not None and round(last * 1e9) == self.exp.time_ns(k + 1)
+
+    def finish(self, k: int, index: int) -> None:
+        """Complete macro step k (in one step) for the FMUs that had not stepped when
+        component ``index`` discarded its step (a discard raises ``StepDiscarded``; the
+        step is then completed from the FMU that discarded)."""
+        raise NotImplementedError
 
     def advance(self, k: int, m: int) -> None:
         """Macro step k in ``m`` equal sub-steps."""
@@ -159,6 +201,9 @@ class Jacobi(_FixedStep):
         if self.uniform and not self.rollback and k < self.exp.steps:
             t = self.exp.time(k)
             self.ex.post_remote(t, self.exp.time(k + 1) - t)
+
+    def finish(self, k: int, index: int) -> None:
+        self.ex.finish_step_all(index, *self._sub(k, 1, 1, 0))  # advance's uniform step
 
     def advance(self, k: int, m: int) -> None:
         ex = self.ex
@@ -198,6 +243,15 @@ class GaussSeidel(_FixedStep):
         self._forward = [ex.compile_writes(write_groups([i for i in forward if i.index == c]))
                          for c in range(len(ex.slaves))]
         self._backward = ex.compile_writes(write_groups(backward))
+
+    def finish(self, k: int, index: int) -> None:
+        ex = self.ex
+        ex.read(ex.read_ops(index))  # its outputs at t_{k+1}, for the FMUs after it
+        t, h = self._sub(k, 1, 1, 0)
+        for c in self.order[self.order.index(index) + 1:]:
+            ex.write(self._forward[c])
+            ex.step(c, t, h)
+            ex.read(ex.read_ops(c))
 
     def advance(self, k: int, m: int) -> None:
         ex = self.ex

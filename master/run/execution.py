@@ -13,7 +13,7 @@ from __future__ import annotations
 from operator import itemgetter
 
 from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import fmi2Terminated, fmi2True
+from fmpy.fmi2 import fmi2LastSuccessfulTime, fmi2Terminated, fmi2True
 
 from master.errors import MasterError
 from master.fmi.fmicall import WARNING as _WARNING
@@ -38,13 +38,20 @@ FMI2_ENDED = ("its fmi2DoStep returned fmi2Discard and fmi2GetBooleanStatus(fmi2
 
 
 class SimulationEnded(Exception):
-    """Component ``name`` asked to end the simulation in the step of macro step ``k``,
-    which started at ``time``; ``how``: in its standard's words (FMI 2.0: fmi2Discard,
-    then fmi2Terminated true)."""
+    """Component ``name`` asked to end the simulation at communication point ``k``, time
+    ``time``: the start of the step it discarded, or (``exchanged``) the step's end, which
+    every FMU reached, its values exchanged (the run's last row); ``how``: in its
+    standard's words (FMI 2.0: fmi2Discard, then fmi2Terminated true)."""
 
-    def __init__(self, name: str, time: float, k: int, how: str = FMI2_ENDED):
+    def __init__(self, name: str, time: float, k: int, how: str = FMI2_ENDED,
+                 exchanged: bool = False):
         super().__init__(f"component '{name}' ended the simulation at t={time!r} ({how})")
-        self.name, self.time, self.k = name, time, k
+        self.name, self.time, self.k, self.exchanged = name, time, k, exchanged
+
+
+def _no_set(*_args) -> int:
+    """In place of an fmi2Set call that must not be made (``Execution.settle``): fmi2OK."""
+    return 0
 
 
 def _convert(c, v):
@@ -241,12 +248,37 @@ class Execution:
         else:
             for post in self._posts:
                 post(t, h)
-        for index, do_step, c in self._do_steps:
+        self._step_rest(self._do_steps, self._joins, t, h)
+
+    def _step_rest(self, local, joins, t: float, h: float) -> None:
+        """Step the ``local`` slaves in order, then wait for the remote ones (``joins``)."""
+        for index, do_step, c in local:
             status = do_step(c, t, h, fmi2True)
             if status > _WARNING:
                 self._step_failed(index, status, t, h)
-        for index, join in self._joins:
+        for index, join in joins:
             self._joined(index, *join(), t, h)
+
+    def finish_step_all(self, index: int, t: float, h: float) -> None:
+        """The rest of a ``step_all(t, h)`` in which component ``index``'s step was
+        discarded: the local slaves after it step, the remote ones not yet waited for are
+        waited for (a discard among them raises ``StepDiscarded``)."""
+        if self.slaves[index].remote:
+            at = next(j for j, (i, _) in enumerate(self._joins) if i == index)
+            self._step_rest((), self._joins[at + 1:], t, h)
+        else:
+            at = next(j for j, (i, *_) in enumerate(self._do_steps) if i == index)
+            self._step_rest(self._do_steps[at + 1:], self._joins, t, h)
+
+    def settle(self, ended: set[int]) -> None:
+        """The exchange after a step that the components ``ended`` discarded and every other
+        FMU completed: every output read, every input's slot given its source's converted
+        value, and set on every FMU not in ``ended`` (after fmi2Discard FMI 2.0 lets the
+        master get an FMU's values, not set them: the Reference FMUs' state masks allow
+        fmi2GetReal, not fmi2SetReal, in StepFailed)."""
+        self.read()
+        skip = {id(self.slaves[i]) for i in ended}
+        self.write([op if id(op[8]) not in skip else (_no_set, *op[1:]) for op in self._writes])
 
     def _joined(self, index: int, status: int, function: str, t: float, h: float) -> None:
         """Check a remote step's outcome (its pending sets, doStep, gets)."""
@@ -266,10 +298,28 @@ class Execution:
     def terminated(self, index: int) -> bool:
         """Whether component ``index``, whose step was discarded, asks to end the
         simulation (``fmi2GetBooleanStatus(fmi2Terminated)``; False when it cannot say)."""
+        return bool(self._status(index, "getBooleanStatus", fmi2Terminated))
+
+    def last_successful_time(self, index: int) -> float | None:
+        """Component ``index``'s ``fmi2GetRealStatus(fmi2LastSuccessfulTime)`` [s] after a
+        discarded step (None when it cannot say)."""
+        value = self._status(index, "getRealStatus", fmi2LastSuccessfulTime)
+        return float(value) if isinstance(value, (int, float)) else None
+
+    def _status(self, index: int, method: str, kind: int):
+        """fmpy's ``method`` (an fmi2Get*Status call) of component ``index`` with ``kind``,
+        None when it fails. The master asks this of its own accord, and an FMU may not
+        implement the function (FMI 2.0 makes it optional) and say so in an error message:
+        what the FMU logs during the call is absorbed (neither kept for error reports nor
+        passed to the ``master.fmu`` logger); its earlier messages are delivered first."""
+        s = self.slaves[index]
         try:
-            return bool(self.slaves[index].fmu.getBooleanStatus(fmi2Terminated))
+            if s.remote:
+                s.fmu.fetch_logs()
+            with s.log.absorbing():
+                return getattr(s.fmu, method)(kind)
         except Exception:
-            return False
+            return None
 
     # --- single variables (initialization, events) -------------------------------
 

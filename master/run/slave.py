@@ -11,6 +11,7 @@ from __future__ import annotations
 import logging
 import os
 from collections import deque
+from contextlib import contextmanager
 
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave
@@ -34,9 +35,22 @@ class FmuLog:
     def __init__(self, keep: int = 20):
         self._keep = keep
         self._messages: dict[str, deque[tuple[int, str]]] = {}
+        self._absorbing = 0
         self.callbacks = callbacks_for(self)
 
+    @contextmanager
+    def absorbing(self):
+        """Drop every message logged meanwhile (a call the master makes of its own accord,
+        which the FMU may answer with an error message the user need not see)."""
+        self._absorbing += 1
+        try:
+            yield
+        finally:
+            self._absorbing -= 1
+
     def add(self, instance_name: bytes | None, status: int, message: bytes | None) -> None:
+        if self._absorbing:
+            return
         name = instance_name.decode("utf-8", "replace") if instance_name else "?"
         text = message.decode("utf-8", "replace") if message else ""
         self._messages.setdefault(name, deque(maxlen=self._keep)).append((status, text))

@@ -91,7 +91,7 @@ _POLL_S = 0.05       # blocking waits check that the other side is alive this of
 _METHODS = frozenset({
     "setupExperiment", "enterInitializationMode", "exitInitializationMode", "terminate",
     "reset", "freeInstance", "doStep", "getReal", "getInteger", "getBoolean", "getString",
-    "setReal", "setInteger", "setBoolean", "setString", "getBooleanStatus",
+    "setReal", "setInteger", "setBoolean", "setString", "getBooleanStatus", "getRealStatus",
     "getBinary", "setBinary",  # an FMI 3.0 FMU's (master.fmi.adapter)
 })
 _BEFORE_INITIALIZATION = frozenset({"setupExperiment", "setReal", "setInteger", "setBoolean",

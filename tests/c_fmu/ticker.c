@@ -18,6 +18,14 @@
  *                           as the Reference FMU Stair does at t = 9 (not a defect)
  *   -DFATAL_AT=T            the step past t = T fails fatally (logged, fmi2Fatal): for the
  *                           master's tests of what follows an fmi2Fatal
+ *   -DEND_AT=T              the step that reaches t = T (or passes it) ends at T: it takes that
+ *                           step as far as T, then returns fmi2Discard and sets fmi2Terminated,
+ *                           its fmi2LastSuccessfulTime T, as the Reference FMU Stair does at
+ *                           t = 9 (its counter's tenth event; not a defect)
+ *   -DNO_BOOLEAN_STATUS     fmi2GetBooleanStatus is not implemented: it logs "FMI function not
+ *                           supported: fmi2GetBooleanStatus" (fmi2Error) and returns fmi2Error,
+ *                           as an FMU that leaves it out may (with -DEND_AT or -DSTOP_AT:
+ *                           a discard whose reason the master cannot ask)
  * The FMI 2.0 types are declared here (same ABI as the standard's headers).
  */
 #include <signal.h>
@@ -75,6 +83,7 @@ static void defaults(State *s)
 
 #define FMU_HAS_INTEGER
 #define FMU_HAS_BOOLEAN_STATUS
+#define FMU_HAS_REAL_STATUS
 #include "fmi2_common.h"
 
 EXPORT C fmi2Instantiate(const char *name, int type, const char *guid, const char *res,
@@ -164,9 +173,22 @@ EXPORT S fmi2SetInteger(C c, const VR vr[], size_t n, const int value[])
 }
 EXPORT S fmi2GetBooleanStatus(C c, int kind, int *value)
 {
+#ifdef NO_BOOLEAN_STATUS
+    (void)kind; (void)value;
+    LOG((Model *)c, ERROR, "logStatusError", "FMI function not supported: fmi2GetBooleanStatus");
+    return ERROR;
+#else
     if (kind != 3 /* fmi2Terminated */)
         return ERROR;
     *value = STATE((Model *)c)->terminated;
+    return OK;
+#endif
+}
+EXPORT S fmi2GetRealStatus(C c, int kind, double *value)
+{
+    if (kind != 2 /* fmi2LastSuccessfulTime */)
+        return ERROR;
+    *value = STATE((Model *)c)->t;
     return OK;
 }
 EXPORT S fmi2CancelStep(C c) { (void)c; return ERROR; }
@@ -178,6 +200,16 @@ EXPORT S fmi2DoStep(C c, double t, double h, int no_prior)
 #ifdef STOP_AT
     if (t + h > STOP_AT + 1e-9) {
         s->terminated = 1;
+        return DISCARD;
+    }
+#endif
+#ifdef END_AT
+    if (t + h >= END_AT - 1e-9) {
+        s->x += s->k * (END_AT - t);
+        s->t = END_AT;
+        s->n += 1;
+        s->terminated = 1;
+        LOG(m, DISCARD, "logStatusDiscard", "the ticker ends the simulation at t = %g", s->t);
         return DISCARD;
     }
 #endif

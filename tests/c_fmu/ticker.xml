@@ -14,6 +14,7 @@
   <LogCategories>
     <Category name="logAll"/>
     <Category name="logStatusError"/>
+    <Category name="logStatusDiscard"/>
   </LogCategories>
   <DefaultExperiment startTime="0" stopTime="10" stepSize="0.1"/>
   <ModelVariables>

@@ -40,6 +40,8 @@
  * setting an output or the time, a parameter after initialization, a non-finite Float, a
  * mode that is no item of Mode, a label of more than LABEL_MAX bytes or NULL, a blob of
  * more than BLOB_SIZE bytes (maxSize), a step that does not start where the last ended.
+ * -DEND_AT=T: the step that reaches t = T (or passes it) ends at T, returning
+ * terminateSimulation = true and lastSuccessfulTime T (the FMI 3.0 way to end a simulation).
  */
 #include <math.h>
 #include <stdarg.h>
@@ -499,6 +501,12 @@ fmi3Status fmi3DoStep(fmi3Instance c, fmi3Float64 t, fmi3Float64 h,
              "size > 0", t, h, m->s.time);
         return fmi3Error;
     }
+#ifdef END_AT
+    if (t + h >= END_AT - 1e-9) {
+        h = END_AT - t;
+        *terminateSimulation = true;
+    }
+#endif
     m->s.x += (m->s.k * (m->s.enable ? 1.0 : 0.0) + m->s.u) * h;
     m->s.count += m->s.increment;
     compute(&m->s);
