@@ -3,6 +3,12 @@
 A mapping renames (and may transform) the values of a parameter binding: only the mapped
 parameters are applied, under their target names; one source may feed several targets,
 two entries may not share a target (SSP 1.0, section 7).
+
+An entry whose ``source`` is empty names no parameter ("the name of the parameter in the
+parameter source that is to be mapped", SSP 1.0 section 7.1.1) and is skipped, target and
+all: OMSimulator writes such entries as a template to fill in (its ``exportSSMTemplate``,
+the ``.ssm`` of its ``embrace`` example) and skips them when it reads one back. A tolerated
+deviation: the schema accepts the empty string, the text asks for a parameter's name.
 """
 
 from __future__ import annotations
@@ -37,6 +43,8 @@ def read_mapping(element, display: str) -> list[MappingEntry]:
     """The entries of a (schema-valid) ``ssm:ParameterMapping`` element, in order."""
     entries: list[MappingEntry] = []
     for e in element.iterfind(qname(SSM_NS, "MappingEntry")):
+        if e.get("source") == "":  # a template's placeholder: maps nothing (see the module)
+            continue
         origin = f"{display}:{e.sourceline}"
         clash = next((x for x in entries if x.target == e.get("target")), None)
         if clash is not None:

@@ -85,6 +85,23 @@ def test_parameter_mappings_inline_and_by_source(corpus, tmp_path):
     assert np.allclose(c["C.y"], 7 * t, atol=1e-12)
 
 
+def test_mapping_entries_with_an_empty_source_are_skipped(corpus, tmp_path):
+    """As OMSimulator writes them (a template: ``source=""`` for each parameter, the .ssm of
+    its embrace example) and skips them when it reads one back: no parameter is mapped to
+    their targets, also where a target is mapped by another entry too."""
+    folder = _edited(corpus, tmp_path, "mapping",
+                     '<ssm:MappingEntry source="C.k" target="C.g"/>',
+                     '<ssm:MappingEntry source="" target="C.g"/><ssm:MappingEntry source="" '
+                     'target="C.u"/><ssm:MappingEntry source="C.k" target="C.g"/>')
+    names = folder / "names.ssm"
+    names.write_text(names.read_text().replace(
+        '<ssm:MappingEntry source="start" target="u"/>',
+        '<ssm:MappingEntry source="" target="u"/>\n  <ssm:MappingEntry source="" target="y0"/>'))
+    c = columns(simulate(folder, tmp_path / "out", warn=lambda m: None))
+    assert (c["A.g"] == 9.0).all() and (c["A.u"] == 0.0).all()   # u: its start value, unmapped
+    assert (c["C.g"] == 7.0).all() and np.allclose(c["C.y"], 7 * c["time"], atol=1e-12)
+
+
 def test_nested_system_connectors_are_parameterized(corpus, tmp_path):
     c = columns(run(corpus, "nested-connectors", tmp_path / "out"))
     t = c["time"]
