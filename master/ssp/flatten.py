@@ -15,6 +15,11 @@ after the binding's ``prefix``): a component's variable, or a system's own conne
 connectors can be parameterized"), whose value then sets every FMU variable that the
 connector feeds (through the connections' transformations). They apply after the
 components' own bindings, inner systems before outer ones: the outermost binding wins.
+A variable that a bound system connector feeds takes the connector's value whatever
+binds the variable itself, at any level, as OMSimulator does (its import_export_parameters
+tests: addP.k1 bound to 10, fed by k_cref = 30 -> 30): the connection is the variable's
+data flow (SSP allows one connection into an element's parameter), a binding only its
+start value; the connectors' own values keep the outermost-wins order among themselves.
 """
 
 from __future__ import annotations
@@ -246,7 +251,12 @@ def _trace(node, incoming, leaves):
 
 def _apply_system_bindings(components: list[Component], systems, incoming, leaves
                            ) -> list[Component]:
+    """The components with the systems' bindings appended to their own: first the values
+    bound to their variables (inner systems first), then the values of the bound system
+    connectors that feed them (inner systems first), so that a connection from a system
+    connector wins over any binding of the variable it feeds (see the module)."""
     extra: dict[str, list[ParameterValue]] = {c.name: [] for c in components}
+    fed: dict[str, list[ParameterValue]] = {c.name: [] for c in components}
     names = sorted(extra, key=len, reverse=True)
     connectors = {(path, c.name) for path, system in systems for c in system.connectors}
     feeds: dict[tuple[str, str], list[tuple[tuple[str, str], Connection]]] = {}
@@ -266,8 +276,9 @@ def _apply_system_bindings(components: list[Component], systems, incoming, leave
                     extra[owner].append(replace(p, name=full[len(owner) + 1:]))
                 if node in connectors:
                     for (comp, var), value in _downstream(node, p, feeds, leaves):
-                        extra[comp].append(replace(p, name=var, value=value))
-    return [replace(c, parameters=c.parameters + tuple(extra[c.name])) for c in components]
+                        fed[comp].append(replace(p, name=var, value=value))
+    return [replace(c, parameters=c.parameters + tuple(extra[c.name]) + tuple(fed[c.name]))
+            for c in components]
 
 
 def _downstream(node, p: ParameterValue, feeds, leaves):

@@ -102,6 +102,25 @@ def test_mapping_entries_with_an_empty_source_are_skipped(corpus, tmp_path):
     assert (c["C.g"] == 7.0).all() and np.allclose(c["C.y"], 7 * c["time"], atol=1e-12)
 
 
+@pytest.mark.parametrize("where", ["component", "system"])
+def test_a_parameter_connection_wins_over_a_binding_of_its_target(corpus, tmp_path, where):
+    """As OMSimulator gives (its import_export_parameters tests: addP.k1 bound to 10, fed
+    by the bound system parameter k_cref = 30: k1 = 30): A.g bound to 10 by A's own set, or
+    by the root's set after G itself, and fed by the root's parameter G = 4: A.g = 4."""
+    if where == "component":
+        old, new = ('<ssv:Parameter name="p"><ssv:Real value="2"/></ssv:Parameter>',
+                    '<ssv:Parameter name="p"><ssv:Real value="2"/></ssv:Parameter>'
+                    '<ssv:Parameter name="g"><ssv:Real value="10"/></ssv:Parameter>')
+    else:
+        old, new = ('<ssv:Parameter name="Input_cref"><ssv:Real value="2.5"/></ssv:Parameter>',
+                    '<ssv:Parameter name="Input_cref"><ssv:Real value="2.5"/></ssv:Parameter>'
+                    '<ssv:Parameter name="A.g"><ssv:Real value="10"/></ssv:Parameter>')
+    c = columns(simulate(_edited(corpus, tmp_path, "ssp1-parameters", old, new),
+                         tmp_path / "out", warn=lambda m: None))
+    assert (c["A.g"] == 4.0).all()
+    assert np.allclose(c["A.y"], 4 * c["time"] + 2.5, atol=1e-12)
+
+
 def test_nested_system_connectors_are_parameterized(corpus, tmp_path):
     c = columns(run(corpus, "nested-connectors", tmp_path / "out"))
     t = c["time"]
