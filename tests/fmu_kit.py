@@ -105,9 +105,21 @@ def _with_fmpy_headers(source: Path, model_identifier: str, dest: Path,
                          platform=platform, suffix=suffix)
 
 
-def build_ramp1(dest: Path) -> Path:
-    """``dest/Ramp1.fmu``: FMI 1.0 co-simulation, x' = k + u (c_fmu/fmi1/ramp1.c)."""
-    return _with_fmpy_headers(C_FMU / "fmi1" / "ramp1.c", "Ramp1", dest)
+def build_ramp1(dest: Path, variant: str = "") -> Path:
+    """``dest/Ramp1.fmu``: FMI 1.0 co-simulation, x' = k + u (c_fmu/fmi1/ramp1.c);
+    ``variant="x_start"``: ``dest/Ramp1_x_start.fmu``, whose output x has a start value
+    (``start="1" fixed="true"``) and may be set before fmiInitializeSlave."""
+    source = C_FMU / "fmi1" / "ramp1.c"
+    if not variant:
+        return _with_fmpy_headers(source, "Ramp1", dest)
+    assert variant == "x_start", variant
+    text = source.with_name("modelDescription.xml").read_text()
+    old = '<Real unit="m"/>'   # x's, the first
+    assert text.count(old) == 1, old
+    xml = dest / "modelDescription_x_start.xml"
+    xml.write_text(text.replace(old, '<Real unit="m" start="1" fixed="true"/>'))
+    return _with_fmpy_headers(source, "Ramp1", dest, flags=["-DX_START"], suffix="_x_start",
+                              model_description=xml)
 
 
 def build_types3(dest: Path, end_at: float | None = None) -> Path:

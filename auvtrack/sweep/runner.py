@@ -91,8 +91,8 @@ def check_names(ssp_bytes: bytes, names: list[str], variables: list[str]) -> Non
         cache = ModelCache(work / "fmus")
         models = [cache.load(c.path, source.display(c.path)) for c in system.components]
         for name in names:
-            _, var = resolve_name(name, system, models, f"parameter '{name}'")
-            reason = not_settable_reason(var)
+            i, var = resolve_name(name, system, models, f"parameter '{name}'")
+            reason = not_settable_reason(var, models[i].fmi_version)
             if reason:
                 raise MasterError(f"parameter '{name}' cannot be set ({reason})")
         for name in variables:

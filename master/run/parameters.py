@@ -33,10 +33,18 @@ class StartValue:
     value: float | int | bool | str
 
 
-def not_settable_reason(var: ModelVariable) -> str | None:
-    """Why ``var`` may not be set before initialization (FMI 2.0 rules), or None."""
+def not_settable_reason(var: ModelVariable, fmi_version: str = "2.0") -> str | None:
+    """Why ``var`` may not be set before initialization, or None: FMI 2.0's (and 3.0's)
+    rules, or FMI 1.0's for a variable of an FMI 1.0 FMU (``fmi_version``)."""
     if var.variability == "constant":
         return "it is a constant"
+    if fmi_version == "1.0":
+        # FMI 1.0: an input or any variable with a start value (SSP: "variables eligible
+        # for parameterization are those with: either causality = "input" or a start value
+        # for FMI 1.0"), an output with start="1" fixed="true" included
+        if var.causality == "input" or var.start is not None:
+            return None
+        return f"an FMI 1.0 {var.causality} variable without a start value"
     if var.causality == "independent":
         return "it is the independent variable"
     if var.causality in ("parameter", "input") or var.initial in ("exact", "approx"):
@@ -53,16 +61,17 @@ def binding_values(system: SystemStructure, models: list[FmuModel]) -> list[Star
             var = model.variables.get(p.name)
             if var is None:
                 raise MasterError(f"{where}: the FMU ({model.display}) has no such variable")
-            values.append(_start_value(i, var, p, where, system.enumerations))
+            values.append(_start_value(i, var, p, where, system.enumerations, model.fmi_version))
     return values
 
 
 def _start_value(index: int, var: ModelVariable, p: ParameterValue, where: str,
-                 enumerations: dict[str, dict[str, int]]) -> StartValue:
-    """Parameter ``p`` as the start value of ``var``, checked (type, settable)."""
+                 enumerations: dict[str, dict[str, int]], fmi_version: str) -> StartValue:
+    """Parameter ``p`` as the start value of ``var`` (of an FMI ``fmi_version`` FMU),
+    checked (type, settable)."""
     if var.type not in _ACCEPTS[p.type]:
         raise MasterError(f"{where}: an ssv:{p.type} value cannot set a {var.type} variable")
-    reason = not_settable_reason(var)
+    reason = not_settable_reason(var, fmi_version)
     if reason:
         raise MasterError(f"{where}: cannot be set ({reason})")
     if p.type == "Enumeration":
@@ -136,7 +145,8 @@ def named_set_values(names: list[str], source: SspSource, system: SystemStructur
         for p in load_ssv(paths[0], source.display(paths[0])):
             where = f"{p.origin}: parameter '{p.name}'"
             i, var = resolve_name(p.name, system, models, where)
-            values.append(_start_value(i, var, p, where, system.enumerations))
+            values.append(_start_value(i, var, p, where, system.enumerations,
+                                       models[i].fmi_version))
     return values
 
 
@@ -147,7 +157,7 @@ def override_values(parameters: dict[str, str], system: SystemStructure,
     for key, text in parameters.items():
         where = f"--param '{key}={text}'"
         i, var = resolve_name(key, system, models, where)
-        reason = not_settable_reason(var)
+        reason = not_settable_reason(var, models[i].fmi_version)
         if reason:
             raise MasterError(f"{where}: '{key}' cannot be set ({reason})")
         try:

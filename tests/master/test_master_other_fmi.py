@@ -44,7 +44,8 @@ def conn(start: str, end: str, suppress: bool = False) -> str:
 @pytest.fixture(scope="module")
 def kit(tmp_path_factory):
     folder = tmp_path_factory.mktemp("other_fmi_fmus")
-    return {"Types3": fmu_kit.build_types3(folder), "Ramp1": fmu_kit.build_ramp1(folder)}
+    return {"Types3": fmu_kit.build_types3(folder), "Ramp1": fmu_kit.build_ramp1(folder),
+            "Ramp1_x_start": fmu_kit.build_ramp1(folder, "x_start")}
 
 
 def folder_with(tmp_path, kit, components, connections, name="sys"):
@@ -226,6 +227,23 @@ def test_fmi1_rollback_asked_for_runs_without_fmu_state(ramp_system):
     # no FMU state in FMI 1.0: rollback is off for the system, the run itself goes on
     data = master.simulate(ramp_system, rollback=True).data
     np.testing.assert_allclose(data["R1.x"], 1 + 0.5 * T, rtol=1e-15)
+
+
+def test_fmi1_a_variable_with_a_start_value_is_set_before_initialization(tmp_path, kit):
+    """FMI 1.0 lets a master set any variable with a start value before fmiInitializeSlave
+    (as Vico's BouncingBall SSP binds the ball's output h, start="1" fixed="true"):
+    Ramp1_x_start's output x (start="1" fixed="true") bound to 5, or set by --param, starts
+    there; the plain Ramp1's x has no start value and is refused, as an FMI 2.0 output is."""
+    bound = folder_with(tmp_path, kit, [component("R", "", "Ramp1_x_start.fmu", connectors=R[1:],
+                                                  inline=[("x", "Real", "5")])], [], name="bound")
+    np.testing.assert_allclose(master.simulate(bound).data["R.x"], 5 + 0.5 * T, rtol=1e-15)
+    data = master.simulate(bound, parameters={"R.x": "3"}).data
+    np.testing.assert_allclose(data["R.x"], 3 + 0.5 * T, rtol=1e-15)
+    plain = folder_with(tmp_path, kit, [component("R", "", "Ramp1.fmu", connectors=R[1:],
+                                                  inline=[("x", "Real", "5")])], [], name="plain")
+    with pytest.raises(MasterError, match=r"component 'R': parameter 'x': cannot be set \(an "
+                                          r"FMI 1.0 output variable without a start value\)"):
+        master.simulate(plain)
 
 
 def test_fmi1_beside_fmi2(tmp_path, kit, fmus):

@@ -13,6 +13,11 @@
  * Errors (fmiError, with a message to the logger): a wrong GUID (no instance), an unknown
  * value reference or one of another type, setting an output, a parameter after
  * fmiInitializeSlave, a non-finite Real, a step that does not start where the last ended.
+ * -DX_START (with a model description giving x start="1" fixed="true", tests/fmu_kit.py
+ * build_ramp1(variant="x_start")): x, an output with a start value, may be set before
+ * fmiInitializeSlave, as FMI 1.0 allows for a variable with a start value: the value is x's
+ * start, i.e. x0 (as Vico's BouncingBall SSP binds the ball's output h); after
+ * fmiInitializeSlave setting x is an error.
  */
 #include <math.h>
 #include <stdarg.h>
@@ -166,8 +171,15 @@ fmi1Status FN(fmiSetReal)(fmi1Component c, const fmi1ValueReference vr[], size_t
         if (!known(m, "fmiSetReal", vr[i], VR_X, VR_X0))
             return fmi1Error;
         if (vr[i] == VR_X) {
+#ifdef X_START
+            if (m->initialized) {
+                fail(m, "fmiSetReal: x can be set only before fmiInitializeSlave (its start)");
+                return fmi1Error;
+            }
+#else
             fail(m, "fmiSetReal: x is an output and cannot be set");
             return fmi1Error;
+#endif
         }
         if (vr[i] != VR_U && m->initialized) {
             fail(m, "fmiSetReal: parameter %s cannot be set after fmiInitializeSlave",
@@ -180,7 +192,7 @@ fmi1Status FN(fmiSetReal)(fmi1Component c, const fmi1ValueReference vr[], size_t
         }
     }
     for (size_t i = 0; i < nvr; ++i)
-        *(vr[i] == VR_U ? &m->u : vr[i] == VR_K ? &m->k : &m->x0) = value[i];
+        *(vr[i] == VR_U ? &m->u : vr[i] == VR_K ? &m->k : &m->x0) = value[i];  /* x: x0 */
     return fmi1OK;
 }
 
