@@ -85,7 +85,8 @@ TICKER = {"": [], "shared": ["-DSHARED_STATE"], "chatty": ["-DLOG_WHEN_OFF"],
           "stops": ["-DSTOP_AT=0.5"], "fatal": ["-DFATAL_AT=0.15"],
           "reads_outside": ['-DREADS_OUTSIDE="/etc/passwd"'],
           "ends": ["-DEND_AT=0.5"], "ends_inside": ["-DEND_AT=0.45"],
-          "ends_unasked": ["-DEND_AT=0.5", "-DNO_BOOLEAN_STATUS"]}
+          "ends_unasked": ["-DEND_AT=0.5", "-DNO_BOOLEAN_STATUS"],
+          "ends_unasked_stray": ["-DEND_AT=0.5", "-DNO_BOOLEAN_STATUS", "-DSTRAY_LOG"]}
 
 
 def build_ticker(dest: Path, variant: str = "") -> Path:

@@ -16,6 +16,7 @@ from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import fmi2LastSuccessfulTime, fmi2Terminated, fmi2True
 
 from master.errors import MasterError
+from master.fmi.callbacks import absorbing
 from master.fmi.fmicall import WARNING as _WARNING
 from master.fmi.fmicall import raw_function, value_references, values_of
 from master.run.parameters import StartValue
@@ -311,12 +312,13 @@ class Execution:
         None when it fails. The master asks this of its own accord, and an FMU may not
         implement the function (FMI 2.0 makes it optional) and say so in an error message:
         what the FMU logs during the call is absorbed (neither kept for error reports nor
-        passed to the ``master.fmu`` logger); its earlier messages are delivered first."""
+        passed to the ``master.fmu`` logger nor printed, ``master.fmi.callbacks``); its
+        earlier messages are delivered first."""
         s = self.slaves[index]
         try:
             if s.remote:
                 s.fmu.fetch_logs()
-            with s.log.absorbing():
+            with absorbing():
                 return getattr(s.fmu, method)(kind)
         except Exception:
             return None

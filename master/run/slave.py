@@ -11,14 +11,13 @@ from __future__ import annotations
 import logging
 import os
 from collections import deque
-from contextlib import contextmanager
 
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave
 
 from master.errors import MasterError
 from master.fmi.adapter import call_name
-from master.fmi.callbacks import callbacks_for
+from master.fmi.callbacks import absorbed, callbacks_for
 from master.fmi.fmicall import buffer_of, exchange_call
 from master.fmi.model import FmuModel
 from master.fmi.versions import adapted
@@ -35,21 +34,10 @@ class FmuLog:
     def __init__(self, keep: int = 20):
         self._keep = keep
         self._messages: dict[str, deque[tuple[int, str]]] = {}
-        self._absorbing = 0
         self.callbacks = callbacks_for(self)
 
-    @contextmanager
-    def absorbing(self):
-        """Drop every message logged meanwhile (a call the master makes of its own accord,
-        which the FMU may answer with an error message the user need not see)."""
-        self._absorbing += 1
-        try:
-            yield
-        finally:
-            self._absorbing -= 1
-
     def add(self, instance_name: bytes | None, status: int, message: bytes | None) -> None:
-        if self._absorbing:
+        if absorbed():  # a worker's messages, delivered during a probe (master.fmi.callbacks)
             return
         name = instance_name.decode("utf-8", "replace") if instance_name else "?"
         text = message.decode("utf-8", "replace") if message else ""

@@ -26,6 +26,8 @@
  *                           supported: fmi2GetBooleanStatus" (fmi2Error) and returns fmi2Error,
  *                           as an FMU that leaves it out may (with -DEND_AT or -DSTOP_AT:
  *                           a discard whose reason the master cannot ask)
+ *   -DSTRAY_LOG             with -DNO_BOOLEAN_STATUS: that message is logged with a NULL
+ *                           componentEnvironment, so that a host's default logger prints it
  * The FMI 2.0 types are declared here (same ABI as the standard's headers).
  */
 #include <signal.h>
@@ -175,7 +177,12 @@ EXPORT S fmi2GetBooleanStatus(C c, int kind, int *value)
 {
 #ifdef NO_BOOLEAN_STATUS
     (void)kind; (void)value;
+#ifdef STRAY_LOG
+    ((Model *)c)->logger(NULL, ((Model *)c)->name, ERROR, "logStatusError",
+                         "FMI function not supported: fmi2GetBooleanStatus");
+#else
     LOG((Model *)c, ERROR, "logStatusError", "FMI function not supported: fmi2GetBooleanStatus");
+#endif
     return ERROR;
 #else
     if (kind != 3 /* fmi2Terminated */)

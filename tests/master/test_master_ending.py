@@ -4,8 +4,9 @@ last row is the FMU's fmi2LastSuccessfulTime when every FMU reached it, as fmpy 
 and the master's own status probes keep the FMU's answer out of the user's sight.
 
 The FMUs: tests/c_fmu/ticker.c built to end at t = 0.5 (``ends``), inside a step
-(``ends_inside``, t = 0.45) or without fmi2GetBooleanStatus (``ends_unasked``), the plain
-ticker, and tests/master/cfmu/mastertest_c.c (y = k u, x' = u) fed by a ticker."""
+(``ends_inside``, t = 0.45) or without fmi2GetBooleanStatus (``ends_unasked``; and
+``ends_unasked_stray``, whose "not supported" message comes without its environment, so
+that fmpy's default logger prints it), the plain ticker, and tests/master/cfmu/mastertest_c.c (y = k u, x' = u) fed by a ticker."""
 from __future__ import annotations
 
 import logging
@@ -31,7 +32,7 @@ UNSUPPORTED = "FMI function not supported: fmi2GetBooleanStatus"
 def built(tmp_path_factory) -> dict[str, Path]:
     dest = tmp_path_factory.mktemp("ending_fmus")
     made = {v or "plain": fmu_kit.build_ticker(dest, v)
-            for v in ("", "ends", "ends_inside", "ends_unasked")}
+            for v in ("", "ends", "ends_inside", "ends_unasked", "ends_unasked_stray")}
     made["c"] = fmu_kit.compile_c_fmu(C_MODEL / "mastertest_c.c", C_MODEL / "modelDescription.xml",
                                       "mastertest_c", dest)
     return made
@@ -175,3 +176,15 @@ def test_the_fmus_answer_to_the_masters_status_probe_is_absorbed(built, tmp_path
     assert str(e.value).startswith("component 'T': fmi2DoStep failed (discard) at t=0.4 "
                                    "(step size 0.1): the ticker ends the simulation at t = 0.5")
     assert UNSUPPORTED not in str(e.value)
+
+
+def test_a_probe_message_without_environment_is_not_printed(built, tmp_path, capfd):
+    """An FMU that logs its "not supported" answer without the componentEnvironment the
+    master gave it: fmpy's default logger would print ``[ERROR] FMI function not supported:
+    fmi2GetBooleanStatus`` to the user's terminal, though the user asked for no such call."""
+    folder = system(tmp_path / "sys", built, {"T": "ends_unasked_stray", "P": "plain"})
+    capfd.readouterr()
+    with pytest.raises(MasterError, match="the ticker ends the simulation at t = 0.5"):
+        simulate(folder, tmp_path / "out", warn=lambda m: None, parallel=())
+    out, err = capfd.readouterr()
+    assert UNSUPPORTED not in out + err
