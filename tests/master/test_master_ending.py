@@ -61,6 +61,7 @@ def rows(result) -> dict[str, list[float]]:
 
 OPTIONS = {"jacobi": {"parallel": ()}, "gauss-seidel": {"algorithm": "gauss-seidel"},
            "ender in a worker": {"parallel": ["T"]}, "the other in a worker": {"parallel": ["P"]},
+           "gauss-seidel, ender in a worker": {"algorithm": "gauss-seidel", "parallel": ["T"]},
            "rollback on": {"parallel": (), "rollback": True}}
 
 
