@@ -35,6 +35,8 @@ def built(tmp_path_factory) -> dict[str, Path]:
             for v in ("", "ends", "ends_inside", "ends_unasked", "ends_unasked_stray")}
     made["c"] = fmu_kit.compile_c_fmu(C_MODEL / "mastertest_c.c", C_MODEL / "modelDescription.xml",
                                       "mastertest_c", dest)
+    made["types3"], made["types3_ends"] = (fmu_kit.build_types3(dest),
+                                           fmu_kit.build_types3(dest, end_at=0.5))
     return made
 
 
@@ -108,8 +110,7 @@ def test_an_fmi3_fmu_that_ends_the_simulation_at_the_end_of_its_step(built, tmp_
         if available() is not None:
             pytest.skip(available())
     results = {}
-    for variant, fmu in (("ends", fmu_kit.build_types3(tmp_path, end_at=0.5)),
-                         ("on", fmu_kit.build_types3(tmp_path))):
+    for variant, fmu in (("ends", built["types3_ends"]), ("on", built["types3"])):
         folder = system(tmp_path / variant, built, {"P": "plain"})
         shutil.copy(fmu, folder / "F.fmu")
         types3 = component("F", "", "F.fmu", connectors=[("x", "output", "Real"),
