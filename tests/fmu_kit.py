@@ -84,7 +84,10 @@ TICKER = {"": [], "shared": ["-DSHARED_STATE"], "chatty": ["-DLOG_WHEN_OFF"],
           "abort_at_exit": ["-DABORT_AT_EXIT", "-Wl,-z,nodelete"],
           "segv_at_unload": ["-DSEGV_AT_UNLOAD"], "needs_home": ["-DNEEDS_HOME"],
           "stops": ["-DSTOP_AT=0.5"], "fatal": ["-DFATAL_AT=0.15"],
-          "reads_outside": ['-DREADS_OUTSIDE="/etc/passwd"']}
+          "reads_outside": ['-DREADS_OUTSIDE="/etc/passwd"'],
+          "ends": ["-DEND_AT=0.5"], "ends_inside": ["-DEND_AT=0.45"],
+          "ends_unasked": ["-DEND_AT=0.5", "-DNO_BOOLEAN_STATUS"],
+          "ends_unasked_stray": ["-DEND_AT=0.5", "-DNO_BOOLEAN_STATUS", "-DSTRAY_LOG"]}
 
 
 def build_ticker(dest: Path, variant: str = "") -> Path:
@@ -110,16 +113,32 @@ def _with_fmpy_headers(source: Path, model_identifier: str, dest: Path,
                          platform=platform, suffix=suffix)
 
 
-def build_ramp1(dest: Path) -> Path:
-    """``dest/Ramp1.fmu``: FMI 1.0 co-simulation, x' = k + u (c_fmu/fmi1/ramp1.c)."""
-    return _with_fmpy_headers(C_FMU / "fmi1" / "ramp1.c", "Ramp1", dest)
+def build_ramp1(dest: Path, variant: str = "") -> Path:
+    """``dest/Ramp1.fmu``: FMI 1.0 co-simulation, x' = k + u (c_fmu/fmi1/ramp1.c);
+    ``variant="x_start"``: ``dest/Ramp1_x_start.fmu``, whose output x has a start value
+    (``start="1" fixed="true"``) and may be set before fmiInitializeSlave."""
+    source = C_FMU / "fmi1" / "ramp1.c"
+    if not variant:
+        return _with_fmpy_headers(source, "Ramp1", dest)
+    assert variant == "x_start", variant
+    text = source.with_name("modelDescription.xml").read_text()
+    old = '<Real unit="m"/>'   # x's, the first
+    assert text.count(old) == 1, old
+    xml = dest / "modelDescription_x_start.xml"
+    xml.write_text(text.replace(old, '<Real unit="m" start="1" fixed="true"/>'))
+    return _with_fmpy_headers(source, "Ramp1", dest, flags=["-DX_START"], suffix="_x_start",
+                              model_description=xml)
 
 
-def build_types3(dest: Path) -> Path:
+def build_types3(dest: Path, end_at: float | None = None) -> Path:
     """``dest/Types3.fmu``: FMI 3.0 co-simulation with every FMI 3.0 type but Clock
     (Float64, Float32, Int8, UInt8, Int16, UInt16, Int32, UInt32, Int64, UInt64, Boolean,
-    String, Binary, an Enumeration) and Float64 and Int32 arrays (c_fmu/fmi3/types3.c)."""
-    return _with_fmpy_headers(C_FMU / "fmi3" / "types3.c", "Types3", dest, "x86_64-linux")
+    String, Binary, an Enumeration) and Float64 and Int32 arrays (c_fmu/fmi3/types3.c);
+    ``end_at``: ``dest/Types3_ends.fmu``, which ends the simulation at that time."""
+    if end_at is None:
+        return _with_fmpy_headers(C_FMU / "fmi3" / "types3.c", "Types3", dest, "x86_64-linux")
+    return _with_fmpy_headers(C_FMU / "fmi3" / "types3.c", "Types3", dest, "x86_64-linux",
+                              flags=[f"-DEND_AT={end_at!r}"], suffix="_ends")
 
 
 # decay.c's variants: the compile flags of each (the source says what each one does)

@@ -19,7 +19,7 @@ from fmpy.fmi2 import FMU2Slave
 
 from master.errors import MasterError
 from master.fmi.adapter import call_name
-from master.fmi.callbacks import callbacks_for
+from master.fmi.callbacks import absorbed, callbacks_for
 from master.fmi.fmicall import buffer_of, exchange_call
 from master.fmi.model import FmuModel
 from master.fmi.versions import adapted
@@ -39,6 +39,8 @@ class FmuLog:
         self.callbacks = callbacks_for(self)
 
     def add(self, instance_name: bytes | None, status: int, message: bytes | None) -> None:
+        if absorbed():  # a worker's messages, delivered during a probe (master.fmi.callbacks)
+            return
         name = instance_name.decode("utf-8", "replace") if instance_name else "?"
         text = message.decode("utf-8", "replace") if message else ""
         self._messages.setdefault(name, deque(maxlen=self._keep)).append((status, text))
