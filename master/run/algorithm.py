@@ -35,8 +35,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 from functools import cached_property
 
-import networkx as nx
-
 from master.errors import MasterError
 from master.fmi.model import FmuModel
 from master.run.execution import FMI2_ENDED, Execution, SimulationEnded, StepDiscarded
@@ -272,6 +270,7 @@ def step_order(count: int, edges: list[tuple[int, int]]) -> list[int]:
     """Components 0..count-1 in topological order of the data flow ``edges``
     (source, target); the members of a cycle in ascending (SSD) order, ties by
     SSD order."""
+    import networkx as nx  # 0.2 s to import: only once a run gets this far
     g = nx.DiGraph()
     g.add_nodes_from(range(count))
     g.add_edges_from((a, b) for a, b in edges if a != b)

@@ -15,13 +15,15 @@ names the loop when it does not converge.
 from __future__ import annotations
 
 import math
-
-import networkx as nx
+from typing import TYPE_CHECKING
 
 from master.errors import MasterError
 from master.fmi.model import FmuModel
 from master.run.execution import Execution, _convert
 from master.run.wiring import Input, Wiring, access_type
+
+if TYPE_CHECKING:
+    import networkx as nx
 
 
 def _close(a, b) -> bool:
@@ -33,6 +35,7 @@ def _close(a, b) -> bool:
 def dependency_graph(wiring: Wiring, models: list[FmuModel]) -> nx.DiGraph:
     """Nodes ``("in", slot)`` (connected inputs) and ``("out", slot)`` (outputs that
     feed one), edges from what a value needs to the value."""
+    import networkx as nx  # 0.2 s to import: only once a run gets this far
     g = nx.DiGraph()
     by_component: dict[int, list[Input]] = {}
     for inp in wiring.inputs:
@@ -85,6 +88,7 @@ def initialize(execution: Execution, models: list[FmuModel], max_iterations: int
     """Enter initialization mode, settle the connected values in dependency order,
     exit initialization mode and exchange once more."""
     execution.enter_initialization()
+    import networkx as nx
     graph = dependency_graph(execution.wiring, models)
     order = {n: i for i, n in enumerate(graph.nodes)}
     dag = nx.condensation(graph)
@@ -138,6 +142,7 @@ class _Plan:
             if all(_close(a, b) for a, b in zip(before, after)):
                 return
             before = after
+        import networkx as nx
         cycle = nx.find_cycle(graph.subgraph(members))
         loop = " -> ".join([_label(u, self.ex, models) for u, _ in cycle]
                            + [_label(cycle[0][0], self.ex, models)])
