@@ -23,6 +23,7 @@ valid ping's polar fix, never from zeros.
 """
 
 import math
+from functools import partial
 from typing import NamedTuple
 
 import numpy as np
@@ -347,8 +348,9 @@ class TargetEstimator(PingFilter):
             # (x, P); rebuild them after an init, update or set_state.
             ukf.sigmas_f = self._points.sigma_points(ukf.x, ukf.P)
         # h with the sensor pose bound: cheaper per sigma point than filterpy's **hx_args
+        # (a partial: no Python frame of its own, unlike a lambda)
         ukf.update(z, UT=ukf.measurement_transform,
-                   hx=lambda state: range_bearing(state, sx, sy, spsi))
+                   hx=partial(range_bearing, sx=sx, sy=sy, spsi=spsi))
         self._sigmas_fresh = False
 
     def _predict(self, dt):

@@ -10,6 +10,7 @@ class Controller(ComponentSlave):
     """doStep(t, h): integrate the PID errors at the inputs of t over h; hold the command."""
 
     role = "controller"
+    readers = {"_inputs": ("target_x", "target_y", "target_valid", "x", "y", "psi", "r")}
     parameters = (
         par("limit_distance", "m", "l_l: the AUV must stay farther than this",
             _D["limit_distance"]),
@@ -29,15 +30,11 @@ class Controller(ComponentSlave):
     def build(self):
         self.model = TrackingController(**self.parameter_values())
 
-    def _inputs(self):
-        return (self.target_x, self.target_y, self.target_valid,
-                self.x, self.y, self.psi, self.r)
-
     def refresh(self):
         self._show(self.model.command(*self._inputs()))
 
     def step(self, t, h):
-        self._show(self.model.update(h, *self._inputs()))
+        self.publish(self.model.update(h, *self._inputs()))
 
     def _show(self, c):
         self.publish(c)  # Command(force, torque, distance, psi_d, psi_e, mode): F, T, ...

@@ -10,6 +10,8 @@ class Estimator(ComponentSlave):
     """doStep(t, h): update with a new valid ping (if any), then predict to t + h."""
 
     role = "estimator"
+    readers = {"_ping": ("ping_count", "valid", "range", "bearing", "sensor_x", "sensor_y",
+                         "sensor_psi")}
     parameters = (
         par("sigma_range", "m", "range noise standard deviation assumed by the filter (R)",
             _D["sigma_range"]),
@@ -27,18 +29,15 @@ class Estimator(ComponentSlave):
     def build(self):
         self.model = TargetEstimator(**self.parameter_values())
 
-    def _observe(self):
-        self.model.observe(self.ping_count, self.valid, self.range, self.bearing,
-                           self.sensor_x, self.sensor_y, self.sensor_psi)
-
     def refresh(self):
-        self._observe()
+        self.model.observe(*self._ping())
         self._show()
 
     def step(self, t, h):
-        self._observe()
-        self.model.predict(h)
-        self._show()
+        model = self.model
+        model.observe(*self._ping())
+        model.predict(h)
+        self.publish(model.estimate())
 
     def _show(self):
         self.publish(self.model.estimate())

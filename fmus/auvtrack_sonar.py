@@ -10,6 +10,7 @@ class Sonar(ComponentSlave):
     """A ping due in [t, t+h) is taken in doStep(t, h) from the inputs at t and held."""
 
     role = "sonar"
+    readers = {"_geometry": ("auv_x", "auv_y", "auv_psi", "target_x", "target_y")}
     parameters = (
         par("sigma_range", "m", "standard deviation of the range noise", _D["sigma_range"]),
         par("sigma_bearing", "rad", "standard deviation of the bearing noise",
@@ -24,9 +25,6 @@ class Sonar(ComponentSlave):
         self.model = SonarModel(**self.parameter_values())
         self.model.reset(self.start_time)
 
-    def _geometry(self):
-        return self.auv_x, self.auv_y, self.auv_psi, self.target_x, self.target_y
-
     def refresh(self):
         self._show(self.model.preview(self.start_time, *self._geometry()))
 
@@ -34,8 +32,9 @@ class Sonar(ComponentSlave):
         self._show(self.model.ping(self.start_time, *self._geometry()))
 
     def step(self, t, h):
-        if self.model.due(t, h):
-            self._show(self.model.ping(t, *self._geometry()))
+        model = self.model
+        if model.due(t, h):
+            self._show(model.ping(t, *self._geometry()))
 
     def _show(self, ping):
         self.publish((ping.range, ping.bearing, ping.valid, ping.count, ping.time,

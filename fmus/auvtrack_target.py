@@ -29,7 +29,7 @@ class Target(ComponentSlave):
         self.model.retune(self.angular_rate, at_time=self.time)
 
     def step(self, t, h):
-        self._show(t + h)
+        self.publish(self.model.state(t + h))
 
     def _show(self, t):
         self.publish(self.model.state(t))

@@ -12,6 +12,7 @@ class Vehicle(ComponentSlave):
     """State (x, y, psi, u_r, v_r, r); inputs F [N], T [N.m] held over each step."""
 
     role = "vehicle"
+    readers = {"_forces": ("F", "T")}
     coefficients = (
         par("m11", "kg", "surge inertia incl. added mass", _C["m11"]),
         par("m22", "kg", "sway inertia incl. added mass", _C["m22"]),
@@ -51,5 +52,6 @@ class Vehicle(ComponentSlave):
         self.publish(self.model.outputs())
 
     def step(self, t, h):
-        self.model.step(h, self.F, self.T)
-        self.refresh()
+        model = self.model
+        model.step(h, *self._forces())
+        self.publish(model.outputs())

@@ -37,7 +37,7 @@ from pythonfmu.enums import Fmi2Status
 from pythonfmu.variables import Boolean, Integer, Real
 
 from fmus.contract import BOOLEAN, INTEGER, REAL, ROLES, Role, Variable
-from fmus.store import Values, install_properties, layout
+from fmus.store import Values, install_properties, layout, reader
 from fmus.units import DISPLAY, unit_definitions
 
 _PYTHONFMU_TYPES = {REAL: Real, INTEGER: Integer, BOOLEAN: Boolean}
@@ -82,6 +82,12 @@ class FmuInputError(Exception):
     """A value or call the FMU refuses; the message names the variable."""
 
 
+def _failure(what: str, e: Exception) -> str:
+    """The error message of a component's exception ``e`` during ``what``."""
+    return (f"{what}: {e}" if isinstance(e, (ValueError, FmuInputError))
+            else f"{what}: {type(e).__name__}: {e}")
+
+
 def _finite(name: str, value) -> float:
     """``value`` as a float, or ``FmuInputError`` when it is NaN or infinite."""
     if not math.isfinite(value):
@@ -94,6 +100,9 @@ class ComponentSlave(Fmi2Slave):
 
     role: ClassVar[str]
     parameters: ClassVar[tuple[Variable, ...]] = ()
+    # method name -> the inputs it returns, as a tuple (``fmus.store.reader``): one call per
+    # step instead of one property call per input
+    readers: ClassVar[dict[str, tuple[str, ...]]] = {}
     author = "auvtrack"
     license = "MIT"
     version = "0.1.0"
@@ -105,6 +114,8 @@ class ComponentSlave(Fmi2Slave):
             contract = ROLES[cls.role]
             cls._slots = layout(contract.inputs, contract.outputs)
             install_properties(cls, cls._slots)
+        for method, names in cls.__dict__.get("readers", {}).items():
+            setattr(cls, method, reader(cls, names))  # self.method() -> the values of names
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -226,8 +237,8 @@ class ComponentSlave(Fmi2Slave):
         interrupted the step: the binary then hands the interrupt back to the host's
         Python code (a Python master), once per instance."""
         code = 1
-        try:
-            done = self.do_step(current_time, step_size)
+        try:  # in Step mode without error (the store's ready): no outcome is pending
+            done = self._advance(current_time, step_size)
         except KeyboardInterrupt:
             self._fail(f"doStep({current_time!r}, {step_size!r}) interrupted (Ctrl-C)")
             done, code = False, 1 if self._interrupted else 2
@@ -248,16 +259,26 @@ class ComponentSlave(Fmi2Slave):
             self.log_error(f"doStep refused: the FMU is in an error state ({self._error}); "
                            "reset it or set an earlier FMU state")
             return False
-        if not (math.isfinite(current_time) and 0.0 < step_size < math.inf):
+        return self._advance(current_time, step_size)
+
+    def _advance(self, current_time: float, step_size: float) -> bool:
+        """``do_step`` once no outcome is pending and the FMU is not in an error state:
+        check the interval, step (a component's exception as ``_guard`` reports it), check
+        the Real outputs; a refused step keeps the outputs of before. (``_direct_step``
+        calls it directly: one Python frame per step less than through ``_guard``.)"""
+        if not (_isfinite(current_time) and 0.0 < step_size < math.inf):
             self._fail(f"doStep: communication step size must be > 0 and finite "
                        f"(got t = {current_time!r}, h = {step_size!r})")
             return False
-        outputs = self._real_out
-        held = self._real[outputs]
-        if not self._guard("doStep", self.step, current_time, step_size):
-            self._real[outputs] = held
+        real, outputs = self._real, self._real_out
+        held = real[outputs]
+        try:
+            self.step(current_time, step_size)
+        except Exception as e:  # noqa: BLE001 - no exception may reach pythonfmu
+            self._fail(_failure("doStep", e))
+            real[outputs] = held
             return False
-        if not all(map(_isfinite, self._real[outputs])):
+        if not all(map(_isfinite, real[outputs])):
             bad = [n for n in self._real_outputs if not math.isfinite(getattr(self, n))]
             values = ", ".join(f"{n} = {getattr(self, n)!r}" for n in bad)
             self._real[outputs] = held
@@ -273,8 +294,7 @@ class ComponentSlave(Fmi2Slave):
             fn(*args)
             return True
         except Exception as e:  # noqa: BLE001 - no exception may reach pythonfmu
-            self._fail(f"{what}: {e}" if isinstance(e, (ValueError, FmuInputError))
-                       else f"{what}: {type(e).__name__}: {e}")
+            self._fail(_failure(what, e))
             return False
 
     def _refresh_if_stale(self) -> None:

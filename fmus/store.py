@@ -70,6 +70,18 @@ def _property(kind: str, slot: int) -> property:
                     lambda self, v: self._real.__setitem__(slot, v))
 
 
+def reader(cls, names: tuple[str, ...]):
+    """A function ``self -> tuple`` of the variables ``names`` of a ``cls`` instance, each as
+    its property gives it (``install_properties``), read from the store arrays in one Python
+    call instead of one property call per variable (the adapters' inputs, every step)."""
+    items = []
+    for name in names:
+        kind, slot = cls._slots[name]
+        items.append({BOOLEAN: f"bool(s._boolean[{slot}])", INTEGER: f"s._integer[{slot}]",
+                      REAL: f"s._real[{slot}]"}[kind])
+    return eval(f"lambda s: ({', '.join(items)},)")  # noqa: S307 - built from slot numbers
+
+
 class Values:
     """The arrays of one slave instance and the C ``Store`` describing them."""
 

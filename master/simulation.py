@@ -234,7 +234,9 @@ def run_steps(execution: Execution, algo, experiment: Experiment, models: list, 
     bar = progress(experiment.steps) if progress is not None else None
     try:
         pace = _Pacer(real_time, experiment.start_time) if real_time is not None else None
-        every, steps, step, start_next = record_every, experiment.steps, algo.step, algo.start_next
+        every, steps, step = record_every, experiment.steps, algo.step
+        # only a worker's FMU can begin its next step early (nothing to call without one)
+        start_next = algo.start_next if algo.workers else None
         remote_extras = any(slave.remote for *_, slave, _kind in extra_ops)
         algo.start_early(lambda k: k not in timed and not (
             remote_extras and (k % every == 0 or k == steps)))
@@ -243,10 +245,12 @@ def run_steps(execution: Execution, algo, experiment: Experiment, models: list, 
             if timed:
                 _at(execution, timed, k + 1)
             if (k + 1) % every == 0 or k + 1 == steps:
-                execution.read(extra_ops)
-                start_next(k + 1)
+                if extra_ops:
+                    execution.read(extra_ops)
+                if start_next is not None:
+                    start_next(k + 1)
                 recorder.observe(experiment.time(k + 1), values)
-            else:
+            elif start_next is not None:
                 start_next(k + 1)
             if bar is not None:
                 bar.update(1)

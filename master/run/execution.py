@@ -400,8 +400,7 @@ def _slots(slots: tuple[int, ...]):
 
 
 def _tuple_getter(slots: tuple[int, ...]):
-    """values -> the tuple of ``values[i]`` for i in ``slots``."""
-    if len(slots) == 1:
-        i = slots[0]
-        return lambda values: (values[i],)
-    return itemgetter(*slots)
+    """values -> the sequence of ``values[i]`` for i in ``slots`` (one C call, no Python
+    frame: a slice of consecutive slots, else a tuple)."""
+    consecutive = _slots(slots)
+    return itemgetter(consecutive) if type(consecutive) is slice else itemgetter(*slots)

@@ -1,0 +1,88 @@
+"""The work of a macro step and of `auvtrack run`'s start-up, counted, not timed (issue 23):
+guards that do not drift with the machine.
+
+* Python function calls per macro step of the paper system, all five FMUs in this process
+  (``master.Session``, as ``--serial`` runs them), counted by cProfile from the row of
+  step 10 to the row of step 20: the master's loop, fmpy's calls, the FMU adapters and
+  the components' arithmetic. The count is exact and repeatable (the same code makes the
+  same calls whatever the load); it fails when a change adds Python work to the step.
+* The modules ``auvtrack run --serial`` has imported when its first macro step begins
+  (every FMU in its process, so their imports count too).
+
+A change that adds work on purpose raises the budget here, with the new measured count.
+"""
+from __future__ import annotations
+
+import cProfile
+import json
+import pstats
+import subprocess
+import sys
+
+from master import Session
+
+FIRST, LAST = 10, 20  # the rows between which the calls are counted
+# measured 2026-12-22 (step23): 297.0 calls per step (352.6 before issue 23's step work)
+CALLS_PER_STEP = 297.0
+CALLS_BUDGET = 310.0
+# measured 2026-12-22 (step23): 810 modules at the first step of `auvtrack run --serial`
+MODULES_AT_FIRST_STEP = 810
+MODULES_BUDGET = 850
+
+
+class _Window:
+    """An observer that profiles the run from the row of step FIRST to that of LAST."""
+
+    def __init__(self):
+        self.profile, self.rows = cProfile.Profile(), 0
+
+    def observe(self, time, values):
+        if self.rows == FIRST:
+            self.profile.enable()
+        elif self.rows == LAST:
+            self.profile.disable()
+        self.rows += 1
+
+
+def calls_per_step(ssp) -> float:
+    with Session(ssp) as session:
+        window = _Window()
+        session.run(stop_time=(LAST + 2) * 0.1, observer=window)
+    stats = pstats.Stats(window.profile).stats
+    # the observer's own call, which cProfile counts once per row, is not the step's work
+    return (sum(v[1] for v in stats.values()) - (LAST - FIRST)) / (LAST - FIRST)
+
+
+def test_calls_per_macro_step_within_budget(paper_ssp):
+    n = calls_per_step(paper_ssp)
+    assert n == calls_per_step(paper_ssp)  # exact: a second session counts the same
+    assert n <= CALLS_BUDGET, (f"{n} Python calls per macro step, budget {CALLS_BUDGET} "
+                               f"(measured {CALLS_PER_STEP} when the budget was set)")
+
+
+_COUNT_AT_FIRST_STEP = """
+import json, sys
+from master.run import algorithm
+from auvtrack.cli import main
+first = algorithm.Jacobi.step
+seen = []
+def step(self, k):
+    if not seen:
+        seen.append(len(sys.modules))
+    return first(self, k)
+algorithm.Jacobi.step = step
+code = main(sys.argv[1:])
+print("COUNT " + json.dumps(seen))
+sys.exit(code)
+"""
+
+
+def test_modules_imported_before_the_first_step_within_budget(paper_ssp, tmp_path):
+    proc = subprocess.run([sys.executable, "-c", _COUNT_AT_FIRST_STEP, "run", str(paper_ssp),
+                           "--serial", "--stop-time", "0.1", "--no-report", "--no-progress",
+                           "--out", str(tmp_path)], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    line = [ln for ln in proc.stdout.splitlines() if ln.startswith("COUNT ")]
+    (n,) = json.loads(line[-1][6:])
+    assert n <= MODULES_BUDGET, (f"{n} modules imported before the first step, budget "
+                                 f"{MODULES_BUDGET} (measured {MODULES_AT_FIRST_STEP})")
