@@ -140,14 +140,18 @@ def test_do_step_calls_the_slave_directly(unzipped):
     inst = started(unzipped, model, name)
     slave = slave_of(name)
     callers = []
-    do_step = slave.do_step
+    advance, do_step = slave._advance, slave.do_step
 
     def noted(t, h):
         callers.append(sys._getframe(1).f_code.co_name)
+        return advance(t, h)
+
+    def through_pythonfmu(t, h):
+        callers.append("do_step")
         return do_step(t, h)
-    slave.do_step = noted
+    slave._advance, slave.do_step = noted, through_pythonfmu
     assert inst.call("doStep", 0.0, 0.1).status == OK
-    assert callers == ["_direct_step"]                 # not through pythonfmu
+    assert callers == ["_direct_step"]                 # not through pythonfmu's do_step
 
 
 def test_a_direct_step_that_logs_is_finished_by_pythonfmu_once(unzipped):
