@@ -79,7 +79,8 @@ def reader(cls, names: tuple[str, ...]):
         kind, slot = cls._slots[name]
         items.append({BOOLEAN: f"bool(s._boolean[{slot}])", INTEGER: f"s._integer[{slot}]",
                       REAL: f"s._real[{slot}]"}[kind])
-    return eval(f"lambda s: ({', '.join(items)},)")  # noqa: S307 - built from slot numbers
+    code = compile(f"lambda s: ({', '.join(items)},)", f"<reader of {cls.__name__}>", "eval")
+    return eval(code)  # noqa: S307 - the source is built from slot numbers alone
 
 
 class Values:

@@ -15,17 +15,16 @@ from __future__ import annotations
 
 import cProfile
 import json
-import pstats
 import subprocess
 import sys
 
 from master import Session
 
 FIRST, LAST = 10, 20  # the rows between which the calls are counted
-# measured 2026-12-22 (issue 23): 305.5 calls per step (355.5 before the step's work of
+# measured 2026-12-22 (issue 23): 314.5 calls per step (360.5 before the step's work of
 # issue 23, at d4df97f); the budget leaves 3 %
-CALLS_PER_STEP = 305.5
-CALLS_BUDGET = 315.0
+CALLS_PER_STEP = 314.5
+CALLS_BUDGET = 324.0
 # measured 2026-12-22 (issue 23): 1014 modules at the first step of `auvtrack run --serial`
 # (networkx 285 of them, numpy 144, scipy 85, the five FMUs' packages 96, master 41)
 MODULES_AT_FIRST_STEP = 1014
@@ -49,9 +48,11 @@ class _Window:
 def calls_per_step(session: Session) -> float:
     window = _Window()
     session.run(stop_time=(LAST + 2) * 0.1, observer=window)
-    stats = pstats.Stats(window.profile).stats
+    # per code object: pstats would merge functions of one name, file and line (e.g.
+    # lambdas made by eval), keeping the count of one of them
+    calls = sum(entry.callcount for entry in window.profile.getstats())
     # the observer's own call, which cProfile counts once per row, is not the step's work
-    return (sum(v[1] for v in stats.values()) - (LAST - FIRST)) / (LAST - FIRST)
+    return (calls - (LAST - FIRST)) / (LAST - FIRST)
 
 
 def test_calls_per_macro_step_within_budget(paper_ssp):
