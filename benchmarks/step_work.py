@@ -70,7 +70,6 @@ def worker(spec: dict) -> None:
     sys.path.insert(0, spec["root"])
     if spec["profile"]:
         import cProfile
-        import pstats
 
         def calls(steps: int) -> dict[str, int]:
             profile = cProfile.Profile()
@@ -79,9 +78,14 @@ def worker(spec: dict) -> None:
                 _simulate(spec, steps, out)
                 profile.disable()
             counted: dict[str, int] = {}
-            for key, value in pstats.Stats(profile).stats.items():
+            # per code object, summed by name: pstats keeps one count of the functions that
+            # share a file, line and name (e.g. lambdas made by eval)
+            for entry in profile.getstats():
+                code = entry.code
+                key = (("~", 0, code) if isinstance(code, str) else
+                       (code.co_filename, code.co_firstlineno, code.co_name))
                 name = _function(key, spec["root"])
-                counted[name] = counted.get(name, 0) + value[1]
+                counted[name] = counted.get(name, 0) + entry.callcount
             return counted
 
         calls(WARM_UP)
