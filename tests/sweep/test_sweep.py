@@ -218,7 +218,7 @@ def test_ctrl_c_keeps_what_finished(paper_ssp, tmp_path):
     campaign = write(tmp_path, f"""
 [campaign]
 ssp = "{paper_ssp}"
-stop_time = 120.0
+stop_time = 60.0
 [seeds]
 variables = ["Sonar.seed"]
 range = [1, 40]

@@ -24,7 +24,7 @@ def campaign(tmp_path: Path, ssp) -> Path:
     path.write_text(f"""
 [campaign]
 ssp = "{ssp}"
-stop_time = 120.0
+stop_time = 60.0
 [seeds]
 variables = ["Sonar.seed"]
 range = [1, {RUNS}]
