@@ -36,11 +36,29 @@ def files_under(folder: Path) -> set[str]:
 
 
 @pytest.fixture(scope="module")
-def place(tmp_path_factory):
-    """A working folder away from the checkout, and a private cache and home."""
+def place(tmp_path_factory, build_dir):
+    """A working folder away from the checkout, and a private cache and home. The private
+    cache starts with the runtime that the test run's own build used (from the per-user
+    runtime cache, hard links where they can be): laying it out again is 20-25 s that
+    nothing here tests."""
+    import shutil
+
+    from auvtrack.build import runtime_cache
+
+    def link(source, dest):
+        try:
+            os.link(source, dest)
+        except OSError:
+            shutil.copy2(source, dest)
     base = tmp_path_factory.mktemp("elsewhere")
     for name in ("work", "cache", "home"):
         (base / name).mkdir()
+    used = build_dir / "runtime" / "MANIFEST"
+    for entry in runtime_cache().glob("*") if used.is_file() else ():
+        manifest = entry / "MANIFEST"
+        if manifest.is_file() and manifest.samefile(used):
+            shutil.copytree(entry, base / "cache" / "auvtrack" / "runtimes" / entry.name,
+                            copy_function=link, symlinks=True)
     return base
 
 
