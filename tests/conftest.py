@@ -51,6 +51,8 @@ def build_dir(tmp_path_factory, pytestconfig):
     (``auvtrack build``'s default folder, rebuilt only when the sources changed)."""
     if pytestconfig.getoption("--quick"):
         return build().parent
+    if pytestconfig.getoption("--build-dir"):     # a test that runs pytest again: its build
+        return build(pytestconfig.getoption("--build-dir")).parent
     folder = shared_folder(tmp_path_factory, "build")
     build(folder)
     return folder
@@ -73,6 +75,8 @@ def pytest_addoption(parser):
     parser.addoption("--quick", action="store_true",
                      help="the developers' inner loop (make test-quick): leave out the tests "
                           "marked slow, and take the paper FMUs from the per-user build cache")
+    parser.addoption("--build-dir", help="the build folder of the paper FMUs (built there if "
+                     "it is not up to date; default: one new folder per test run)")
 
 
 def pytest_collection_modifyitems(config, items):

@@ -324,14 +324,14 @@ def test_an_instance_made_on_a_thread_that_ended_lives_on(build_dir):
 
 
 @pytest.mark.slow
-def test_statuses_logging_and_foreign_pointers_through_the_worker(tmp_path):
+def test_statuses_logging_and_foreign_pointers_through_the_worker(tmp_path, build_dir):
     """test_binary.py's tests of statuses, log messages (verbatim, as the host asked),
     foreign pointers, a wrong GUID and parallel threads, in a process where every instance
-    runs in a worker: the same answers."""
+    runs in a worker: the same answers (on this test run's build)."""
     tests = ("slave_exception or log_text or foreign_pointers or python_host_on_parallel")
     proc = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider",
                            str(HERE / "test_binary.py"), "-k", tests,
-                           "--basetemp", str(tmp_path / "t")],
+                           "--basetemp", str(tmp_path / "t"), "--build-dir", str(build_dir)],
                           capture_output=True, text=True, timeout=900, cwd=ROOT,
                           env={**os.environ, "AUVTRACK_FMU_ISOLATE": "worker"})
     assert proc.returncode == 0, proc.stdout[-3000:]
