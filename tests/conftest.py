@@ -81,9 +81,13 @@ def pytest_addoption(parser):
 
 def pytest_collection_modifyitems(config, items):
     group_by_module_fixtures(items)
-    if not config.getoption("--quick"):
-        return
     slow = {item for item in items if item.get_closest_marker("slow")}
+    if not config.getoption("--quick"):
+        # the long tests first (in their order), so that pytest-xdist's workers do not
+        # end the run waiting for one that started last
+        items[:] = [item for item in items if item in slow] + \
+                   [item for item in items if item not in slow]
+        return
     if slow:
         config.hook.pytest_deselected(items=[item for item in items if item in slow])
         items[:] = [item for item in items if item not in slow]
