@@ -1,17 +1,22 @@
 """``auvtrack``: build the FMUs and the SSP, run co-simulations, summarise tracking runs.
 
-Each subcommand lives in ``auvtrack/commands/`` (see its ``__init__``)."""
+Each subcommand lives in ``auvtrack/commands/`` (see its ``__init__``). This module imports
+nothing else at first, so that ``entry`` installs the signal handlers (``auvtrack.interrupt``)
+before the half second of importing the commands: a signal then ends the command cleanly too.
+"""
 from __future__ import annotations
 
-import argparse
 import os
 import sys
 
 from auvtrack import interrupt
-from auvtrack.commands import build, check, export, plot, report, run, sweep
 from auvtrack.errors import EXIT_ERROR, EXIT_USAGE, UsageError
 
-COMMANDS = (build, run, report, plot, check, sweep, export)
+
+def commands() -> tuple:
+    """The subcommands' modules, in the order of the help."""
+    from auvtrack.commands import build, check, export, plot, report, run, sweep
+    return (build, run, report, plot, check, sweep, export)
 
 DESCRIPTION = """\
 FMI 2.0 co-simulation of an AUV tracking an underwater target (UKF on sonar range/bearing,
@@ -34,14 +39,16 @@ def versions() -> str:
     return f"auvtrack {__version__} (Python {sys.version.split()[0]}; {others})"
 
 
-def _parser() -> argparse.ArgumentParser:
+def _parser():
+    import argparse
+
     parser = argparse.ArgumentParser(prog="auvtrack", description=DESCRIPTION,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--version", action="version", version=versions(),
                         help="print the versions of auvtrack, fmpy, pythonfmu, numpy and "
                         "filterpy, and exit")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for command in COMMANDS:
+    for command in commands():
         command.add_parser(sub)
     return parser
 
@@ -51,10 +58,10 @@ def main(argv: list[str] | None = None) -> int:
     from auvtrack.report import ReportError
     from master import MasterError
 
-    args = _parser().parse_args(argv)
-    command = {c.NAME: c for c in COMMANDS}[args.command]
     previous = interrupt.install()
     try:
+        args = _parser().parse_args(argv)
+        command = {c.NAME: c for c in commands()}[args.command]
         return command.execute(args)
     except UsageError as e:
         print(f"auvtrack: error: {e}", file=sys.stderr)
@@ -63,15 +70,23 @@ def main(argv: list[str] | None = None) -> int:
         print(f"auvtrack: error: {e}", file=sys.stderr)
         return EXIT_ERROR
     except KeyboardInterrupt as e:  # Ctrl-C, SIGTERM, SIGHUP: e says what was kept
-        print(f"auvtrack: interrupted by {interrupt.describe()}" + (f"; {e}" if str(e) else ""),
-              file=sys.stderr)
-        return interrupt.exit_status()
+        return interrupted(e)
     finally:
         interrupt.restore(previous)
 
 
+def interrupted(e: KeyboardInterrupt) -> int:
+    """Say what stopped the command (and what ``e`` says was kept); its exit status."""
+    print(f"auvtrack: interrupted by {interrupt.describe()}" + (f"; {e}" if str(e) else ""),
+          file=sys.stderr)
+    return interrupt.exit_status()
+
+
 def entry() -> None:
-    """Console-script entry point: ``main``, then a normal exit with its status."""
+    """Console-script entry point: the signal handlers first, ``main``, then a normal exit
+    with its status; a signal until the last byte is written (the summary on stdout
+    included) ends it as interrupted, one after that changes nothing."""
+    interrupt.install()
     try:
         code = main()
         sys.stdout.flush()
@@ -79,6 +94,9 @@ def entry() -> None:
         # point stdout at /dev/null, so the interpreter's own flush at exit cannot fail again
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         code = EXIT_ERROR
+    except KeyboardInterrupt as e:   # outside main's own handling: while importing, flushing
+        code = interrupted(e)
+    interrupt.ignore()
     sys.exit(code)
 
 

@@ -1,16 +1,22 @@
-"""SIGTERM and SIGHUP end a command the way Ctrl-C does.
+"""SIGINT, SIGTERM and SIGHUP end a command cleanly, whenever they come.
 
-``install`` (the command line, in the main thread) turns both into ``KeyboardInterrupt``,
-so every clean-up written for Ctrl-C runs: a run keeps its rows as
-``results.incomplete.<ext>`` and removes its temporary files, worker processes are
-stopped, a sweep writes its tables from the journal. ``received`` names the signal that
-stopped the command (SIGINT when it was Ctrl-C, also when an FMU handed an interrupt
-back), ``exit_status`` is 128 + its number. After the first SIGTERM or SIGHUP further
-ones are ignored, so that they cannot cut the clean-up short (SIGKILL still ends the
-process).
+``install`` (the command line, in the main thread, as its first step) makes the three
+raise ``KeyboardInterrupt`` and notes which came, so every clean-up written for Ctrl-C
+runs: a run keeps its rows as ``results.incomplete.<ext>`` and removes its temporary
+files, worker processes are stopped, a sweep writes its tables from the journal.
+``received`` names the signal that stopped the command, ``exit_status`` is 128 + its
+number. After the first of them, all three are ignored, so that none can cut the clean-up
+short (SIGKILL still ends the process). SIGINT stays ignored when the command started with
+it ignored (a background job of a shell: Ctrl-C in the terminal is not for it).
+
+``ignore`` once the command has written its last byte: a signal after that changes nothing,
+the command ends with its own status. ``deferred`` holds them back
+while child processes are started with the three ignored (inherited), and delivers one that
+came meanwhile when it ends.
 """
 from __future__ import annotations
 
+import contextlib
 import signal
 import threading
 
@@ -21,13 +27,21 @@ _received: int | None = None
 
 
 def install() -> dict:
-    """Make SIGTERM and SIGHUP raise KeyboardInterrupt (in the main thread; elsewhere
-    nothing); the handlers they had, for ``restore``."""
+    """Make SIGINT (unless ignored), SIGTERM and SIGHUP raise KeyboardInterrupt (in the main
+    thread; elsewhere nothing); the handlers they had, for ``restore``. Installing again
+    while installed changes nothing (and forgets no signal)."""
     global _received
     if threading.current_thread() is not threading.main_thread():
         return {}
-    _received = None
-    return {s: signal.signal(s, _stop) for s in STOP_SIGNALS}
+    previous = {}
+    for s in QUIET:
+        current = signal.getsignal(s)
+        if current is _stop or (s == signal.SIGINT and current == signal.SIG_IGN):
+            continue
+        previous[s] = signal.signal(s, _stop)
+    if previous:
+        _received = None
+    return previous
 
 
 def restore(previous: dict) -> None:
@@ -39,13 +53,37 @@ def _stop(signum, frame) -> None:
     global _received
     if _received is None:
         _received = signum
-    for s in STOP_SIGNALS:
-        signal.signal(s, signal.SIG_IGN)
+    ignore()
     raise KeyboardInterrupt
 
 
+def ignore() -> None:
+    """Ignore the three from now on (in the main thread; elsewhere nothing)."""
+    if threading.current_thread() is threading.main_thread():
+        for s in QUIET:
+            signal.signal(s, signal.SIG_IGN)
+
+
+@contextlib.contextmanager
+def deferred():
+    """Start child processes inside: they inherit the three signals ignored, and one sent
+    meanwhile to this process is held back (blocked, so Linux keeps it pending even while
+    ignored) and delivered when the block ends, to the handlers of before."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    blocked = signal.pthread_sigmask(signal.SIG_BLOCK, QUIET)
+    previous = {s: signal.signal(s, signal.SIG_IGN) for s in QUIET}
+    try:
+        yield
+    finally:
+        restore(previous)
+        signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
+
+
 def received() -> signal.Signals:
-    """The signal that interrupted the command: SIGTERM or SIGHUP if one came, else SIGINT."""
+    """The signal that interrupted the command: the one that came, else SIGINT (a
+    KeyboardInterrupt raised by other means)."""
     return signal.Signals(_received or signal.SIGINT)
 
 

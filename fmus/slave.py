@@ -222,14 +222,14 @@ class ComponentSlave(Fmi2Slave):
         """``do_step`` as our FMI binary calls it through the store (fmus/store.py): 0
         when the step succeeded and logged nothing; otherwise 1, and the outcome waits for
         the ``do_step`` call that the binary makes next, which delivers the status (the
-        log messages stay queued for it); 2 as 1, after a Ctrl-C that
-        interrupted the step: the binary then hands the interrupt back to the host's
+        log messages stay queued for it); 2 as 1, after a KeyboardInterrupt (Ctrl-C, or
+        a stop signal the host's handler turned into one) that interrupted the step: the binary then hands the interrupt back to the host's
         Python code (a Python master), once per instance."""
         code = 1
         try:
             done = self.do_step(current_time, step_size)
         except KeyboardInterrupt:
-            self._fail(f"doStep({current_time!r}, {step_size!r}) interrupted (Ctrl-C)")
+            self._fail(f"doStep({current_time!r}, {step_size!r}) interrupted (KeyboardInterrupt)")
             done, code = False, 1 if self._interrupted else 2
             self._interrupted = True
         except BaseException as e:  # noqa: BLE001 - do_step catches the components' errors

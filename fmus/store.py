@@ -93,8 +93,8 @@ class Values:
     def set_step(self, step) -> None:
         """The function our binary's fmi2DoStep calls directly in Step mode:
         ``step(t, h) -> int``, 0 when done and nothing to report, 1 to have
-        fmi2DoStep call the slave's ``do_step`` for the outcome, 2 the same after a Ctrl-C
-        (see fmi2_python.c)."""
+        fmi2DoStep call the slave's ``do_step`` for the outcome, 2 the same after a
+        KeyboardInterrupt (see fmi2_python.c)."""
         self.store.step = step
 
     def runs(self, names: list[str]) -> list[tuple[object, slice, slice]]:

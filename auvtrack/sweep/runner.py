@@ -12,9 +12,7 @@ import io
 import logging
 import math
 import os
-import signal
 import tempfile
-import threading
 import time
 import zipfile
 from contextlib import contextmanager
@@ -115,25 +113,28 @@ def _client(workers: int | None, scheduler: str | None):
     if scheduler:
         client = Client(scheduler, timeout="20s")
         return client, None
-    from auvtrack.interrupt import QUIET, restore
+    from auvtrack.interrupt import deferred
     from auvtrack.sweep.worker import QuietWorker
 
     # Ctrl-C in a terminal, and SIGTERM or SIGHUP sent to the process group (timeout,
     # Slurm), reach every process of the group: the workers start with them ignored
     # (inherited; a worker the nanny restarts, by QuietWorker), and the client alone stops
-    # the sweep and closes them.
-    main = threading.current_thread() is threading.main_thread()
-    previous = {s: signal.signal(s, signal.SIG_IGN) for s in QUIET} if main else {}
+    # the sweep and closes them; one that comes while they start is delivered after, and
+    # the cluster closed
+    cluster = None
     try:
-        cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
-                               processes=True, silence_logs=logging.ERROR,
-                               # its HTTP server (/health, even without a dashboard) on a
-                               # free loopback port: the default 8787 may be taken
-                               dashboard_address="127.0.0.1:0")
-    finally:
-        restore(previous)
-    client = Client(cluster)
-    client.register_plugin(QuietWorker())
+        with deferred():
+            cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
+                                   processes=True, silence_logs=logging.ERROR,
+                                   # its HTTP server (/health, even without a dashboard) on a
+                                   # free loopback port: the default 8787 may be taken
+                                   dashboard_address="127.0.0.1:0")
+        client = Client(cluster)
+        client.register_plugin(QuietWorker())
+    except BaseException:
+        if cluster is not None:
+            cluster.close()
+        raise
     return client, cluster
 
 

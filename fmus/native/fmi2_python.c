@@ -65,7 +65,7 @@ typedef struct {
     fmi2Real *real;
     fmi2Integer *integer;
     fmi2Boolean *boolean;
-    PyObject *step;                 /* step(t, h) -> 0 done, 1 call do_step, 2 as 1 + Ctrl-C */
+    PyObject *step;                 /* step(t, h) -> 0 done, 1 call do_step, 2 as 1 + KeyboardInterrupt */
 } AuvtrackStore;
 enum { STORE_REAL = 1, STORE_INTEGER = 2, STORE_BOOLEAN = 3, STORE_TYPE = 3,
        STORE_SETTABLE = 4 };
@@ -197,8 +197,8 @@ static void add_exception(Instance *in, const char *what)
     PyErr_Fetch(&type, &value, &trace);
     PyErr_NormalizeException(&type, &value, &trace);
     if (type && PyErr_GivenExceptionMatches(type, PyExc_KeyboardInterrupt)) {
-        in->interrupted = 1;
-        add_error(in, fmi2Error, "%s interrupted (Ctrl-C)", what);
+        in->interrupted = 1; /* not the FMU's failure: the host's signal handler raised it */
+        add_error(in, fmi2Error, "%s interrupted (KeyboardInterrupt)", what);
         Py_XDECREF(type);
         Py_XDECREF(value);
         Py_XDECREF(trace);
@@ -281,6 +281,24 @@ static int python_alive(void)
 
 /* ---- the call frame: checks, GIL, messages, status ------------------------------------- */
 
+/* A KeyboardInterrupt caught in a call (GIL not held, the messages already handed to the
+ * host): raise it again in the calling thread of the host's Python, as soon as the call has
+ * returned to Python code, so the host sees the interrupt that its own signal handler
+ * (Ctrl-C, or a handler that turns SIGTERM into KeyboardInterrupt) raised inside the FMU's
+ * code, not an FMU failure. An asynchronous exception for this thread rather than
+ * PyErr_SetInterrupt: that one runs the host's SIGINT handler, and a host started with
+ * SIGINT ignored (a background job) would lose an interrupt that SIGTERM caused. Nothing
+ * when this library owns the interpreter: no Python code of the host runs there. */
+static void hand_back(int interrupted)
+{
+    PyGILState_STATE gil;
+    if (!interrupted || owned || !python_alive())
+        return;
+    gil = PyGILState_Ensure();
+    PyThreadState_SetAsyncExc(PyThread_get_thread_ident(), PyExc_KeyboardInterrupt);
+    PyGILState_Release(gil);
+}
+
 static Instance *instance_of(fmi2Component c)
 {
     Instance *in = (Instance *)c;
@@ -325,8 +343,7 @@ static fmi2Status finish(Instance *in, PyGILState_STATE gil, fmi2Status status,
     drain(in);
     PyGILState_Release(gil);
     logged = emit(in);
-    if (in->interrupted && !owned)
-        PyErr_SetInterrupt(); /* hand a Ctrl-C back to the host's Python code */
+    hand_back(in->interrupted);
     return logged > status ? logged : status;
 }
 
@@ -798,7 +815,9 @@ static fmi2Component instantiate(fmi2String name, fmi2Type type, fmi2String guid
         ok = 0;
     }
     if (!ok) {
+        int interrupted = in->interrupted;
         destroy(in);
+        hand_back(interrupted); /* importing the module or constructing the slave */
         return NULL;
     }
     return in;

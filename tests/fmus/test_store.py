@@ -182,10 +182,10 @@ def _raise_keyboard_interrupt(t, h):
 
 
 def _step_interrupted(inst) -> None:
-    """doStep, which must hand a KeyboardInterrupt back to this thread (a host whose Python
-    has its default Ctrl-C handler, as any Python program: whatever an earlier test of this
-    process left)."""
-    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    """doStep, which must hand a KeyboardInterrupt back to this thread, also in a host that
+    ignores SIGINT (a background job, whose SIGTERM handler raised the interrupt): the binary
+    raises it in the calling thread, whatever the host's SIGINT handler."""
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
         _step_raises_keyboard_interrupt(inst)
     finally:
@@ -218,4 +218,4 @@ def test_ctrl_c_outside_the_slaves_own_handling_reaches_the_host(unzipped):
     inst = started(unzipped, model, name)
     slave_of(name)._values.set_step(_raise_keyboard_interrupt)
     _step_interrupted(inst)
-    assert inst.messages[-1][1] == "fmi2DoStep interrupted (Ctrl-C)"
+    assert inst.messages[-1][1] == "fmi2DoStep interrupted (KeyboardInterrupt)"
