@@ -437,6 +437,17 @@ static int initialize(char *error, size_t size)
     return 0;
 }
 
+#define INTERRUPTED (-2) /* a KeyboardInterrupt of the host's came while starting */
+
+/* A pending KeyboardInterrupt (GIL held): cleared, and 1. */
+static int took_interrupt(void)
+{
+    if (!PyErr_Occurred() || !PyErr_ExceptionMatches(PyExc_KeyboardInterrupt))
+        return 0;
+    PyErr_Clear();
+    return 1;
+}
+
 /* site.addsitedir of each configured site folder not yet on sys.path (GIL held): the
  * FMU's packages (numpy, filterpy), appended, so that a Python host keeps its own first. */
 static int add_site_folders(char *error, size_t size)
@@ -444,7 +455,9 @@ static int add_site_folders(char *error, size_t size)
     PyObject *site = config.n_site ? PyImport_ImportModule("site") : NULL;
     PyObject *sys_path = PySys_GetObject("path"); /* borrowed */
     int result = 0;
-    if (config.n_site && (!site || !sys_path)) {
+    if (config.n_site && !site && took_interrupt()) {
+        result = INTERRUPTED;
+    } else if (config.n_site && (!site || !sys_path)) {
         snprintf(error, size, "cannot import site of Python %s (%s)", config.version,
                  config.source);
         result = -1;
@@ -458,7 +471,9 @@ static int add_site_folders(char *error, size_t size)
         }
         done = PyObject_CallMethod(site, "addsitedir", "O", folder);
         Py_DECREF(folder);
-        if (!done) {
+        if (!done && took_interrupt()) {
+            result = INTERRUPTED;
+        } else if (!done) {
             snprintf(error, size, "site.addsitedir(%s) failed (%s)", config.site[i],
                      config.source);
             result = -1;
@@ -517,11 +532,14 @@ static const char RUNTIME_PY[] =
     "                    f'was built with {name} {version} (its results would differ)')\n"
     "    return ''\n";
 
-/* RUNTIME_PY's FUNCTION for this FMU (GIL held): 0 done, AUVTRACK_CLASH with error. */
+/* RUNTIME_PY's FUNCTION for this FMU (GIL held): 0 done, AUVTRACK_CLASH with error,
+ * INTERRUPTED. Compiled and evaluated, not PyRun_String: that one notes a KeyboardInterrupt
+ * it let through as the process's own, and the host's Python then ends with SIGINT
+ * whatever its exit status. */
 static int runtime_check(const char *function, char *error, size_t size)
 {
     PyObject *globals = PyDict_New(), *done = NULL, *paths = PyList_New(0);
-    PyObject *packages = PyList_New(0), *fn, *result = NULL;
+    PyObject *packages = PyList_New(0), *fn, *result = NULL, *code = NULL;
     int status = -1;
     for (int i = 0; paths && i < config.n_paths; ++i) {
         PyObject *item = PyUnicode_DecodeFSDefault(config.path[i]);
@@ -537,7 +555,9 @@ static int runtime_check(const char *function, char *error, size_t size)
     }
     if (globals && paths && packages
         && PyDict_SetItemString(globals, "__builtins__", PyEval_GetBuiltins()) == 0)
-        done = PyRun_String(RUNTIME_PY, Py_file_input, globals, globals);
+        code = Py_CompileString(RUNTIME_PY, "<auvtrack runtime check>", Py_file_input);
+    if (code)
+        done = PyEval_EvalCode(code, globals, globals);
     fn = done ? PyDict_GetItemString(globals, function) : NULL; /* borrowed */
     if (fn && strcmp(function, "announce") == 0)
         result = PyObject_CallFunction(fn, "ss", config.runtime, config.home);
@@ -549,10 +569,13 @@ static int runtime_check(const char *function, char *error, size_t size)
         status = why && *why ? AUVTRACK_CLASH : 0;
         if (status)
             snprintf(error, size, "%s", why);
-    } else
+    } else if (took_interrupt())
+        status = INTERRUPTED;
+    else
         snprintf(error, size, "the runtime check of Python %s failed (%s)", config.version,
                  config.source);
     PyErr_Clear();
+    Py_XDECREF(code);
     Py_XDECREF(result);
     Py_XDECREF(done);
     Py_XDECREF(paths);
@@ -572,12 +595,26 @@ static int start(const AuvtrackConfig *cfg, char *error, size_t size)
     }
     funlockfile(stderr);
     if (result == 0) {
+        /* both steps may be repeated: a host's Ctrl-C or stop signal whose handler raised
+         * in them is handed back once they are done, and this FMU still starts */
         PyGILState_STATE gil = PyGILState_Ensure();
-        if (config.self_contained)
-            result = runtime_check(owned ? "announce" : "join", error, size);
-        if (result == 0)
-            result = add_site_folders(error, size);
+        int interrupted = 0;
+        for (int tries = 0; tries < 5; ++tries) {
+            result = config.self_contained
+                     ? runtime_check(owned ? "announce" : "join", error, size) : 0;
+            if (result == 0)
+                result = add_site_folders(error, size);
+            if (result != INTERRUPTED)
+                break;
+            interrupted = 1;
+        }
+        if (result == INTERRUPTED) {
+            snprintf(error, size, "starting Python %s was interrupted (KeyboardInterrupt)",
+                     config.version);
+            result = -1;
+        }
         PyGILState_Release(gil);
+        hand_back(interrupted);
     }
     return result;
 }
