@@ -101,6 +101,9 @@ def main() -> int:
     parser.add_argument("--check", action="store_true")
     parser.add_argument("extra", nargs="*", help="more `auvtrack run` arguments (after --)")
     args = parser.parse_args()
+    # the runs start with Python's own SIGINT handling, even when this script was started
+    # with SIGINT ignored (a background job of a shell): a run would then keep ignoring it
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     ssp = args.ssp or paper_ssp()
     step = (args.last - args.first) / max(args.moments - 1, 1)
     moments = [round(args.first + k * step, 2) for k in range(args.moments)]

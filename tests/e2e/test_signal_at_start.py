@@ -1,0 +1,149 @@
+"""A signal at each moment of a run's start-up (and end) ends `auvtrack run` as interrupted
+(issue 24): the signal is sent from inside a test FMU's own Python (our binary, in the
+master's process), at its module's import, in its constructor, in each call up to the first
+step, and in fmi2Terminate, so each moment is hit every time. Before the fix, a signal in
+the import or the constructor failed fmi2Instantiate: "component 'S': fmi2Instantiate failed
+(failure): ... interrupted (Ctrl-C)", exit 1."""
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+import fmu_kit
+from auvtrack import cli
+
+ROOT = Path(__file__).resolve().parents[2]
+MODULE = "signalself"
+MOMENTS = ("import", "constructor", "setup_experiment", "enter_initialization_mode",
+           "exit_initialization_mode", "do_step", "terminate")
+
+SLAVE = '''\
+"""Sends its own process the signal $SIGNAL_SELF (e.g. SIGTERM) at the moment $SIGNAL_AT."""
+import os
+import signal
+
+from pythonfmu import Fmi2Causality, Fmi2Slave, Real
+
+
+def at(moment):
+    if os.environ.get("SIGNAL_AT") == moment:
+        os.kill(os.getpid(), signal.Signals[os.environ["SIGNAL_SELF"]])
+        # Python runs the handler at its next check: in this function or its caller
+
+
+at("import")
+
+
+class SignalSelf(Fmi2Slave):
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.y = 0.0
+        self.register_variable(Real("y", causality=Fmi2Causality.output))
+        at("constructor")
+
+    def setup_experiment(self, start_time, stop_time=None, tolerance=None):
+        at("setup_experiment")
+
+    def enter_initialization_mode(self):
+        at("enter_initialization_mode")
+
+    def exit_initialization_mode(self):
+        at("exit_initialization_mode")
+
+    def do_step(self, current_time, step_size):
+        at("do_step")
+        self.y = current_time + step_size
+        return True
+
+    def terminate(self):
+        at("terminate")
+'''
+
+SSD = '''<?xml version="1.0" encoding="UTF-8"?>
+<ssd:SystemStructureDescription version="1.0" name="signals"
+    xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription"
+    xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon">
+  <ssd:System name="sys">
+    <ssd:Elements>
+      <ssd:Component name="S" source="resources/SignalSelf.fmu">
+        <ssd:Connectors><ssd:Connector name="y" kind="output"><ssc:Real/></ssd:Connector></ssd:Connectors>
+      </ssd:Component>
+    </ssd:Elements>
+  </ssd:System>
+  <ssd:DefaultExperiment startTime="0" stopTime="0.5"/>
+</ssd:SystemStructureDescription>
+'''
+
+
+@pytest.fixture(scope="module")
+def system(tmp_path_factory) -> Path:
+    """An SSP folder of one SignalSelf component."""
+    work = tmp_path_factory.mktemp("signal_self")
+    fmu = fmu_kit.build_pythonfmu(SLAVE, f"{MODULE}.py", work)
+    folder = work / "ssp"
+    (folder / "resources").mkdir(parents=True)
+    fmu.rename(folder / "resources" / "SignalSelf.fmu")
+    (folder / "SystemStructure.ssd").write_text(SSD)
+    return folder
+
+
+@pytest.fixture
+def fresh(monkeypatch, tmp_path):
+    """Python's own SIGINT handling (as a command line has; whatever an earlier test left),
+    the slave's module imported afresh, temporary files in a folder of this test's."""
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    sys.modules.pop(MODULE, None)
+    tmp = tmp_path / "tmp"
+    tmp.mkdir()
+    monkeypatch.setenv("TMPDIR", str(tmp))
+    monkeypatch.setattr("tempfile.tempdir", None)
+    yield tmp
+    signal.signal(signal.SIGINT, previous)
+    sys.modules.pop(MODULE, None)
+
+
+def run(system: Path, out: Path, moment: str, sig: signal.Signals, monkeypatch, capsys):
+    monkeypatch.setenv("SIGNAL_AT", moment)
+    monkeypatch.setenv("SIGNAL_SELF", sig.name)
+    code = cli.main(["run", str(system), "--out", str(out), "--no-progress", "--step", "0.1"])
+    return code, capsys.readouterr()
+
+
+@pytest.mark.parametrize("moment", MOMENTS)
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT, signal.SIGHUP],
+                         ids=lambda s: s.name)
+def test_a_signal_at_each_moment_of_the_start_is_an_interruption(system, fresh, tmp_path,
+                                                                 monkeypatch, capsys,
+                                                                 moment, sig):
+    out = tmp_path / "out"
+    code, captured = run(system, out, moment, sig, monkeypatch, capsys)
+    name = "SIGINT (Ctrl-C)" if sig == signal.SIGINT else sig.name
+    assert code == 128 + sig, captured.err
+    [line] = captured.err.splitlines()   # one line: no FMU blamed, no traceback
+    assert line.startswith(f"auvtrack: interrupted by {name}"), line
+    assert list(fresh.iterdir()) == []   # no extracted SSP or FMU left
+    left = sorted(p.name for p in out.iterdir()) if out.is_dir() else []
+    if moment == "do_step":                # recording had begun: the rows so far
+        assert line.endswith(f"kept in {out}/results.incomplete.csv")
+        assert left == ["results.incomplete.csv"]
+    elif moment == "terminate":            # every row was recorded: results.csv is whole
+        assert left == ["results.csv"]
+    else:
+        assert left == []
+    assert signal.getsignal(signal.SIGTERM) == signal.SIG_DFL   # the command's handlers go
+
+
+def test_the_command_exits_with_the_signal_status(system, tmp_path):
+    # the same through the process: the status a scheduler sees, and nothing on stdout
+    out = tmp_path / "out"
+    env = dict(os.environ, SIGNAL_AT="import", SIGNAL_SELF="SIGTERM", TMPDIR=str(tmp_path))
+    proc = subprocess.run([sys.executable, "-m", "auvtrack", "run", str(system), "--out",
+                           str(out), "--no-progress", "--step", "0.1"], cwd=ROOT, env=env, capture_output=True,
+                          text=True, timeout=120)
+    assert (proc.returncode, proc.stdout, proc.stderr) == (143, "", "auvtrack: interrupted by "
+                                                           "SIGTERM\n")
