@@ -14,7 +14,9 @@ behind: anything in ``TMPDIR`` (extracted SSP or FMUs), a hidden ``OUT/.results-
 (seen while it ran, every 20 ms) still alive 5 s after it ended. Figures only, no assertion
 (the moments land at different stages on a busy machine); ``--check`` exits 1 if any run
 did not end as issue 24 asks: status 128 + the signal (0 if the run had already finished),
-at most one line saying "interrupted by SIG...", nothing left behind.
+at most one line saying "interrupted by SIG...", nothing left behind. A run the signal ended
+itself (shown as e.g. ``143k``: in the interpreter's start, before auvtrack's first line
+installed its handlers) must have printed nothing.
 """
 from __future__ import annotations
 
@@ -87,8 +89,15 @@ def verdict(sig: signal.Signals, r: dict) -> bool:
         return False
     if r["status"] == 0:
         return True  # finished before the signal came (the output then is the summary)
+    if r["status"] == -sig:  # ended by the signal itself, before Python ran our first line
+        return not lines
     return (r["status"] == 128 + sig and len(lines) <= 1
             and all(line.startswith(f"auvtrack: interrupted by {sig.name}") for line in lines))
+
+
+def shell_status(status: int) -> str:
+    """The status as a shell shows it: 128 + N for a process ended by signal N (marked)."""
+    return f"{128 - status}k" if status < 0 else str(status)
 
 
 def main() -> int:
@@ -118,9 +127,10 @@ def main() -> int:
             bad += not ok
             left = ",".join(r["files"] + [f"pid{p}" for p in r["processes"]]) or "-"
             message = r["stderr"].replace("\n", " | ") if r["status"] else "(finished)"
-            print(f"{moment:6.2f} {r['status']:4d} {'yes' if ok else 'NO':>3}  {left:<10} "
+            print(f"{moment:6.2f} {shell_status(r['status']):>4} {'yes' if ok else 'NO':>3}  {left:<10} "
                   f"{message[:300]}", flush=True)
-    print(f"{bad} run(s) not as issue 24 asks")
+    print(f"{bad} run(s) not as issue 24 asks (exit 143k: ended by the signal itself, before "
+          "Python had run auvtrack's first line)")
     return 1 if args.check and bad else 0
 
 

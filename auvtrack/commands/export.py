@@ -1,8 +1,17 @@
-"""``auvtrack export DIR``: our FMUs, the .ssp files and a README, for another FMI tool."""
+"""``auvtrack export DIR``: our FMUs, the .ssp files and a README, for another FMI tool.
+
+An export that does not finish (interrupted, a full disk) is never taken for a finished one:
+into a new or empty DIR it is written into a hidden folder beside it (``.DIR.part-PID``),
+renamed to DIR when complete and removed otherwise; into a non-empty DIR (``--force``) each
+file is written under a temporary name and renamed, and README.md, removed first, is
+written last (no README.md: the export is not finished).
+"""
 from __future__ import annotations
 
+import os
 import shutil
 import zipfile
+from contextlib import contextmanager
 from importlib import metadata
 from pathlib import Path
 
@@ -50,12 +59,14 @@ def execute(args) -> int:
     built = build(args.build_dir, tool_coupled=args.tool_coupled).parent
     fmus = sorted((built / "fmus").glob("*.fmu"))
     try:
-        (dest / "fmus").mkdir(parents=True, exist_ok=True)
-        for fmu in fmus:
-            shutil.copy2(fmu, dest / "fmus" / fmu.name)
-        for variant in scenario.VARIANTS:
-            shutil.copy2(built / f"{variant}.ssp", dest / f"{variant}.ssp")
-        (dest / README).write_text(readme(fmus))
+        with _writing(dest) as folder:
+            (folder / "fmus").mkdir(parents=True, exist_ok=True)
+            for fmu in fmus:
+                _replace(folder / "fmus" / fmu.name, lambda partial: shutil.copy2(fmu, partial))
+            for variant in scenario.VARIANTS:
+                _replace(folder / f"{variant}.ssp",
+                         lambda partial: shutil.copy2(built / f"{variant}.ssp", partial))
+            _replace(folder / README, lambda partial: partial.write_text(readme(fmus)))
     except OSError as e:
         raise ExportError(f"cannot write {dest}: {e.strerror or e}") from None
     print(f"exported {len(fmus)} FMUs, {len(scenario.VARIANTS)} .ssp files and {README} "
@@ -63,6 +74,38 @@ def execute(args) -> int:
     for fmu in fmus:
         print(f"  fmus/{fmu.name:20s} {megabytes(fmu)}")
     return EXIT_OK
+
+
+@contextmanager
+def _writing(dest: Path):
+    """The folder to write the export into (see the module's docstring)."""
+    if dest.is_dir() and any(dest.iterdir()):
+        (dest / README).unlink(missing_ok=True)
+        yield dest
+        return
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    part = dest.parent / f".{dest.name}.part-{os.getpid()}"
+    try:
+        shutil.rmtree(part, ignore_errors=True)   # a killed export's, of a process of this pid
+        part.mkdir()                              # the mode the umask gives, as DIR's
+        yield part
+        if dest.is_dir():
+            dest.rmdir()
+        part.rename(dest)
+    except BaseException:
+        shutil.rmtree(part, ignore_errors=True)
+        raise
+
+
+def _replace(target: Path, write) -> None:
+    """``write(partial)`` a temporary file beside ``target``, then renamed to it."""
+    partial = target.with_name(f".{target.name}.part")
+    try:
+        write(partial)
+        partial.replace(target)
+    except BaseException:
+        partial.unlink(missing_ok=True)
+        raise
 
 
 def megabytes(path: Path) -> str:

@@ -76,3 +76,28 @@ def test_export_onto_a_file_is_one_line(build_dir, tmp_path):
 def test_export_needs_a_folder_argument():
     proc = run("export")
     assert proc.returncode == 2 and "DIR" in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_an_interrupted_export_is_never_taken_for_a_finished_one(build_dir, tmp_path,
+                                                                 monkeypatch, capsys):
+    # interrupted while the last file (the README) is written: a new folder never appears
+    # (the export was written beside it, hidden, and is removed); a non-empty one written
+    # with --force is left without README.md, the mark of a finished export
+    from auvtrack import cli
+    from auvtrack.commands import export
+
+    def interrupted(fmus):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(export, "readme", interrupted)
+    dest = tmp_path / "export"
+    assert cli.main(["export", str(dest), "--build-dir", str(build_dir)]) == 130
+    assert capsys.readouterr().err == "auvtrack: interrupted by SIGINT (Ctrl-C)\n"
+    assert list(tmp_path.iterdir()) == []
+    dest.mkdir()
+    (dest / "README.md").write_text("an earlier export's\n")
+    (dest / "notes.txt").write_text("the user's\n")
+    assert cli.main(["export", str(dest), "--build-dir", str(build_dir), "--force"]) == 130
+    left = sorted(p.relative_to(dest).as_posix() for p in dest.rglob("*"))
+    assert "README.md" not in left and not [p for p in left if ".part" in p]
+    assert "notes.txt" in left and "paper.ssp" in left
