@@ -24,7 +24,6 @@ from __future__ import annotations
 import fcntl
 import os
 import shutil
-import subprocess
 import sys
 import sysconfig
 import zipfile
@@ -40,6 +39,7 @@ from auvtrack.paths import SSP_SOURCES, cache_root
 from auvtrack.ssd import fmu_models
 from auvtrack.version import __version__
 from fmus.build import files_digest
+from fmus.compiler import run_tool
 
 SOURCES = {"components": Path(components.__file__).resolve().parent,
            "fmus": Path(fmus.__file__).resolve().parent,
@@ -144,8 +144,7 @@ def _build(build_dir: Path, tool_coupled: bool) -> None:
         p for p in (here, os.environ.get("PYTHONPATH")) if p))
     kind = (["--tool-coupled"] if tool_coupled else
             ["--runtime", str(build_dir / "runtime"), "--runtime-cache", str(runtime_cache())])
-    proc = subprocess.run([sys.executable, "-m", "fmus.build", str(fmu_dir), *kind],
-                          capture_output=True, text=True, env=env)
+    proc = run_tool([sys.executable, "-m", "fmus.build", str(fmu_dir), *kind], env=env)
     if proc.returncode != 0:
         tail = (proc.stderr.strip().splitlines() or ["(no output)"])[-1]
         raise BuildError(f"building the FMUs failed: {tail}")
@@ -165,9 +164,13 @@ def _package(source: Path, fmu_dir: Path, folder: Path, archive: Path) -> None:
     for model in set(fmu_models(source.name).values()):
         shutil.copy2(fmu_dir / f"{model}.fmu", folder / "resources" / f"{model}.fmu")
     partial = archive.with_suffix(".ssp.part")
-    with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as zf:
-        for path in sorted(folder.rglob("*")):
-            if path.is_file():   # an FMU is compressed already: stored as it is
-                zf.write(path, path.relative_to(folder).as_posix(),
-                         zipfile.ZIP_STORED if path.suffix == ".fmu" else None)
-    partial.replace(archive)
+    try:
+        with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as zf:
+            for path in sorted(folder.rglob("*")):
+                if path.is_file():   # an FMU is compressed already: stored as it is
+                    zf.write(path, path.relative_to(folder).as_posix(),
+                             zipfile.ZIP_STORED if path.suffix == ".fmu" else None)
+        partial.replace(archive)
+    except BaseException:
+        partial.unlink(missing_ok=True)
+        raise

@@ -44,6 +44,7 @@ import functools
 import hashlib
 import re
 import shutil
+import signal
 import sys
 import sysconfig
 import tempfile
@@ -351,8 +352,20 @@ def main(argv: list[str]) -> None:
         print(path)
 
 
+def _stop(signum, frame) -> None:
+    """SIGINT or SIGTERM (``auvtrack build`` passes its interruption on): once, as
+    KeyboardInterrupt, so that the temporary folders are removed; then both are ignored."""
+    for s in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(s, signal.SIG_IGN)
+    raise KeyboardInterrupt
+
+
 if __name__ == "__main__":
+    for stop in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(stop, _stop)
     try:
         main(sys.argv[1:])
     except FmuBuildError as e:
         sys.exit(f"fmus.build: error: {e}")
+    except KeyboardInterrupt:   # the parent says so
+        sys.exit(130)

@@ -1,6 +1,8 @@
 """The C step of the FMU build: where our C sources are (``NATIVE``), the system C compiler
 (``find_cc``: ``$CC``, else ``cc`` or ``gcc``) and a shared library compiled from one of
-them (``compile_native``); a failure is an ``FmuBuildError`` saying why.
+them (``compile_native``); a failure is an ``FmuBuildError`` saying why. ``run_tool`` runs
+the build's tools (the compiler, the FMU builder) so that an interrupted build leaves none
+of their temporary files.
 
 Shared by the pythonfmu FMUs' build (``fmus.build``) and VehicleME's (``fmus.vehicle_me``).
 """
@@ -28,16 +30,36 @@ def compile_native(cc: str, source: str, dest: Path, flags: list[str], libraries
     # no path of this machine in the binary (__FILE__ in Python's headers and ours)
     prefix_maps = [f"-ffile-prefix-map={NATIVE}=fmus/native",
                    f"-ffile-prefix-map={sys.base_prefix}=python"]
-    proc = subprocess.run([cc, *kind, "-O2", "-fvisibility=hidden", *prefix_maps,
-                           "-Wall", "-Werror=implicit-function-declaration",
-                           *flags, "-o", str(dest), str(NATIVE / source),
-                           *(str(NATIVE / extra) for extra in sources), *libraries],
-                          capture_output=True, text=True)
+    proc = run_tool([cc, *kind, "-O2", "-fvisibility=hidden", *prefix_maps,
+                     "-Wall", "-Werror=implicit-function-declaration",
+                     *flags, "-o", str(dest), str(NATIVE / source),
+                     *(str(NATIVE / extra) for extra in sources), *libraries])
     if proc.returncode != 0:
         errors = [line for line in proc.stderr.splitlines() if "error" in line]
         raise FmuBuildError(f"compiling {source} failed: "
                             f"{(errors or proc.stderr.strip().splitlines() or ['?'])[0]}")
     return dest
+
+
+def run_tool(command: list[str], timeout: float | None = None, grace_s: float = 30.0,
+             **popen) -> subprocess.CompletedProcess:
+    """``subprocess.run(command, capture_output=True, text=True, timeout=timeout)``, but
+    interrupted (a signal's KeyboardInterrupt, the timeout) the tool is asked to end
+    (SIGTERM: a C compiler removes its temporary files, ``python -m fmus.build`` its
+    folders) and killed only when it has not ended within ``grace_s``."""
+    proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, **popen)
+    try:
+        out, err = proc.communicate(timeout=timeout)
+    except BaseException:
+        proc.terminate()
+        try:
+            proc.communicate(timeout=grace_s)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.communicate()
+        raise
+    return subprocess.CompletedProcess(command, proc.returncode, out, err)
 
 
 def find_cc() -> str:

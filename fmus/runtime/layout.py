@@ -100,11 +100,16 @@ def runtime_for(needs: Needs, dest: Path, cache: Path | None = None) -> Runtime:
     if not (entry / "runtime.json").is_file():
         cache.mkdir(parents=True, exist_ok=True)
         partial = Path(tempfile.mkdtemp(prefix=f"{entry.name}.", dir=cache))
-        _built(needs, partial)
         try:
+            _built(needs, partial)
             partial.rename(entry)
         except OSError:      # another build made it meanwhile
             shutil.rmtree(partial, ignore_errors=True)
+            if not (entry / "runtime.json").is_file():
+                raise
+        except BaseException:  # interrupted: nothing half laid out stays in the cache
+            shutil.rmtree(partial, ignore_errors=True)
+            raise
     shutil.rmtree(dest, ignore_errors=True)
     shutil.copytree(entry, dest, copy_function=_link)
     return Runtime.load(dest)

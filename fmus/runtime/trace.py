@@ -6,11 +6,10 @@ from __future__ import annotations
 
 import hashlib
 import json
-import subprocess
 import zipfile
 from pathlib import Path
 
-from fmus.compiler import FmuBuildError, find_cc
+from fmus.compiler import FmuBuildError, find_cc, run_tool
 
 HOST = Path(__file__).resolve().with_name("trace_host.c")
 STEPS = 100        # steps of 0.1 s: every code path of the slaves has run by then
@@ -25,8 +24,7 @@ def host_digest() -> str:
 def compile_host(dest: Path) -> Path:
     """The trace host, compiled into ``dest``."""
     exe = dest / "trace_host"
-    proc = subprocess.run([find_cc(), "-std=c99", "-O1", "-o", str(exe), str(HOST), "-ldl"],
-                          capture_output=True, text=True)
+    proc = run_tool([find_cc(), "-std=c99", "-O1", "-o", str(exe), str(HOST), "-ldl"])
     if proc.returncode != 0:
         raise FmuBuildError(f"compiling {HOST.name} failed: {proc.stderr.strip()}")
     return exe
@@ -39,8 +37,8 @@ def trace(fmu: Path, host: Path, work: Path) -> dict:
     with zipfile.ZipFile(fmu) as zf:
         zf.extractall(folder)
     out = work / f"{fmu.stem}.trace.json"
-    proc = subprocess.run([str(host), str(folder), str(out), str(STEPS)], env={},
-                          capture_output=True, text=True, cwd="/", timeout=300)
+    proc = run_tool([str(host), str(folder), str(out), str(STEPS)], env={}, cwd="/",
+                    timeout=300)
     if proc.returncode != 0:
         raise FmuBuildError(f"tracing {fmu.name} failed (exit {proc.returncode}): "
                             f"{(proc.stderr.strip().splitlines() or ['no output'])[-1]}")
