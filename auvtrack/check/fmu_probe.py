@@ -20,6 +20,7 @@ ones (``me``: to the default experiment's stop time) in ``auvtrack.check.probe_m
 from __future__ import annotations
 
 import argparse
+import contextlib
 import ctypes
 import json
 import math
@@ -193,8 +194,12 @@ def main(argv=None) -> int:
     parser.add_argument("--interface", choices=list(SUITES), default="cs")
     parser.add_argument("--steps", type=int, default=10, help="co-simulation only")
     parser.add_argument("--step-size", type=float, default=None)
+    parser.add_argument("--work", help="an empty folder to extract the FMU into, which the "
+                        "caller removes (default: a temporary folder of this process)")
     args = parser.parse_args(argv)
-    with tempfile.TemporaryDirectory(prefix="auvtrack_probe_") as folder:
+    with contextlib.ExitStack() as stack:
+        folder = args.work or stack.enter_context(
+            tempfile.TemporaryDirectory(prefix="auvtrack_probe_"))
         md = read_model_description(args.fmu, validate=False)  # validation: its own check
         unzipped = extract(args.fmu, unzipdir=folder)
         library = hold_library(unzipped, md, args.interface)

@@ -58,14 +58,17 @@ def run_probe(path: Path, steps: int, timeout: float, interface: str = "cs",
               suffix: str = "") -> tuple[list[Result], int | None]:
     """The dynamic checks and ``exit``, in a child process; a crash or a hang fails the check
     it hit. Also the steps the co-simulation took (fewer when the FMU asked to terminate)."""
-    cmd = [sys.executable, "-m", "auvtrack.check.fmu_probe", str(path), "--steps", str(steps),
-           "--interface", interface]
-    try:
-        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
-        stdout, stderr, code = proc.stdout, proc.stderr, proc.returncode
-    except subprocess.TimeoutExpired as e:
-        stdout = e.stdout.decode() if isinstance(e.stdout, bytes) else (e.stdout or "")
-        stderr, code = "", None
+    # the FMU is extracted into a folder of this process's: removed whatever ends the child
+    # (a crash, the timeout, or this command interrupted: the child is killed and waited for)
+    with tempfile.TemporaryDirectory(prefix="auvtrack_probe_") as work:
+        cmd = [sys.executable, "-m", "auvtrack.check.fmu_probe", str(path), "--steps",
+               str(steps), "--interface", interface, "--work", work]
+        try:
+            proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
+            stdout, stderr, code = proc.stdout, proc.stderr, proc.returncode
+        except subprocess.TimeoutExpired as e:
+            stdout = e.stdout.decode() if isinstance(e.stdout, bytes) else (e.stdout or "")
+            stderr, code = "", None
     results, stage, taken = [], None, None
     for line in stdout.splitlines():
         try:
