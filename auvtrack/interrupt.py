@@ -11,7 +11,7 @@ it ignored (a background job of a shell: Ctrl-C in the terminal is not for it).
 
 ``ignore`` once the command has written its last byte: a signal after that changes nothing,
 the command ends with its own status. ``deferred`` holds them back
-while child processes are started with the three ignored (inherited), and delivers one that
+while child processes are started (with the three blocked, inherited), and raises one that
 came meanwhile when it ends.
 """
 from __future__ import annotations
@@ -24,6 +24,7 @@ STOP_SIGNALS = (signal.SIGTERM, signal.SIGHUP)
 QUIET = (signal.SIGINT, *STOP_SIGNALS)  # what child processes ignore: their parent stops them
 
 _received: int | None = None
+_noted: int | None = None  # a signal that came inside ``deferred``
 
 
 def install() -> dict:
@@ -64,21 +65,38 @@ def ignore() -> None:
             signal.signal(s, signal.SIG_IGN)
 
 
+def _note(signum, frame) -> None:
+    global _noted
+    if _noted is None:
+        _noted = signum
+
+
 @contextlib.contextmanager
 def deferred():
-    """Start child processes inside: they inherit the three signals ignored, and one sent
-    meanwhile to this process is held back (blocked, so Linux keeps it pending even while
-    ignored) and delivered when the block ends, to the handlers of before."""
+    """Start child processes inside (a Dask cluster): a signal that comes meanwhile is
+    noted, not raised, so that the block is not cut short half way (a cluster half started,
+    its processes then nobody's), and raised (as ``_stop`` does) when the block ends,
+    instead of what the block raised. The three are blocked in this thread meanwhile, so
+    the threads it starts and the processes those start inherit them blocked: a signal
+    sent to the whole process group never reaches them (their parent stops them). Not
+    SIG_IGN, which children would inherit too: a thread of this process that does not
+    block them (a numerical library's, started earlier) would then take the signal and
+    drop it."""
+    global _noted
     if threading.current_thread() is not threading.main_thread():
         yield
         return
+    _noted = None
     blocked = signal.pthread_sigmask(signal.SIG_BLOCK, QUIET)
-    previous = {s: signal.signal(s, signal.SIG_IGN) for s in QUIET}
+    previous = {s: signal.signal(s, _note) for s in QUIET
+                if signal.getsignal(s) not in (signal.SIG_IGN, None)}
     try:
         yield
     finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, blocked)   # one held back: noted now
         restore(previous)
-        signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
+        if _noted is not None:
+            _stop(_noted, None)
 
 
 def received() -> signal.Signals:

@@ -100,11 +100,23 @@ def check_names(ssp_bytes: bytes, names: list[str], variables: list[str]) -> Non
 @contextmanager
 def _scratch_space():
     """Dask's scratch space (its workers' local folders and lock files) in a temporary
-    folder of our own, removed when the sweep ends, not left in the system's."""
+    folder of our own, removed when the sweep ends, not left in the system's; also the
+    local workers' TMPDIR, so that what a worker stopped in the middle of a run leaves
+    (its extracted SSP, its session's folder) goes with it."""
     import dask
     with tempfile.TemporaryDirectory(prefix="auvtrack-dask-", ignore_cleanup_errors=True) as tmp, \
             dask.config.set({"temporary-directory": tmp}):
-        yield
+        # inherited by the worker processes (Dask's own environment settings come too late
+        # for them: their temporary folder is chosen while they start)
+        given = os.environ.get("TMPDIR")
+        os.environ["TMPDIR"] = tmp
+        try:
+            yield
+        finally:
+            if given is None:
+                os.environ.pop("TMPDIR", None)
+            else:
+                os.environ["TMPDIR"] = given
 
 
 def _client(workers: int | None, scheduler: str | None):
@@ -117,10 +129,10 @@ def _client(workers: int | None, scheduler: str | None):
     from auvtrack.sweep.worker import QuietWorker
 
     # Ctrl-C in a terminal, and SIGTERM or SIGHUP sent to the process group (timeout,
-    # Slurm), reach every process of the group: the workers start with them ignored
-    # (inherited; a worker the nanny restarts, by QuietWorker), and the client alone stops
-    # the sweep and closes them; one that comes while they start is delivered after, and
-    # the cluster closed
+    # Slurm), reach every process of the group: the workers start with them blocked
+    # (inherited; and ignored once QuietWorker has set them up), and the client alone stops
+    # the sweep and closes them; one that comes while the cluster starts is raised once it
+    # has started, and the cluster closed
     cluster = None
     try:
         with deferred():
