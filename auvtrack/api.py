@@ -23,6 +23,7 @@ from typing import Sequence
 import numpy as np
 
 from auvtrack import claims as _claims
+from auvtrack.paths import write_whole
 
 
 @dataclass
@@ -114,5 +115,5 @@ def write_records(out: str | Path, ssp, result, summary: _claims.Summary | None,
     write_run_record(out, ssp=ssp, result=result, algorithm=algorithm,
                      parameters=result.parameters)
     if summary is not None:
-        (Path(out) / "summary.json").write_text(
-            json.dumps(summary.to_dict(), indent=2, allow_nan=False) + "\n")
+        text = json.dumps(summary.to_dict(), indent=2, allow_nan=False) + "\n"
+        write_whole(Path(out) / "summary.json", lambda partial: partial.write_text(text))

@@ -97,6 +97,7 @@ def entry() -> None:
     except KeyboardInterrupt as e:   # outside main's own handling: while importing, flushing
         code = interrupted(e)
     interrupt.ignore()
+    interrupt.handled()
     sys.exit(code)
 
 

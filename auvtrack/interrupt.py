@@ -99,6 +99,20 @@ def deferred():
             _stop(_noted, None)
 
 
+def handled() -> None:
+    """Tell CPython that no KeyboardInterrupt went unhandled. An ``exec`` of a string (as
+    ``namedtuple``, ``dataclasses`` and ``attrs`` run while modules are imported) that a
+    KeyboardInterrupt passes through notes it as unhandled (``_Py_UnhandledKeyboardInterrupt``,
+    pythonrun.c), though the command then handles it, and Python would end the process by
+    SIGINT at exit, whatever its status: a SIGTERM would end as SIGINT. Reset where CPython
+    3.10 and 3.11 keep it (later versions keep it out of reach; nothing then)."""
+    import ctypes
+    try:
+        ctypes.c_int.in_dll(ctypes.pythonapi, "_Py_UnhandledKeyboardInterrupt").value = 0
+    except (AttributeError, ValueError):
+        pass
+
+
 def received() -> signal.Signals:
     """The signal that interrupted the command: the one that came, else SIGINT (a
     KeyboardInterrupt raised by other means)."""

@@ -5,6 +5,9 @@
 * ``cache_root()``: the per-user cache folder (``platformdirs``: on Linux
   ``$XDG_CACHE_HOME/auvtrack``, by default ``~/.cache/auvtrack``), which holds the default
   build folders (``auvtrack.build.default_build_dir``).
+* ``write_whole(target, write)``: a file written under a hidden temporary name and renamed,
+  so that none of what auvtrack writes is ever found half written (an interrupted command,
+  a full disk).
 """
 from __future__ import annotations
 
@@ -14,6 +17,21 @@ import ssp
 
 SSP_SOURCES = Path(ssp.__file__).resolve().parent
 APP = "auvtrack"
+
+
+def write_whole(target: Path, write) -> Path:
+    """``write(partial)`` (a path beside ``target``: ``.NAME.part``), then renamed to
+    ``target``; on any failure or interruption the partial file is removed. Its mode is the
+    one the umask gives, as for any file opened for writing."""
+    target = Path(target)
+    partial = target.with_name(f".{target.name}.part")
+    try:
+        write(partial)
+        partial.replace(target)
+    except BaseException:
+        partial.unlink(missing_ok=True)
+        raise
+    return target
 
 
 def cache_root() -> Path:

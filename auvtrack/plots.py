@@ -13,6 +13,7 @@ import numpy as np
 
 from auvtrack import scenario
 from auvtrack.claims import Limits, raw_fixes
+from auvtrack.paths import write_whole
 
 FIGSIZE = (7.2, 4.8)       # inches
 DPI = 100
@@ -28,9 +29,11 @@ def _pyplot():
 
 
 def _save(fig, path: Path) -> Path:
-    fig.savefig(path, dpi=DPI)
-    _pyplot().close(fig)
-    return path
+    try:
+        return write_whole(path, lambda partial: fig.savefig(partial, dpi=DPI,
+                                                             format=path.suffix[1:]))
+    finally:
+        _pyplot().close(fig)
 
 
 def _figure(rows: int = 1):

@@ -9,6 +9,8 @@ import sys
 from importlib import metadata
 from pathlib import Path
 
+from auvtrack.paths import write_whole
+
 RUN_RECORD = "run.json"
 PACKAGES = ("auvtrack", "fmpy", "pythonfmu", "numpy", "filterpy", "matplotlib", "lxml")
 
@@ -41,9 +43,8 @@ def write_run_record(out_dir: Path, *, ssp: Path, result, algorithm: str,
         "parameters": parameters,
         "versions": versions(),
     }
-    path = Path(out_dir) / RUN_RECORD
-    path.write_text(json.dumps(record, indent=2) + "\n")
-    return path
+    text = json.dumps(record, indent=2) + "\n"
+    return write_whole(Path(out_dir) / RUN_RECORD, lambda partial: partial.write_text(text))
 
 
 def read_run_record(results_dir: Path) -> dict:

@@ -4,13 +4,13 @@ be copied anywhere as a whole."""
 from __future__ import annotations
 
 import math
-import os
 from pathlib import Path
 
 import jinja2
 
 from auvtrack import claims, scenario
 from auvtrack.plots import PAPER_FIGURES, write_paper_figures
+from auvtrack.paths import write_whole
 from auvtrack.provenance import read_run_record
 
 REPORT = "report.html"
@@ -44,11 +44,8 @@ def write_report(results_dir: Path, columns: dict | None = None,
     summary = summary or claims.evaluate(columns, limits)
     write_paper_figures(columns, results_dir, limits)
     html = _render(summary, record)
-    path = results_dir / REPORT
-    partial = path.with_name(path.name + ".part")
-    partial.write_text(html, encoding="utf-8")
-    os.replace(partial, path)
-    return path
+    return write_whole(results_dir / REPORT,
+                       lambda partial: partial.write_text(html, encoding="utf-8"))
 
 
 def _render(summary: claims.Summary, record: dict) -> str:

@@ -19,6 +19,7 @@ from auvtrack import scenario
 from auvtrack.build import BuildError
 from auvtrack.commands.build import add_kind
 from auvtrack.errors import EXIT_OK
+from auvtrack.paths import write_whole
 
 NAME = "export"
 README = "README.md"
@@ -62,11 +63,11 @@ def execute(args) -> int:
         with _writing(dest) as folder:
             (folder / "fmus").mkdir(parents=True, exist_ok=True)
             for fmu in fmus:
-                _replace(folder / "fmus" / fmu.name, lambda partial: shutil.copy2(fmu, partial))
+                write_whole(folder / "fmus" / fmu.name, lambda partial: shutil.copy2(fmu, partial))
             for variant in scenario.VARIANTS:
-                _replace(folder / f"{variant}.ssp",
+                write_whole(folder / f"{variant}.ssp",
                          lambda partial: shutil.copy2(built / f"{variant}.ssp", partial))
-            _replace(folder / README, lambda partial: partial.write_text(readme(fmus)))
+            write_whole(folder / README, lambda partial: partial.write_text(readme(fmus)))
     except OSError as e:
         raise ExportError(f"cannot write {dest}: {e.strerror or e}") from None
     print(f"exported {len(fmus)} FMUs, {len(scenario.VARIANTS)} .ssp files and {README} "
@@ -94,17 +95,6 @@ def _writing(dest: Path):
         part.rename(dest)
     except BaseException:
         shutil.rmtree(part, ignore_errors=True)
-        raise
-
-
-def _replace(target: Path, write) -> None:
-    """``write(partial)`` a temporary file beside ``target``, then renamed to it."""
-    partial = target.with_name(f".{target.name}.part")
-    try:
-        write(partial)
-        partial.replace(target)
-    except BaseException:
-        partial.unlink(missing_ok=True)
         raise
 
 

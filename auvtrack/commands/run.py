@@ -191,10 +191,7 @@ def execute(args) -> int:
 
 
 def _execute(args) -> int:
-    from auvtrack import claims
-    from auvtrack.api import summarise, write_records
     from master import simulate
-    from master.output.results import read_results
 
     parameters = dict(parse_param(p) for p in args.param)
     if args.engine == "libcosim":
@@ -221,6 +218,21 @@ def _execute(args) -> int:
                           fmu_stop_time=args.fmu_stop_time, solvers=args.solver,
                           progress=_progress_factory(not args.no_progress),
                           warn=lambda message: print(f"auvtrack: warning: {message}", file=sys.stderr))
+    try:
+        return _report(args, ssp, result)
+    except KeyboardInterrupt:  # after the run: its results are whole, what follows is not
+        from master.errors import Interrupted
+        raise Interrupted(f"the run was complete, results in {result.results_path}; not all "
+                          "of its summary, records, figures and report were written") from None
+
+
+def _report(args, ssp, result) -> int:
+    """What follows a finished run: its summary on stdout, run.json, summary.json, the
+    figures and the report."""
+    from auvtrack import claims
+    from auvtrack.api import summarise, write_records
+    from master.output.results import read_results
+
     if getattr(result, "ended", None):
         print(f"{result.ended}: results up to t={result.end_time!r}")
     end = result.end_time if getattr(result, "end_time", None) is not None else result.stop_time

@@ -37,6 +37,7 @@ def at(moment):
 
 
 at("import")
+exec("at('import, in exec')")  # as namedtuple, dataclasses and attrs run code
 
 
 class SignalSelf(Fmi2Slave):
@@ -138,10 +139,13 @@ def test_a_signal_at_each_moment_of_the_start_is_an_interruption(system, fresh, 
     assert signal.getsignal(signal.SIGTERM) == signal.SIG_DFL   # the command's handlers go
 
 
-def test_the_command_exits_with_the_signal_status(system, tmp_path):
-    # the same through the process: the status a scheduler sees, and nothing on stdout
+@pytest.mark.parametrize("moment", ["import", "import, in exec"])
+def test_the_command_exits_with_the_signal_status(system, tmp_path, moment):
+    # the same through the process: the status a scheduler sees, and nothing on stdout; an
+    # interrupt that passed through an exec() of a string must not end it by SIGINT (CPython
+    # 3.11 notes it as unhandled, and `python -m` then kills itself with SIGINT at exit)
     out = tmp_path / "out"
-    env = dict(os.environ, SIGNAL_AT="import", SIGNAL_SELF="SIGTERM", TMPDIR=str(tmp_path))
+    env = dict(os.environ, SIGNAL_AT=moment, SIGNAL_SELF="SIGTERM", TMPDIR=str(tmp_path))
     proc = subprocess.run([sys.executable, "-m", "auvtrack", "run", str(system), "--out",
                            str(out), "--no-progress", "--step", "0.1"], cwd=ROOT, env=env, capture_output=True,
                           text=True, timeout=120)
