@@ -4,13 +4,15 @@ from __future__ import annotations
 
 import logging
 import math
+import shutil
 import tempfile
 import time as _time
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Sequence
 
-from master.errors import Interrupted, MasterError
+from master.errors import Interrupted, MasterError, uninterrupted
 from master.fmi.me import solvers_for
 from master.fmi.model import ModelCache
 from master.output.recorder import Observer, Recorder
@@ -106,7 +108,8 @@ def simulate(ssp_path: str | Path, out_dir: str | Path | None = None, *,
     options = _check_options(record_every, real_time)
     if fmu_stop_time not in ("given", "none"):
         raise MasterError(f"--fmu-stop-time must be 'given' or 'none' (got {fmu_stop_time!r})")
-    with tempfile.TemporaryDirectory(prefix="master-", ignore_cleanup_errors=True) as tmp:
+    outcome: dict = {}  # "complete": what to say of a complete run interrupted while cleaning up
+    with _work_folder(outcome) as tmp:
         work = Path(tmp)
         source = open_source(ssp_path, work)
         system = flatten(load_ssd(source))
@@ -157,6 +160,9 @@ def simulate(ssp_path: str | Path, out_dir: str | Path | None = None, *,
             end_time = recorder.last_time if ended is not None else None
             results_path = recorder.commit()
             rows, done = recorder.rows, True
+            if out_dir is not None:
+                outcome["complete"] = (f"the run was complete, results in {results_path}; "
+                                       "interrupted while it cleaned up")
             data = None
             if out_dir is None:
                 text = [c.name for c in columns if c.type in ("String", "Binary")]
@@ -179,7 +185,7 @@ def simulate(ssp_path: str | Path, out_dir: str | Path | None = None, *,
         finally:
             if recorder is not None and not done:
                 recorder.discard()
-            execution.close()
+            _cleanup(execution.close, outcome)
     order = [names[i] for i in getattr(algo, "order", range(len(names)))]
     return SimulationResult(
         results_path=results_path, steps=ended.k if ended else experiment.steps, start_time=experiment.start_time,
@@ -190,6 +196,28 @@ def simulate(ssp_path: str | Path, out_dir: str | Path | None = None, *,
         warnings=warnings, retried_steps=algo.retries, rows=rows,
         parallel=[s.name for s in execution.slaves if s.remote], data=data,
         ended=str(ended) if ended else None, end_time=end_time)
+
+
+@contextmanager
+def _work_folder(outcome: dict):
+    """The run's temporary folder (extracted SSP, FMUs, results of a run without an output
+    folder), removed to the end though a KeyboardInterrupt comes meanwhile."""
+    tmp = tempfile.mkdtemp(prefix="master-")
+    try:
+        yield tmp
+    finally:
+        _cleanup(lambda: shutil.rmtree(tmp, ignore_errors=True), outcome)
+
+
+def _cleanup(action, outcome: dict) -> None:
+    """``action()`` to its end (``master.errors.uninterrupted``); an interrupt that came
+    meanwhile, after the run completed, says so (``outcome["complete"]``)."""
+    try:
+        uninterrupted(action)
+    except KeyboardInterrupt:
+        if outcome.get("complete"):
+            raise Interrupted(outcome["complete"]) from None
+        raise
 
 
 def given_values(start_values) -> set[tuple[int, str]]:

@@ -175,7 +175,8 @@ class Slave:
         return MasterError(text + (f": {message}" if message else ""))
 
     def close(self, corrupted: bool = False) -> None:
-        """Terminate (if initialized and healthy) and free the instance; never raises.
+        """Terminate (if initialized and healthy) and free the instance; never raises but
+        a KeyboardInterrupt (after freeing).
 
         ``corrupted`` (another instance of the same FMU reported fmi2Fatal) or a
         fatal status of its own leaves the instance allocated, as FMI 2.0 asks.
@@ -189,15 +190,18 @@ class Slave:
             else:
                 _ABANDONED.append((fmu, self.log))
             return
-        if self.state == "initialized" and self.status in ("ok", "discard"):
+        try:  # a KeyboardInterrupt in terminate or free: the rest still done, then it goes on
+            if self.state == "initialized" and self.status in ("ok", "discard"):
+                try:
+                    fmu.terminate()
+                    self.state = "terminated"
+                except Exception:
+                    pass
+        finally:
             try:
-                fmu.terminate()
-                self.state = "terminated"
+                fmu.freeInstance()
             except Exception:
                 pass
-        try:
-            fmu.freeInstance()
-        except Exception:
-            pass
-        if self.remote:
-            fmu.close()
+            finally:
+                if self.remote:
+                    fmu.close()

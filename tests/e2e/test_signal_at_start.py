@@ -133,6 +133,8 @@ def test_a_signal_at_each_moment_of_the_start_is_an_interruption(system, fresh, 
         assert line.endswith(f"kept in {out}/results.incomplete.csv")
         assert left == ["results.incomplete.csv"]
     elif moment == "terminate":            # every row was recorded: results.csv is whole
+        assert line.endswith(f"; the run was complete, results in {out}/results.csv; "
+                             "interrupted while it cleaned up")
         assert left == ["results.csv"]
     else:
         assert left == []
