@@ -153,3 +153,35 @@ def test_the_command_exits_with_the_signal_status(system, tmp_path, moment):
                           text=True, timeout=120)
     assert (proc.returncode, proc.stdout, proc.stderr) == (143, "", "auvtrack: interrupted by "
                                                            "SIGTERM\n")
+
+
+def test_a_signal_while_child_processes_start_is_held_back_then_raised():
+    # `auvtrack sweep` starts its Dask cluster inside `deferred`: the children it starts
+    # inherit the three signals blocked, and one sent meanwhile is raised after the block
+    # a thread started before, which does not block them (as a numerical library's): the
+    # kernel gives it the signal, which must not be dropped
+    import threading
+
+    from auvtrack import interrupt
+
+    stop = threading.Event()
+    other = threading.Thread(target=stop.wait)
+    other.start()
+    previous = interrupt.install()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            with interrupt.deferred():
+                child = subprocess.run([sys.executable, "-c", "import signal; print(sorted(int(s) for s "
+                                        "in signal.pthread_sigmask(signal.SIG_BLOCK, [])))"],
+                                       capture_output=True, text=True, check=True)
+                os.kill(os.getpid(), signal.SIGTERM)
+                for _ in range(10 ** 5):   # the handler would run here: it only notes it
+                    pass
+                reached = True
+        assert reached and interrupt.received() == signal.SIGTERM
+        blocked = {int(s) for s in child.stdout.strip("[]\n").split(", ")} & {1, 2, 15}
+        assert blocked == {signal.SIGHUP, signal.SIGINT, signal.SIGTERM}
+    finally:
+        interrupt.restore(previous)
+        stop.set()
+        other.join()
