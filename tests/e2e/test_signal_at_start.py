@@ -10,6 +10,7 @@ import os
 import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -185,3 +186,37 @@ def test_a_signal_while_child_processes_start_is_held_back_then_raised():
         interrupt.restore(previous)
         stop.set()
         other.join()
+
+
+def test_an_interrupted_build_tool_is_asked_to_end_not_killed(tmp_path):
+    # auvtrack build's tools (the FMU builder, the C compiler) get SIGTERM when the build is
+    # interrupted, and are waited for: they remove their temporary files (a compiler's
+    # ccXXXX.s, the builder's folders), which SIGKILL (subprocess.run's way) leaves behind
+    import threading
+
+    from fmus.compiler import run_tool
+
+    scratch = tmp_path / "scratch"
+    tool = ("import os, signal, sys, time\n"
+            f"os.mkdir({str(scratch)!r})\n"
+            f"signal.signal(signal.SIGTERM, lambda *a: (os.rmdir({str(scratch)!r}), sys.exit(3)))\n"
+            f"open({str(tmp_path / 'ready')!r}, 'w').close()\n"
+            "time.sleep(60)\n")
+
+    def ctrl_c_once_ready(main=threading.main_thread().ident):
+        for _ in range(600):
+            if (tmp_path / "ready").exists():
+                signal.pthread_kill(main, signal.SIGINT)   # Ctrl-C while the tool runs
+                return
+            time.sleep(0.05)
+
+    timer = threading.Thread(target=ctrl_c_once_ready)
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    timer.start()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            run_tool([sys.executable, "-c", tool], grace_s=20)
+    finally:
+        timer.join()
+        signal.signal(signal.SIGINT, previous)
+    assert not scratch.exists()
