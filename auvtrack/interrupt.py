@@ -1,14 +1,21 @@
-"""SIGTERM and SIGHUP end a command the way Ctrl-C does.
+"""SIGINT, SIGTERM and SIGHUP end a command cleanly, whenever they come.
 
-``install`` (the command line, in the main thread) turns both into ``KeyboardInterrupt``,
-so every clean-up written for Ctrl-C runs: a run keeps its rows as
-``results.incomplete.<ext>`` and removes its temporary files, worker processes are
-stopped, a sweep writes its tables from the journal. ``received`` names the signal that
-stopped the command (SIGINT when it was Ctrl-C, also when an FMU handed an interrupt
-back), ``exit_status`` is 128 + its number. After the first SIGTERM or SIGHUP further
-ones are ignored, so that they cannot cut the clean-up short (SIGKILL still ends the
-process). ``unstuck`` ends the process when a signal finds its main thread stuck in a C
-call (an FMU that hangs in the master's process).
+``install`` (the command line, in the main thread, as its first step) makes the three
+raise ``KeyboardInterrupt`` and notes which came, so every clean-up written for Ctrl-C
+runs: a run keeps its rows as ``results.incomplete.<ext>`` and removes its temporary
+files, worker processes are stopped, a sweep writes its tables from the journal.
+``received`` names the signal that stopped the command, ``exit_status`` is 128 + its
+number. After the first of them, all three are ignored, so that none can cut the clean-up
+short (SIGKILL still ends the process). SIGINT stays ignored when the command started with
+it ignored (a background job of a shell: Ctrl-C in the terminal is not for it).
+
+``ignore`` once the command has written its last byte: a signal after that changes nothing,
+the command ends with its own status. ``deferred`` holds them back
+while child processes are started (with the three blocked, inherited), and raises one that
+came meanwhile when it ends.
+
+``unstuck`` ends the process when a signal finds its main thread stuck in a C call (an FMU
+that hangs in the master's process).
 """
 from __future__ import annotations
 
@@ -23,16 +30,25 @@ STOP_SIGNALS = (signal.SIGTERM, signal.SIGHUP)
 QUIET = (signal.SIGINT, *STOP_SIGNALS)  # what child processes ignore: their parent stops them
 
 _received: int | None = None
+_noted: int | None = None  # a signal that came inside ``deferred``
 
 
 def install() -> dict:
-    """Make SIGTERM and SIGHUP raise KeyboardInterrupt (in the main thread; elsewhere
-    nothing); the handlers they had, for ``restore``."""
+    """Make SIGINT (unless ignored), SIGTERM and SIGHUP raise KeyboardInterrupt (in the main
+    thread; elsewhere nothing); the handlers they had, for ``restore``. Installing again
+    while installed changes nothing (and forgets no signal)."""
     global _received
     if threading.current_thread() is not threading.main_thread():
         return {}
-    _received = None
-    return {s: signal.signal(s, _stop) for s in STOP_SIGNALS}
+    previous = {}
+    for s in QUIET:
+        current = signal.getsignal(s)
+        if current is _stop or (s == signal.SIGINT and current == signal.SIG_IGN):
+            continue
+        previous[s] = signal.signal(s, _stop)
+    if previous:
+        _received = None
+    return previous
 
 
 def restore(previous: dict) -> None:
@@ -44,13 +60,68 @@ def _stop(signum, frame) -> None:
     global _received
     if _received is None:
         _received = signum
-    for s in STOP_SIGNALS:
-        signal.signal(s, signal.SIG_IGN)
+    ignore()
     raise KeyboardInterrupt
 
 
+def ignore() -> None:
+    """Ignore the three from now on (in the main thread; elsewhere nothing)."""
+    if threading.current_thread() is threading.main_thread():
+        for s in QUIET:
+            signal.signal(s, signal.SIG_IGN)
+
+
+def _note(signum, frame) -> None:
+    global _noted
+    if _noted is None:
+        _noted = signum
+
+
+@contextlib.contextmanager
+def deferred():
+    """Start child processes inside (a Dask cluster): a signal that comes meanwhile is
+    noted, not raised, so that the block is not cut short half way (a cluster half started,
+    its processes then nobody's), and raised (as ``_stop`` does) when the block ends,
+    instead of what the block raised. The three are blocked in this thread meanwhile, so
+    the threads it starts and the processes those start inherit them blocked: a signal
+    sent to the whole process group never reaches them (their parent stops them). Not
+    SIG_IGN, which children would inherit too: a thread of this process that does not
+    block them (a numerical library's, started earlier) would then take the signal and
+    drop it."""
+    global _noted
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    _noted = None
+    blocked = signal.pthread_sigmask(signal.SIG_BLOCK, QUIET)
+    previous = {s: signal.signal(s, _note) for s in QUIET
+                if signal.getsignal(s) not in (signal.SIG_IGN, None)}
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, blocked)   # one held back: noted now
+        restore(previous)
+        if _noted is not None:
+            _stop(_noted, None)
+
+
+def handled() -> None:
+    """Tell CPython that no KeyboardInterrupt went unhandled. An ``exec`` of a string (as
+    ``namedtuple``, ``dataclasses`` and ``attrs`` run while modules are imported) that a
+    KeyboardInterrupt passes through notes it as unhandled (``_Py_UnhandledKeyboardInterrupt``,
+    pythonrun.c), though the command then handles it, and Python would end the process by
+    SIGINT at exit, whatever its status: a SIGTERM would end as SIGINT. Reset where CPython
+    3.10 and 3.11 keep it (later versions keep it out of reach; nothing then)."""
+    import ctypes
+    try:
+        ctypes.c_int.in_dll(ctypes.pythonapi, "_Py_UnhandledKeyboardInterrupt").value = 0
+    except (AttributeError, ValueError):
+        pass
+
+
 def received() -> signal.Signals:
-    """The signal that interrupted the command: SIGTERM or SIGHUP if one came, else SIGINT."""
+    """The signal that interrupted the command: the one that came, else SIGINT (a
+    KeyboardInterrupt raised by other means)."""
     return signal.Signals(_received or signal.SIGINT)
 
 
