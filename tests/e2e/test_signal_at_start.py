@@ -133,10 +133,11 @@ def test_a_signal_at_each_moment_of_the_start_is_an_interruption(system, fresh, 
     if moment == "do_step":                # recording had begun: the rows so far
         assert line.endswith(f"kept in {out}/results.incomplete.csv")
         assert left == ["results.incomplete.csv"]
-    elif moment == "terminate":            # every row was recorded: results.csv is whole
-        assert line.endswith(f"; the run was complete, results in {out}/results.csv; "
-                             "interrupted while it cleaned up")
-        assert left == ["results.csv"]
+    elif moment == "terminate":            # fmi2Terminate comes before the commit (a
+        # failure there fails the run, docs/master.md "Faults at FMI calls"): every row is
+        # kept, as the rows of a run that did not end cleanly
+        assert line.endswith(f"kept in {out}/results.incomplete.csv")
+        assert left == ["results.incomplete.csv"]
     else:
         assert left == []
     assert signal.getsignal(signal.SIGTERM) == signal.SIG_DFL   # the command's handlers go
