@@ -12,9 +12,7 @@ import io
 import logging
 import math
 import os
-import signal
 import tempfile
-import threading
 import time
 import zipfile
 from contextlib import contextmanager
@@ -102,11 +100,23 @@ def check_names(ssp_bytes: bytes, names: list[str], variables: list[str]) -> Non
 @contextmanager
 def _scratch_space():
     """Dask's scratch space (its workers' local folders and lock files) in a temporary
-    folder of our own, removed when the sweep ends, not left in the system's."""
+    folder of our own, removed when the sweep ends, not left in the system's; also the
+    local workers' TMPDIR, so that what a worker stopped in the middle of a run leaves
+    (its extracted SSP, its session's folder) goes with it."""
     import dask
     with tempfile.TemporaryDirectory(prefix="auvtrack-dask-", ignore_cleanup_errors=True) as tmp, \
             dask.config.set({"temporary-directory": tmp}):
-        yield
+        # inherited by the worker processes (Dask's own environment settings come too late
+        # for them: their temporary folder is chosen while they start)
+        given = os.environ.get("TMPDIR")
+        os.environ["TMPDIR"] = tmp
+        try:
+            yield
+        finally:
+            if given is None:
+                os.environ.pop("TMPDIR", None)
+            else:
+                os.environ["TMPDIR"] = given
 
 
 def _client(workers: int | None, scheduler: str | None):
@@ -115,25 +125,28 @@ def _client(workers: int | None, scheduler: str | None):
     if scheduler:
         client = Client(scheduler, timeout="20s")
         return client, None
-    from auvtrack.interrupt import QUIET, restore
+    from auvtrack.interrupt import deferred
     from auvtrack.sweep.worker import QuietWorker
 
     # Ctrl-C in a terminal, and SIGTERM or SIGHUP sent to the process group (timeout,
-    # Slurm), reach every process of the group: the workers start with them ignored
-    # (inherited; a worker the nanny restarts, by QuietWorker), and the client alone stops
-    # the sweep and closes them.
-    main = threading.current_thread() is threading.main_thread()
-    previous = {s: signal.signal(s, signal.SIG_IGN) for s in QUIET} if main else {}
+    # Slurm), reach every process of the group: the workers start with them blocked
+    # (inherited; and ignored once QuietWorker has set them up), and the client alone stops
+    # the sweep and closes them; one that comes while the cluster starts is raised once it
+    # has started, and the cluster closed
+    cluster = None
     try:
-        cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
-                               processes=True, silence_logs=logging.ERROR,
-                               # its HTTP server (/health, even without a dashboard) on a
-                               # free loopback port: the default 8787 may be taken
-                               dashboard_address="127.0.0.1:0")
-    finally:
-        restore(previous)
-    client = Client(cluster)
-    client.register_plugin(QuietWorker())
+        with deferred():
+            cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
+                                   processes=True, silence_logs=logging.ERROR,
+                                   # its HTTP server (/health, even without a dashboard) on a
+                                   # free loopback port: the default 8787 may be taken
+                                   dashboard_address="127.0.0.1:0")
+        client = Client(cluster)
+        client.register_plugin(QuietWorker())
+    except BaseException:
+        if cluster is not None:
+            cluster.close()
+        raise
     return client, cluster
 
 

@@ -195,7 +195,8 @@ class Slave:
     def close(self, corrupted: bool = False) -> MasterError | None:
         """Terminate (if initialized and healthy) and free the instance; never raises an
         FMU's failure: returns the failure of fmi2Terminate or fmi2FreeInstance, if any (a
-        worker that crashes, hangs past its time limit or no longer answers included).
+        worker that crashes, hangs past its time limit or no longer answers included). A
+        KeyboardInterrupt (a signal) in one of them is raised after the rest is done.
 
         ``corrupted`` (another instance of the same FMU reported fmi2Fatal) or a
         fatal status of its own (fmi2Terminate's included) leaves the instance
@@ -203,7 +204,7 @@ class Slave:
         """
         if self.fmu is None:
             return None
-        failure = None
+        failure = interrupted = None
         if not corrupted and self.status != "fatal":
             if self.state == "initialized" and self.status in ("ok", "discard"):
                 try:
@@ -211,6 +212,8 @@ class Slave:
                     self.state = "terminated"
                 except MasterError as e:
                     failure = e
+                except KeyboardInterrupt as e:
+                    interrupted = e
                 except Exception:  # noqa: BLE001 - a bug of fmpy's: the instance is freed anyway
                     pass
             if self.status != "fatal":
@@ -218,6 +221,8 @@ class Slave:
                     self.call("fmi2FreeInstance", self.fmu.freeInstance, when=self.when())
                 except MasterError as e:
                     failure = failure or e
+                except KeyboardInterrupt as e:
+                    interrupted = interrupted or e
                 except Exception:  # noqa: BLE001
                     pass
         fmu, self.fmu = self.fmu, None
@@ -225,6 +230,8 @@ class Slave:
             fmu.close()
         elif corrupted or self.status == "fatal":
             _ABANDONED.append((fmu, self.log))
+        if interrupted is not None:
+            raise interrupted
         return failure
 
     def kill(self) -> None:
