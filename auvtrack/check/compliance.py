@@ -30,7 +30,7 @@ from pathlib import Path
 import fmpy
 from lxml import etree
 
-from auvtrack.check.fmu_instance import NAMES, default_step, interface_of
+from auvtrack.check.fmu_instance import NAMES, binary_of, default_step, interface_of
 from auvtrack.check.report import FAIL, PASS, SKIP, Report, Result, listing  # noqa: F401
 from auvtrack.check.runs import (C_HOST, DYNAMIC, EXIT, check_c_host, host_options,
                                  run_probe)
@@ -38,8 +38,17 @@ from auvtrack.check.selfcontained import NAME as SELF_CONTAINED
 from auvtrack.check.selfcontained import check_self_contained
 from fmus.contract import ROLES
 
-XSD = Path(fmpy.__file__).parent / "schema" / "fmi2" / "fmi2ModelDescription.xsd"
-PLATFORM = "linux64"
+# FMPy's copies of the standards' schemas (BSD licence of the Modelica Association, in each file)
+SCHEMA = Path(fmpy.__file__).parent / "schema"
+XSD = {"1.0": SCHEMA / "fmi1" / "fmiModelDescription.xsd",
+       "2.0": SCHEMA / "fmi2" / "fmi2ModelDescription.xsd",
+       "3.0": SCHEMA / "fmi3" / "fmi3ModelDescription.xsd"}
+REALS = ("Real", "Float32", "Float64")   # FMI 1.0 and 2.0's Real, FMI 3.0's floats
+# the FMI 3.0 types a contract's FMI 2.0 type may have (the values convert exactly)
+FMI3_TYPES = {"Real": ("Float64",), "Integer": ("Int32", "Int64"), "Boolean": ("Boolean",),
+              "String": ("String",)}
+CLOCKS = "clocks"
+XSD_CHECK = "XSD"
 INTERFACE_CHOICES = ("cs", "me", "both")
 SUFFIX = {"cs": " (CS)", "me": " (ME)"}
 
@@ -69,12 +78,6 @@ def fmi_version(xml: bytes) -> str | None:
         return None
 
 
-def refuse_other_versions(path: Path, xml: bytes) -> None:
-    """``CheckError`` for an FMI 1.0 or 3.0 FMU: not checked (one line saying so)."""
-    version = fmi_version(xml)
-    if version and (version.startswith("1.") or version.startswith("3.")):
-        raise CheckError(f"{path}: an FMI {version} FMU; auvtrack check checks FMI 2.0 FMUs "
-                         "(co-simulation and Model Exchange) only, so nothing was checked")
 
 
 def interfaces_of(md) -> list[str]:
@@ -83,26 +86,30 @@ def interfaces_of(md) -> list[str]:
 
 
 def check_model_description(path: Path):
-    """(Result, model description or None): FMI 2.0, an interface, each one's binary."""
+    """(Result, model description or None): FMI 1.0, 2.0 or 3.0, an interface, each one's
+    binary."""
     name = "model description"
     try:
         md = fmpy.read_model_description(str(path), validate=False)
     except Exception as e:  # noqa: BLE001 - anything fmpy cannot read is reported
         return Result(name, FAIL, f"cannot be read: {e}"), None
-    if md.fmiVersion != "2.0":
-        return Result(name, FAIL, f"fmiVersion is {md.fmiVersion!r}, not '2.0'"), None
+    if md.fmiVersion not in XSD:
+        return Result(name, FAIL, f"fmiVersion is {md.fmiVersion!r}, not '1.0', '2.0' or "
+                      "'3.0'"), None
     present = interfaces_of(md)
     if not present:
+        if getattr(md, "scheduledExecution", None) is not None:
+            return Result(name, PASS, f"FMI 3.0 scheduled execution only, model "
+                          f"{md.modelName}, {len(md.modelVariables)} variables"), md
         return Result(name, FAIL, "neither <CoSimulation> nor <ModelExchange>: no interface "
                       "to check"), None
-    binaries = sorted({f"binaries/{PLATFORM}/{interface_of(md, i).modelIdentifier}.so"
-                       for i in present})
+    binaries = sorted({binary_of(md, i) for i in present})
     with zipfile.ZipFile(path) as zf:
         missing = [b for b in binaries if b not in zf.namelist()]
     if missing:
         return Result(name, FAIL, f"no {', '.join(missing)} in the archive"), None
     kinds = " and ".join(NAMES[i] for i in present)
-    return Result(name, PASS, f"FMI 2.0 {kinds}, model {md.modelName}, "
+    return Result(name, PASS, f"FMI {md.fmiVersion} {kinds}, model {md.modelName}, "
                   f"{len(md.modelVariables)} variables, {', '.join(binaries)}"), md
 
 
@@ -128,23 +135,39 @@ def check_fmpy_validation(path: Path) -> Result:
     return Result("fmpy validation", PASS, "no problems")
 
 
-def check_xsd(xml: bytes) -> Result:
-    schema = etree.XMLSchema(etree.parse(str(XSD)))
+def check_xsd(xml: bytes, version: str = "2.0") -> Result:
+    """modelDescription.xml against the schema of its FMI version (FMPy's copy)."""
+    schema = etree.XMLSchema(etree.parse(str(XSD[version])))
     parser = etree.XMLParser(resolve_entities=False, no_network=True)
     try:
         doc = etree.fromstring(xml, parser)
     except etree.XMLSyntaxError as e:
-        return Result("FMI 2.0 XSD", FAIL, f"not well-formed XML: {e}")
+        return Result(XSD_CHECK, FAIL, f"not well-formed XML: {e}")
+    against = f"the FMI {version} schema ({XSD[version].relative_to(SCHEMA.parent.parent)})"
     if schema.validate(doc):
-        return Result("FMI 2.0 XSD", PASS, "modelDescription.xml is valid")
+        return Result(XSD_CHECK, PASS, f"modelDescription.xml is valid against {against}")
     errors = [f"line {e.line}: {e.message}" for e in schema.error_log]
-    return Result("FMI 2.0 XSD", FAIL, f"{len(errors)} error(s): {listing(errors, 3)}")
+    return Result(XSD_CHECK, FAIL, f"{len(errors)} error(s) against {against}: "
+                  f"{listing(errors, 3)}")
 
 
-def check_units(md, required: bool = False) -> Result:
-    """Units in UnitDefinitions; a Real without one fails only when ``required`` (a role)."""
+def fmi1_units(xml: bytes) -> set[str]:
+    """The units an FMI 1.0 model description defines (``<BaseUnit unit=...>`` and its
+    ``<DisplayUnitDefinition displayUnit=...>``: fmpy reads neither)."""
+    parser = etree.XMLParser(resolve_entities=False, no_network=True)
+    root = etree.fromstring(xml, parser)
+    return ({u.get("unit") for u in root.iterfind("UnitDefinitions/BaseUnit")}
+            | {d.get("displayUnit") for d in root.iterfind(
+                "UnitDefinitions/BaseUnit/DisplayUnitDefinition")}) - {None}
+
+
+def check_units(md, required: bool = False, xml: bytes | None = None) -> Result:
+    """Units in UnitDefinitions; a Real (FMI 3.0: Float32, Float64) without one fails only
+    when ``required`` (a role)."""
     defined = {u.name for u in md.unitDefinitions}
-    reals = [v for v in md.modelVariables if v.type == "Real"]
+    if md.fmiVersion == "1.0" and xml is not None:
+        defined |= fmi1_units(xml)
+    reals = [v for v in md.modelVariables if v.type in REALS]
     unit = {v.name: v.unit or getattr(v.declaredType, "unit", None) for v in reals}
     missing = [name for name, u in unit.items() if not u]
     undefined = sorted({f"{name} ({u})" for name, u in unit.items() if u and u not in defined})
@@ -154,11 +177,12 @@ def check_units(md, required: bool = False) -> Result:
     if missing and required:
         problems.append(f"{without} (the contract requires units)")
     elif missing:
-        warning.append(f"warning: {without} (FMI 2.0 does not require units; --role does)")
+        warning.append(f"warning: {without} (FMI {md.fmiVersion} does not require units; "
+                       "--role does)")
     if problems or warning:
         return Result("units", FAIL if problems else PASS, "; ".join(problems + warning))
-    return Result("units", PASS, f"all {len(reals)} Real variables have units defined in "
-                  "UnitDefinitions")
+    return Result("units", PASS, f"all {len(reals)} {'/'.join(sorted(set(v.type for v in reals)))} "
+                  "variables have units defined in UnitDefinitions")
 
 
 def check_contract(md, role_name: str) -> Result:
@@ -180,8 +204,9 @@ def check_contract(md, role_name: str) -> Result:
             continue
         if got.causality != want.causality:
             problems.append(f"'{want.name}' is {got.causality}, must be {want.causality}")
-        if got.type != want.type:
-            problems.append(f"'{want.name}' is {got.type}, must be {want.type}")
+        allowed = FMI3_TYPES.get(want.type, ()) if md.fmiVersion == "3.0" else (want.type,)
+        if got.type not in allowed:
+            problems.append(f"'{want.name}' is {got.type}, must be {' or '.join(allowed)}")
         elif want.unit and (got.unit or "") != want.unit:
             problems.append(f"'{want.name}' has unit '{got.unit or ''}', must be '{want.unit}'")
     counts = f"{len(role.inputs)} inputs, {len(role.outputs)} outputs"
@@ -192,12 +217,32 @@ def check_contract(md, role_name: str) -> Result:
                   "units)")
 
 
+def check_clocks(md) -> Result | None:
+    """FMI 3.0's clocks and scheduled execution, when the FMU has them: one line saying they
+    are not checked (the master does not run them either)."""
+    if md.fmiVersion != "3.0":
+        return None
+    has = [f"{n} Clock variable(s)" for n in [sum(v.type == "Clock" for v in md.modelVariables)]
+           if n]
+    has += ["<ScheduledExecution>"] if getattr(md, "scheduledExecution", None) else []
+    if not has:
+        return None
+    return Result(CLOCKS, SKIP, f"the FMU has {' and '.join(has)}: FMI 3.0 clocks and "
+                  "scheduled execution are not checked")
+
+
 def check_interface(report: Report, path: Path, md, interface: str, steps: int,
                     timeout: float) -> None:
     """The dynamic checks, ``exit`` and ``C host`` through one interface."""
     suffix = SUFFIX[interface] if "me" in report.interfaces else ""
     dynamic, taken = run_probe(path, steps, timeout, interface, suffix)
     report.results += dynamic
+    if md.fmiVersion != "2.0":
+        why = (f"no C host for FMI {md.fmiVersion} yet (auvtrack/check/hosts/ has FMI 2.0's); "
+               "not run")
+        report.results += [Result(C_HOST + suffix, SKIP, why),
+                           Result(SELF_CONTAINED + suffix, SKIP, f"needs the C host: {why}")]
+        return
     ran = steps if taken is None else taken
     report.results.append(check_c_host(path, md, ran, default_step(md), timeout,
                                        asked_to_stop=taken is not None and taken < steps,
@@ -218,20 +263,22 @@ def check_fmu(path, role: str | None = None, steps: int = 10, timeout: float = 1
         raise CheckError(f"unknown interface '{interface}' (one of "
                          f"{', '.join(INTERFACE_CHOICES)})")
     xml = read_model_description_xml(path)
-    refuse_other_versions(path, xml)
     report = Report(str(path), role)
     result, md = check_model_description(path)
     report.results.append(result)
     if md is None:
-        later = ["fmpy validation", "FMI 2.0 XSD", "units", *DYNAMIC, EXIT, C_HOST,
+        later = ["fmpy validation", XSD_CHECK, "units", *DYNAMIC, EXIT, C_HOST,
                  SELF_CONTAINED]
         later += [f"contract {role}"] if role else []
-        report.results += [Result(n, SKIP, "needs a readable FMI 2.0 model description and "
-                                  "binary") for n in later]
+        report.results += [Result(n, SKIP, "needs a readable FMI 1.0, 2.0 or 3.0 model "
+                                  "description and binary") for n in later]
         return report
+    report.version = md.fmiVersion
     report.interfaces = select_interfaces(path, md, interface)
-    report.results += [check_fmpy_validation(path), check_xsd(xml),
-                       check_units(md, required=role is not None)]
+    report.results += [check_fmpy_validation(path), check_xsd(xml, md.fmiVersion),
+                       check_units(md, required=role is not None, xml=xml)]
+    clocks = check_clocks(md)
+    report.results += [clocks] if clocks else []
     for each in report.interfaces:
         check_interface(report, path, md, each, steps, timeout)
     if role:

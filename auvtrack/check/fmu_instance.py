@@ -15,6 +15,7 @@ from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Model, FMU2Slave, fmi2Terminated
 
+from auvtrack.check import other_versions
 from master.fmi.callbacks import callbacks_for
 
 STATUS = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
@@ -32,10 +33,12 @@ class Call:
     status: int
     messages: list[tuple[int, str]] = field(default_factory=list)
 
+    prefix: str = "fmi2"   # the version's status names: fmi, fmi2, fmi3
+
     def __str__(self) -> str:
         text = "; ".join(m for _, m in self.messages)
-        return f"{self.function} returned fmi2{STATUS[self.status]}" + (f": {text}" if text
-                                                                          else "")
+        return (f"{self.function} returned {self.prefix}{STATUS[self.status]}"
+                + (f": {text}" if text else ""))
 
 
 class InstantiateError(Exception):
@@ -56,12 +59,21 @@ def interface_of(md, interface: str):
     return getattr(md, INTERFACES[interface][1])
 
 
+def binary_of(md, interface: str) -> str:
+    """The path in the archive of the interface's binary for this platform (FMI 1.0 and 2.0:
+    ``binaries/linux64``, FMI 3.0: ``binaries/x86_64-linux``)."""
+    platform = "x86_64-linux" if md.fmiVersion == "3.0" else "linux64"
+    return f"binaries/{platform}/{interface_of(md, interface).modelIdentifier}.so"
+
+
 class Instance:
     """An FMU instance whose calls return their status instead of raising."""
 
     def __init__(self, unzipped: str, model_description, name: str = "probe",
-                 logging_on: bool = True, interface: str = "cs"):
+                 logging_on: bool = True, interface: str = "cs", model=None):
         self.md = model_description
+        self.model = model   # FMI 1.0 and 3.0: the master's (auvtrack.check.other_versions)
+        self.version = model_description.fmiVersion
         self.name = name
         self.interface = interface
         self.vr = {v.name: v.valueReference for v in model_description.modelVariables}
@@ -70,18 +82,30 @@ class Instance:
         self.fatal = self.freed = False
         self.terminated_at: float | None = None  # when the FMU asked to terminate
         self.callbacks = callbacks_for(self)
-        kind = INTERFACES[interface][0]
-        self.fmu = kind(guid=model_description.guid, unzipDirectory=unzipped,
-                        modelIdentifier=interface_of(model_description,
-                                                     interface).modelIdentifier,
-                        instanceName=name)
+        if self.version != "2.0":
+            self.fmu = other_versions.instance(model, name, self, interface)
+        else:
+            kind = INTERFACES[interface][0]
+            self.fmu = kind(guid=model_description.guid, unzipDirectory=unzipped,
+                            modelIdentifier=interface_of(model_description,
+                                                         interface).modelIdentifier,
+                            instanceName=name)
         try:
             self.fmu.instantiate(callbacks=self.callbacks, loggingOn=logging_on)
         except Exception:
             self.fmu.freeLibrary()
             logged = "; ".join(m for _, m in self.messages)
-            raise InstantiateError(f"fmi2Instantiate (loggingOn={str(logging_on).lower()}) "
-                                   "returned NULL" + (f": {logged}" if logged else "")) from None
+            raise InstantiateError(f"{self.name_of('instantiate')} (loggingOn="
+                                   f"{str(logging_on).lower()}) returned NULL"
+                                   + (f": {logged}" if logged else "")) from None
+        self.sizes = other_versions.sizes(self.fmu, model_description)
+
+    def name_of(self, function: str, failed: str | None = None) -> str:
+        """How the report names the call ``function`` (fmpy's FMI 2.0 method name): as
+        today for FMI 2.0, as the FMU's standard spells it for FMI 1.0 and 3.0."""
+        if self.version == "2.0":
+            return "fmi2Instantiate" if function == "instantiate" else function
+        return other_versions.standard_name(self.model, function, failed)
 
     def add(self, instance_name, status: int, message) -> None:
         """Log sink (``master.fmi.callbacks``): keep every message of this instance."""
@@ -90,13 +114,14 @@ class Instance:
     def call(self, function: str, *args) -> Call:
         """``<fmpy FMU>.<function>(*args)``; the status and new log messages."""
         start = len(self.messages)
-        status, self.result = OK, None
+        status, self.result, failed = OK, None, None
         try:
             self.result = getattr(self.fmu, function)(*args)
         except FMICallException as e:
-            status = e.status
+            status, failed = e.status, getattr(e, "function", None)
         self.fatal |= status == FATAL
-        return Call(function, status, self.messages[start:])
+        name = function if status == OK else self.name_of(function, failed)
+        return Call(name, status, self.messages[start:], other_versions.PREFIX[self.version])
 
     def initialize(self, start_time: float = 0.0, values: dict | None = None) -> Call:
         """setupExperiment, start values, enter and exit initialization mode."""
@@ -195,9 +220,10 @@ class Probe:
     creates is freed when the check ends (after fmi2Fatal none is: FMI 2.0 allows no
     further call)."""
 
-    def __init__(self, unzipped: str, md, steps: int, h: float, interface: str = "cs"):
+    def __init__(self, unzipped: str, md, steps: int, h: float, interface: str = "cs",
+                 model=None):
         self.unzipped, self.md, self.n, self.h = unzipped, md, steps, h
-        self.interface = interface
+        self.interface, self.model = interface, model   # model: FMI 1.0 and 3.0
         self.flags = interface_of(md, interface)   # canGetAndSetFMUstate, ...
         self.me = me_experiment(md) if interface == "me" else None
         self.outputs = outputs_of(md)
@@ -206,7 +232,7 @@ class Probe:
 
     def started(self, name: str, logging_on: bool = True, context: str = "") -> Instance:
         """A new instance after initialization."""
-        inst = Instance(self.unzipped, self.md, name, logging_on, self.interface)
+        inst = Instance(self.unzipped, self.md, name, logging_on, self.interface, self.model)
         self.live.append(inst)
         ensure_ok(inst.initialize(), context)
         return inst
@@ -215,6 +241,36 @@ class Probe:
         """fmi2Terminate (it must succeed), fmi2FreeInstance."""
         ensure_ok(inst.call("terminate"))
         inst.free()
+
+    def declares(self, capability: str) -> bool:
+        """Whether the interface's element declares ``capability`` true (an attribute the
+        version does not have is false: FMI 1.0 has no FMU state)."""
+        if self.version == "1.0" and self.interface == "cs":
+            return other_versions.fmi1_capability(self.unzipped, capability)
+        return bool(getattr(self.flags, capability, False))
+
+    @property
+    def version(self) -> str:
+        return self.md.fmiVersion
+
+    @property
+    def reset_name(self) -> str:
+        """fmi2Reset, fmi3Reset, fmiResetSlave (FMI 1.0 Model Exchange has none)."""
+        if self.version == "2.0":
+            return "fmi2Reset"
+        return other_versions.standard_name(self.model, "reset")
+
+    def no_state(self) -> str:
+        """Why the FMU state check does not run."""
+        if self.version == "1.0":
+            return "FMI 1.0 has no FMU state (fmiGetFMUstate is FMI 2.0's)"
+        attribute = "canGetAndSetFMUState" if self.version == "3.0" else "canGetAndSetFMUstate"
+        return f"{attribute} is not declared"
+
+    def before_reset(self, inst: "Instance") -> None:
+        """FMI 1.0 resets a slave "after a simulation run" (FMI 1.0 CS, 3.3): terminated."""
+        if self.version == "1.0":
+            ensure_ok(inst.call("terminate"))
 
     def release(self) -> None:
         for inst in self.live:

@@ -30,10 +30,12 @@ from pathlib import Path
 
 from fmpy import extract, freeLibrary, read_model_description
 
-from auvtrack.check import probe_me
+from master.errors import MasterError
+
+from auvtrack.check import other_versions, probe_me
 from auvtrack.check.fmu_instance import (  # noqa: F401 - Instance & co. are used from here too
-    DISCARD, ERROR, OK, STATUS, Instance, InstantiateError, Probe, ProbeFailure, chatter,
-    default_step, differ, ensure_ok, interface_of, me_experiment, open_fmu, outputs_of)
+    DISCARD, ERROR, OK, STATUS, Instance, InstantiateError, Probe, ProbeFailure, binary_of,
+    chatter, default_step, differ, ensure_ok, interface_of, me_experiment, open_fmu, outputs_of)
 
 
 def run_steps(inst: Instance, outputs: list[str], start: float, h: float, n: int,
@@ -76,9 +78,8 @@ def smoke(p: Probe) -> tuple[str, str]:
 def state_round_trip(p: Probe) -> tuple[str, str]:
     """get state at t1, n steps, set it back, n steps again -> identical outputs; the same
     through serialize/deserialize (when declared)."""
-    cs = p.flags
-    if not cs.canGetAndSetFMUstate:
-        return "skip", "canGetAndSetFMUstate is not declared"
+    if not p.declares("canGetAndSetFMUstate"):
+        return "skip", p.no_state()
     inst = p.started("probe")
     before = run_steps(inst, p.outputs, 0.0, p.h, p.n)
     t1 = p.n * p.h
@@ -87,7 +88,7 @@ def state_round_trip(p: Probe) -> tuple[str, str]:
     saved = ensure_ok(inst.call("getFMUstate")) and inst.result
     first = run_steps(inst, p.outputs, t1, p.h, p.n)
     checks = [("get/set", saved)]
-    if cs.canSerializeFMUstate:
+    if p.declares("canSerializeFMUstate"):
         ensure_ok(inst.call("serializeFMUstate", saved))
         ensure_ok(inst.call("deSerializeFMUstate", inst.result))
         checks.append(("serialize/deserialize", inst.result))
@@ -105,9 +106,11 @@ def state_round_trip(p: Probe) -> tuple[str, str]:
 
 
 def reset(p: Probe) -> tuple[str, str]:
-    """n steps, fmi2Reset, initialize again, n steps -> identical outputs."""
+    """n steps, fmi2Reset, initialize again, n steps -> identical outputs (FMI 1.0
+    co-simulation: fmiTerminateSlave before fmiResetSlave, as FMI 1.0 CS 3.3 asks)."""
     inst = p.started("probe")
     first = run_steps(inst, p.outputs, 0.0, p.h, p.n)
+    p.before_reset(inst)
     ensure_ok(inst.call("reset"))
     ensure_ok(inst.initialize(), "after reset: ")
     inst.terminated_at = None
@@ -115,13 +118,17 @@ def reset(p: Probe) -> tuple[str, str]:
     diff = differ(p.outputs, first, again)
     inst.call("terminate")
     if diff:
-        return "fail", f"the run after fmi2Reset differs in {', '.join(diff)}{_stop(inst, again)}"
-    return "pass", f"the run after fmi2Reset repeats {len(first)} steps exactly"
+        return "fail", (f"the run after {p.reset_name} differs in {', '.join(diff)}"
+                        f"{_stop(inst, again)}")
+    return "pass", f"the run after {p.reset_name} repeats {len(first)} steps exactly"
 
 
 def two_instances(p: Probe) -> tuple[str, str]:
     """An instance alone, n + 1 steps; then two instances stepped in turn, n steps: each
-    identical to the one alone; the first freed, the second's next step still identical."""
+    identical to the one alone; the first freed, the second's next step still identical.
+    Not where the FMU declares canBeInstantiatedOnlyOncePerProcess."""
+    if p.declares("canBeInstantiatedOnlyOncePerProcess"):
+        return "skip", "canBeInstantiatedOnlyOncePerProcess is declared"
     alone = p.started("alone")
     reference = run_steps(alone, p.outputs, 0.0, p.h, p.n + 1)
     p.finish(alone)
@@ -172,20 +179,30 @@ def emit(item: dict) -> None:
 def hold_library(unzipped: str, md, interface: str = "cs"):
     """One handle of the FMU's binary, so it stays loaded from check to check (None when it
     does not load: the checks say why)."""
-    identifier = interface_of(md, interface).modelIdentifier
-    binary = Path(unzipped, "binaries", "linux64", identifier + ".so")
+    binary = Path(unzipped, binary_of(md, interface))
     try:
         return ctypes.CDLL(str(binary))
     except OSError:
         return None
 
 
-def probe_for(unzipped: str, md, args) -> Probe:
+def probe_for(unzipped: str, md, args, model=None) -> Probe:
     """Co-simulation: N steps of H; Model Exchange: the points of its experiment."""
     if args.interface == "me":
         experiment = me_experiment(md)
-        return Probe(unzipped, md, experiment.points, experiment.interval, "me")
-    return Probe(unzipped, md, args.steps, args.step_size or default_step(md))
+        return Probe(unzipped, md, experiment.points, experiment.interval, "me", model)
+    return Probe(unzipped, md, args.steps, args.step_size or default_step(md), model=model)
+
+
+def model_of(fmu: str, unzipped: str, md, interface: str):
+    """(the master's model of an FMI 1.0 or 3.0 FMU, else None; why it cannot be run, else
+    None): FMI 3.0 clocks are not checked."""
+    if md.fmiVersion == "2.0":
+        return None, None
+    try:
+        return other_versions.load(fmu, unzipped, interface), None
+    except MasterError as e:
+        return None, f"not checked: {str(e).split(': ', 1)[-1]}"
 
 
 def main(argv=None) -> int:
@@ -203,8 +220,12 @@ def main(argv=None) -> int:
         md = read_model_description(args.fmu, validate=False)  # validation: its own check
         unzipped = extract(args.fmu, unzipdir=folder)
         library = hold_library(unzipped, md, args.interface)
-        probe = probe_for(unzipped, md, args)
+        model, refused = model_of(args.fmu, unzipped, md, args.interface)
+        probe = probe_for(unzipped, md if model is None else model.description, args, model)
         for name, check in SUITES[args.interface].items():
+            if refused:
+                emit({"check": name, "status": "skip", "detail": refused, "steps": 0})
+                continue
             try:
                 status, detail = check(probe)
             except (ProbeFailure, InstantiateError) as e:

@@ -36,10 +36,12 @@ class MeRun:
         self.outputs = p.outputs
         self.reals = [n for n in p.outputs if inst.variables[n].type == "Real"]
         self.keys = [*p.outputs, STATES, DERIVATIVES, INDICATORS]
-        self.nx, self.nz = p.md.numberOfContinuousStates, p.md.numberOfEventIndicators
+        self.nx, self.nz = inst.sizes
         self.derivatives = [d.variable.name for d in p.md.derivatives]
         self.states = [getattr(d.variable.derivative, "name", d.variable.name)
                        for d in p.md.derivatives]
+        if len(self.derivatives) != self.nx:   # FMI 3.0 arrays: by index
+            self.derivatives = self.states = [f"state {i + 1}" for i in range(self.nx)]
         self.t, self.k, self.next_event = 0.0, 0, math.inf
         self.t_fmu = 0.0   # the time CVode last set
         self.close = 1e-9 * self.exp.interval

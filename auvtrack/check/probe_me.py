@@ -35,16 +35,20 @@ def against_fmpy(p: Probe, rows: list[dict]) -> str:
     all (Integers, Booleans)."""
     from fmpy import simulate_fmu
     kinds = {v.name: v.type for v in p.md.modelVariables}
-    names = [n for n in p.outputs if kinds[n] != "String"]
+    names = [n for n in p.outputs if kinds[n] not in ("String", "Binary")]
     if not names:
         return "; no output to compare with fmpy.simulate_fmu"
     try:
         ref = simulate_fmu(p.unzipped, validate=False, fmi_type="ModelExchange", solver="CVode",
                            start_time=0.0, stop_time=p.me.stop, relative_tolerance=p.me.rtol,
-                           output_interval=p.me.interval, output=names, record_events=False,
+                           output_interval=p.me.interval, output=sorted({array_of(n)[0]
+                                                                         for n in names}),
+                           record_events=False,
                            debug_logging=True)   # loggingOn=true, as in our run
     except Exception as e:  # noqa: BLE001 - fmpy's own run of the FMU failed
         raise ProbeFailure(f"fmpy.simulate_fmu of the same FMU failed: {e}") from None
+    column = {n: reference_column(ref, n) for n in names}
+    names = [n for n in names if column[n] is not None]
     close = 1e-9 * p.me.interval
     pairs = [(row, ref[j]) for row in rows
              for j in np.flatnonzero(np.abs(ref["time"] - row["time"]) <= close)[:1]]
@@ -53,7 +57,7 @@ def against_fmpy(p: Probe, rows: list[dict]) -> str:
     worst, problems, limit = 0.0, [], AGREEMENT * p.me.rtol
     for name in names:
         ours = np.array([float(row[name]) for row, _ in pairs])
-        theirs = np.array([float(other[name]) for _, other in pairs])
+        theirs = np.array([float(column[name](other)) for _, other in pairs])
         if kinds[name] == "Real":
             deviation = np.abs(ours - theirs).max() / max(1.0, np.abs(theirs).max())
             worst = max(worst, deviation)
@@ -66,6 +70,30 @@ def against_fmpy(p: Probe, rows: list[dict]) -> str:
                            f"{p.me.rtol:g}, {len(pairs)} points; relative to max(1, |value|), "
                            f"at most {limit:g}): {', '.join(problems)}")
     return f"; agrees with fmpy.simulate_fmu at {len(pairs)} points (max. deviation {worst:.1g})"
+
+
+def array_of(name: str) -> tuple[str, tuple[int, ...] | None]:
+    """(the variable, the 1-based element indices) of a scalar view name: ``v[2,1]`` ->
+    ("v", (2, 1)); a scalar's -> (name, None)."""
+    base, bracket, rest = name.partition("[")
+    if not bracket or not rest.endswith("]"):
+        return name, None
+    try:
+        return base, tuple(int(i) for i in rest[:-1].split(","))
+    except ValueError:
+        return name, None
+
+
+def reference_column(ref, name: str):
+    """A function reading ``name`` from a row of fmpy's result (an FMI 3.0 array element
+    from the array's field), None when fmpy did not record it."""
+    if name in ref.dtype.names:
+        return lambda row: row[name]
+    base, index = array_of(name)
+    if index is None or base not in ref.dtype.names:
+        return None
+    at = tuple(i - 1 for i in index)
+    return lambda row: row[base][at]
 
 
 def simulation(p: Probe) -> tuple[str, str]:
@@ -81,8 +109,8 @@ def simulation(p: Probe) -> tuple[str, str]:
 def state_round_trip(p: Probe) -> tuple[str, str]:
     """The state got at the middle output point and set again (also serialized) restores
     the values of then bit for bit, and the run from there repeats exactly."""
-    if not p.flags.canGetAndSetFMUstate:
-        return "skip", "canGetAndSetFMUstate is not declared"
+    if not p.declares("canGetAndSetFMUstate"):
+        return "skip", p.no_state()
     run = started(p, "probe")
     run.advance(p.n // 2)
     t1 = run.t
@@ -93,7 +121,7 @@ def state_round_trip(p: Probe) -> tuple[str, str]:
     run.restart()
     first = run.advance(p.n)
     checks = [("get/set", saved)]
-    if p.flags.canSerializeFMUstate:
+    if p.declares("canSerializeFMUstate"):
         ensure_ok(inst.call("serializeFMUstate", saved))
         ensure_ok(inst.call("deSerializeFMUstate", inst.result))
         checks.append(("serialize/deserialize", inst.result))
@@ -115,7 +143,10 @@ def state_round_trip(p: Probe) -> tuple[str, str]:
 
 
 def reset(p: Probe) -> tuple[str, str]:
-    """A run, fmi2Reset, initialization, a run again: identical."""
+    """A run, fmi2Reset, initialization, a run again: identical (FMI 1.0 Model Exchange
+    has no reset)."""
+    if p.version == "1.0":
+        return "skip", "FMI 1.0 Model Exchange has no reset function"
     first = started(p, "probe")
     first.advance(p.n)
     inst = first.inst
@@ -127,13 +158,17 @@ def reset(p: Probe) -> tuple[str, str]:
     diff = differ(first.keys, first.rows, again.rows)
     inst.call("terminate")
     if diff:
-        return "fail", f"the run after fmi2Reset differs in {', '.join(diff)}{again.stopped()}"
-    return "pass", f"the run after fmi2Reset repeats {len(first.rows)} output points exactly"
+        return "fail", (f"the run after {p.reset_name} differs in {', '.join(diff)}"
+                        f"{again.stopped()}")
+    return "pass", f"the run after {p.reset_name} repeats {len(first.rows)} output points exactly"
 
 
 def two_instances(p: Probe) -> tuple[str, str]:
     """One instance alone; then two run in turn, point by point, each identical to it; the
-    first freed before the second's last point."""
+    first freed before the second's last point. Not where the FMU declares
+    canBeInstantiatedOnlyOncePerProcess."""
+    if p.declares("canBeInstantiatedOnlyOncePerProcess"):
+        return "skip", "canBeInstantiatedOnlyOncePerProcess is declared"
     alone = started(p, "alone")
     alone.advance(p.n)
     p.finish(alone.inst)

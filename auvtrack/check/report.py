@@ -20,13 +20,15 @@ class Report:
     role: str | None
     results: list[Result] = field(default_factory=list)
     interfaces: list[str] = field(default_factory=list)   # checked: "cs", "me"
+    version: str | None = None   # the FMU's fmiVersion (None: unreadable)
 
     @property
     def passed(self) -> bool:
         return all(r.status != FAIL for r in self.results)
 
     def to_dict(self) -> dict:
-        return {"fmu": self.fmu, "role": self.role, "interfaces": self.interfaces,
+        return {"fmu": self.fmu, "role": self.role, "fmiVersion": self.version,
+                "interfaces": self.interfaces,
                 "passed": self.passed, "checks": [asdict(r) for r in self.results]}
 
     def format(self) -> str:

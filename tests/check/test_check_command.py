@@ -36,7 +36,7 @@ class TheirVehicle(Fmi2Slave):
 '''
 
 
-CHECKS = ["model description", "fmpy validation", "FMI 2.0 XSD", "units", "simulation",
+CHECKS = ["model description", "fmpy validation", "XSD", "units", "simulation",
           "FMU state", "reset", "two instances", "logging off", "exit", "C host",
           "self-contained"]
 
@@ -118,7 +118,7 @@ def test_pythonfmu_fmu_without_units_and_a_wrong_name(strangers):
     # a tool-coupled FMU: it needs this machine's Python (its binary loads the build's)
     assert status.pop("self-contained") in {"FAIL", "SKIP"}
     assert status == {"model description": "PASS", "fmpy validation": "FAIL",
-                      "FMI 2.0 XSD": "PASS", "units": "FAIL", "simulation": "PASS",
+                      "XSD": "PASS", "units": "FAIL", "simulation": "PASS",
                       "FMU state": "SKIP", "reset": "PASS", "two instances": "PASS",
                       "logging off": "PASS", "contract vehicle": "FAIL"}
     assert "10 Real variable(s) without a unit: Force; T; x; y; psi; u; v; r and 2 more " \
