@@ -130,11 +130,23 @@ def build_ramp1(dest: Path, variant: str = "") -> Path:
                               model_description=xml)
 
 
-def build_types3(dest: Path, end_at: float | None = None) -> Path:
+# the broken variants of types3.c and bounce3.c (FMI 3.0): the compile flags of each (the
+# sources say what each one breaks); each fails one check of auvtrack check
+BROKEN3 = {"nan": ["-DNAN_AFTER=0.5"], "state_keeps_count": ["-DSET_STATE_KEEPS_COUNT"],
+           "reset_keeps_count": ["-DRESET_KEEPS_COUNT"], "shared": ["-DSHARED_STATE"],
+           "needs_logging": ["-DFAIL_WITHOUT_LOGGING"],
+           "abort_at_exit": ["-DABORT_AT_EXIT", "-Wl,-z,nodelete"]}
+
+
+def build_types3(dest: Path, end_at: float | None = None, variant: str = "") -> Path:
     """``dest/Types3.fmu``: FMI 3.0 co-simulation with every FMI 3.0 type but Clock
     (Float64, Float32, Int8, UInt8, Int16, UInt16, Int32, UInt32, Int64, UInt64, Boolean,
     String, Binary, an Enumeration) and Float64 and Int32 arrays (c_fmu/fmi3/types3.c);
-    ``end_at``: ``dest/Types3_ends.fmu``, which ends the simulation at that time."""
+    ``end_at``: ``dest/Types3_ends.fmu``, which ends the simulation at that time;
+    ``variant``: one of ``BROKEN3``, ``dest/Types3_<variant>.fmu``."""
+    if variant:
+        return _with_fmpy_headers(C_FMU / "fmi3" / "types3.c", "Types3", dest, "x86_64-linux",
+                                  flags=BROKEN3[variant], suffix=f"_{variant}")
     if end_at is None:
         return _with_fmpy_headers(C_FMU / "fmi3" / "types3.c", "Types3", dest, "x86_64-linux")
     return _with_fmpy_headers(C_FMU / "fmi3" / "types3.c", "Types3", dest, "x86_64-linux",
@@ -176,12 +188,14 @@ def build_decay(dest: Path, variant: str = "") -> Path:
                               model_description=xml)
 
 
-def build_bounce3(dest: Path) -> Path:
+def build_bounce3(dest: Path, variant: str = "") -> Path:
     """``dest/Bounce3.fmu``: FMI 3.0 Model Exchange only, a bouncing ball: the Float64[2] state
     s = (h, v), state events (bounces, apexes), time events (ticks), a discrete input (kick,
     set in Event Mode), Float32, Int8, UInt16 and String variables and the FMU state
-    (c_fmu/me3/bounce3.c)."""
-    return _with_fmpy_headers(C_FMU / "me3" / "bounce3.c", "Bounce3", dest, "x86_64-linux")
+    (c_fmu/me3/bounce3.c); ``variant``: one of ``BROKEN3``, ``dest/Bounce3_<variant>.fmu``."""
+    return _with_fmpy_headers(C_FMU / "me3" / "bounce3.c", "Bounce3", dest, "x86_64-linux",
+                              flags=BROKEN3[variant] if variant else [],
+                              suffix=f"_{variant}" if variant else "")
 
 
 def build_tank1(dest: Path) -> Path:

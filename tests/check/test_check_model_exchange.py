@@ -1,8 +1,8 @@
 """`auvtrack check` on FMI 2.0 Model Exchange FMUs: our VehicleME passes every check of the
 vehicle role; c_fmu/me/decay.c passes (with and without an FMU state); an FMU with both
 interfaces is checked as both, "(CS)" and "(ME)" in the names, or as one with --interface;
-each broken variant of decay.c fails exactly the Model Exchange check meant for it; FMI 1.0
-and 3.0 FMUs and a missing interface are one line, exit status 1."""
+each broken variant of decay.c fails exactly the Model Exchange check meant for it; a missing
+interface is one line, exit status 1 (FMI 1.0 and 3.0: test_check_other_versions.py)."""
 from __future__ import annotations
 
 import json
@@ -112,16 +112,6 @@ def test_a_broken_model_exchange_fmu_fails_exactly_its_check(decays, variant, ex
     assert list(got) == list(expected), proc.stdout
     for name, words in expected.items():
         assert words in got[name], (name, got[name])
-
-
-def test_other_fmi_versions_are_not_checked(tmp_path):
-    for fmu, version in ((fmu_kit.build_ramp1(tmp_path), "1.0"),
-                         (fmu_kit.build_types3(tmp_path), "3.0")):
-        proc = check(fmu)
-        assert proc.returncode == 1 and proc.stdout == ""
-        assert proc.stderr == (f"auvtrack: error: {fmu}: an FMI {version} FMU; auvtrack check "
-                               "checks FMI 2.0 FMUs (co-simulation and Model Exchange) only, "
-                               "so nothing was checked\n")
 
 
 @pytest.mark.parametrize("asked", ["cs", "both"])

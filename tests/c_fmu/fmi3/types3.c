@@ -42,8 +42,16 @@
  * more than BLOB_SIZE bytes (maxSize), a step that does not start where the last ended.
  * -DEND_AT=T: the step that reaches t = T (or passes it) ends at T, returning
  * terminateSimulation = true and lastSuccessfulTime T (the FMI 3.0 way to end a simulation).
+ * Broken variants, for the tests of auvtrack check (each breaks the one rule a check tests):
+ *   -DNAN_AFTER=T            x (and what follows from it) is NaN after t = T
+ *   -DSET_STATE_KEEPS_COUNT  fmi3SetFMUState leaves count as it is
+ *   -DRESET_KEEPS_COUNT      fmi3Reset leaves count as it is
+ *   -DSHARED_STATE           every instantiation returns the same one instance
+ *   -DFAIL_WITHOUT_LOGGING   fmi3ExitInitializationMode fails with loggingOn = false
+ *   -DABORT_AT_EXIT          a destructor raises SIGABRT (link with -Wl,-z,nodelete: at exit)
  */
 #include <math.h>
+#include <signal.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -91,7 +99,15 @@ typedef struct {
     fmi3InstanceEnvironment env;
     fmi3LogMessageCallback log;
     char name[64];
+    bool logging;
 } Instance;
+
+#ifdef ABORT_AT_EXIT
+__attribute__((destructor)) static void crash(void) { raise(SIGABRT); }
+#endif
+#ifdef SHARED_STATE
+static Instance the_one;
+#endif
 
 #define STATE_MAGIC 0x54797033u  /* "Typ3" */
 typedef struct {
@@ -413,9 +429,14 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String tok
         fail(&probe, "no intermediate variables (providesIntermediateUpdate=false)");
         return NULL;
     }
+#ifdef SHARED_STATE
+    m = &the_one;
+#else
     m = calloc(1, sizeof *m);
     if (!m)
         return NULL;
+#endif
+    probe.logging = loggingOn;
     *m = probe;
     snprintf(m->name, sizeof m->name, "%s", instanceName ? instanceName : "");
     defaults(&m->s);
@@ -449,7 +470,14 @@ fmi3Instance fmi3InstantiateScheduledExecution(fmi3String instanceName, fmi3Stri
     return NULL;
 }
 
-void fmi3FreeInstance(fmi3Instance c) { free(c); }
+void fmi3FreeInstance(fmi3Instance c)
+{
+#ifndef SHARED_STATE
+    free(c);
+#else
+    (void)c;
+#endif
+}
 
 fmi3Status fmi3EnterInitializationMode(fmi3Instance c, fmi3Boolean toleranceDefined,
                                        fmi3Float64 tolerance, fmi3Float64 startTime,
@@ -477,6 +505,12 @@ fmi3Status fmi3ExitInitializationMode(fmi3Instance c)
         fail(m, "fmi3ExitInitializationMode: not in initialization mode");
         return fmi3Error;
     }
+#ifdef FAIL_WITHOUT_LOGGING
+    if (!m->logging) {
+        fail(m, "fmi3ExitInitializationMode: this FMU needs loggingOn=true");
+        return fmi3Error;
+    }
+#endif
     m->s.x = m->s.x0;
     m->s.mode = STEP;
     compute(&m->s);
@@ -512,6 +546,10 @@ fmi3Status fmi3DoStep(fmi3Instance c, fmi3Float64 t, fmi3Float64 h,
     compute(&m->s);
     m->s.time = t + h;
     *lastSuccessfulTime = m->s.time;
+#ifdef NAN_AFTER
+    if (m->s.time > NAN_AFTER)
+        m->s.x = NAN;
+#endif
     return fmi3OK;
 }
 
@@ -523,7 +561,13 @@ fmi3Status fmi3Terminate(fmi3Instance c)
 
 fmi3Status fmi3Reset(fmi3Instance c)
 {
-    defaults(&((Instance *)c)->s);
+    Values *s = &((Instance *)c)->s;
+    int32_t count = s->count;
+    defaults(s);
+#ifdef RESET_KEEPS_COUNT
+    s->count = count;
+#endif
+    (void)count;
     return fmi3OK;
 }
 
@@ -545,7 +589,12 @@ fmi3Status fmi3SetFMUState(fmi3Instance c, fmi3FMUState state)
         fail(c, "fmi3SetFMUState: no FMU state (NULL)");
         return fmi3Error;
     }
+    int32_t count = ((Instance *)c)->s.count;
     ((Instance *)c)->s = *(Values *)state;
+#ifdef SET_STATE_KEEPS_COUNT
+    ((Instance *)c)->s.count = count;
+#endif
+    (void)count;
     return fmi3OK;
 }
 

@@ -33,6 +33,7 @@
  * last event, any call in a mode the standard does not allow it in.
  */
 #include <math.h>
+#include <signal.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -93,7 +94,22 @@ typedef struct {
     fmi3InstanceEnvironment env;
     fmi3LogMessageCallback log;
     char text[320];         /* the last error message */
+    bool logging;
 } Instance;
+
+/* Broken variants, for the tests of auvtrack check (each breaks the one rule a check tests):
+ *   -DNAN_AFTER=T            the derivative of v is NaN after t = T
+ *   -DSET_STATE_KEEPS_COUNT  fmi3SetFMUState leaves bounces as it is
+ *   -DRESET_KEEPS_COUNT      fmi3Reset leaves bounces as it is
+ *   -DSHARED_STATE           every instantiation returns the same one instance
+ *   -DFAIL_WITHOUT_LOGGING   fmi3ExitInitializationMode fails with loggingOn = false
+ *   -DABORT_AT_EXIT          a destructor raises SIGABRT (link with -Wl,-z,nodelete: at exit) */
+#ifdef ABORT_AT_EXIT
+__attribute__((destructor)) static void crash(void) { raise(SIGABRT); }
+#endif
+#ifdef SHARED_STATE
+static Instance the_one;
+#endif
 
 /* ---- errors ---------------------------------------------------------------------------- */
 
@@ -325,8 +341,13 @@ fmi3Instance fmi3InstantiateModelExchange(fmi3String instanceName,
              "is " TOKEN ")", token ? token : "(null)");
         return NULL;
     }
+#ifdef SHARED_STATE
+    ins = &the_one;
+#else
     if (!(ins = malloc(sizeof *ins)))
         return NULL;
+#endif
+    probe.logging = loggingOn;
     *ins = probe;
     defaults(&ins->m);
     return ins;
@@ -361,7 +382,14 @@ fmi3Instance fmi3InstantiateScheduledExecution(
     return no_instance(instanceEnvironment, logMessage, __func__, "ScheduledExecution");
 }
 
-void fmi3FreeInstance(fmi3Instance c) { free(c); }
+void fmi3FreeInstance(fmi3Instance c)
+{
+#ifndef SHARED_STATE
+    free(c);
+#else
+    (void)c;
+#endif
+}
 
 fmi3Status fmi3EnterInitializationMode(fmi3Instance c, fmi3Boolean toleranceDefined,
                                        fmi3Float64 tolerance, fmi3Float64 startTime,
@@ -381,6 +409,10 @@ fmi3Status fmi3ExitInitializationMode(fmi3Instance c)
     Instance *ins = c;
     Model *m = &ins->m;
     ENSURE(in_mode(ins, __func__, BIT(INITIALIZATION)));
+#ifdef FAIL_WITHOUT_LOGGING
+    if (!ins->logging)
+        return FAIL(ins, "%s: this FMU needs loggingOn=true", __func__);
+#endif
     if (!(m->g > 0.0) || !(m->e >= 0.0 && m->e <= 1.0) || !(m->h0 >= 0.0) || !(m->period > 0.0))
         return FAIL(ins, "%s: need g > 0, 0 <= e <= 1, h0 >= 0 and period > 0 (got g = %g, "
                     "e = %g, h0 = %g, period = %g)", __func__, m->g, m->e, m->h0, m->period);
@@ -466,7 +498,13 @@ fmi3Status fmi3Terminate(fmi3Instance c)
 
 fmi3Status fmi3Reset(fmi3Instance c)
 {
-    defaults(&((Instance *)c)->m);
+    Model *m = &((Instance *)c)->m;
+    int8_t bounces = m->bounces;
+    defaults(m);
+#ifdef RESET_KEEPS_COUNT
+    m->bounces = bounces;
+#endif
+    (void)bounces;
     return fmi3OK;
 }
 
@@ -518,6 +556,10 @@ fmi3Status fmi3GetContinuousStateDerivatives(fmi3Instance c, fmi3Float64 dx[], s
     ENSURE(two(ins, __func__, AFTER_START, n));
     dx[0] = derivative(&ins->m, 0);
     dx[1] = derivative(&ins->m, 1);
+#ifdef NAN_AFTER
+    if (ins->m.time > NAN_AFTER)
+        dx[1] = NAN;
+#endif
     return fmi3OK;
 }
 
@@ -565,7 +607,12 @@ fmi3Status fmi3SetFMUState(fmi3Instance c, fmi3FMUState state)
     Instance *ins = c;
     if (!state)
         return FAIL(ins, "fmi3SetFMUState: no FMU state (NULL)");
+    int8_t bounces = ins->m.bounces;
     memcpy(&ins->m, state, sizeof ins->m);
+#ifdef SET_STATE_KEEPS_COUNT
+    ins->m.bounces = bounces;
+#endif
+    (void)bounces;
     return fmi3OK;
 }
 
