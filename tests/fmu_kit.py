@@ -113,13 +113,48 @@ def _with_fmpy_headers(source: Path, model_identifier: str, dest: Path,
                          platform=platform, suffix=suffix)
 
 
+# the broken variants of types3.c and bounce3.c (FMI 3.0): the compile flags of each (the
+# sources say what each one breaks); each fails one check of auvtrack check
+BROKEN3 = {"nan": ["-DNAN_AFTER=0.5"], "state_keeps_count": ["-DSET_STATE_KEEPS_COUNT"],
+           "reset_keeps_count": ["-DRESET_KEEPS_COUNT"], "shared": ["-DSHARED_STATE"],
+           "needs_logging": ["-DFAIL_WITHOUT_LOGGING"],
+           "abort_at_exit": ["-DABORT_AT_EXIT", "-Wl,-z,nodelete"]}
+
+
+# the broken variants of ramp1.c and tank1.c (FMI 1.0; FMI 1.0 Model Exchange has no reset),
+# "only_once": shared state, but canBeInstantiatedOnlyOncePerProcess declared
+BROKEN1 = {k: v for k, v in BROKEN3.items() if k != "state_keeps_count"}
+ONLY_ONCE = {"fmi3": ('canGetAndSetFMUState="true"', 'canGetAndSetFMUState="true" '
+                      'canBeInstantiatedOnlyOncePerProcess="true"'),
+             "fmi1": ('canBeInstantiatedOnlyOncePerProcess="false"',
+                      'canBeInstantiatedOnlyOncePerProcess="true"')}
+
+
+def _declaring_only_once(source: Path, dest: Path, version: str) -> Path:
+    """The model description beside ``source`` declaring canBeInstantiatedOnlyOncePerProcess."""
+    text = source.with_name("modelDescription.xml").read_text()
+    old, new = ONLY_ONCE[version]
+    assert text.count(old) == 1, old
+    xml = dest / f"modelDescription_{source.stem}_only_once.xml"
+    xml.write_text(text.replace(old, new))
+    return xml
+
+
 def build_ramp1(dest: Path, variant: str = "") -> Path:
     """``dest/Ramp1.fmu``: FMI 1.0 co-simulation, x' = k + u (c_fmu/fmi1/ramp1.c);
     ``variant="x_start"``: ``dest/Ramp1_x_start.fmu``, whose output x has a start value
-    (``start="1" fixed="true"``) and may be set before fmiInitializeSlave."""
+    (``start="1" fixed="true"``) and may be set before fmiInitializeSlave; one of
+    ``BROKEN1`` or "only_once": ``dest/Ramp1_<variant>.fmu``."""
     source = C_FMU / "fmi1" / "ramp1.c"
     if not variant:
         return _with_fmpy_headers(source, "Ramp1", dest)
+    if variant == "only_once":
+        return _with_fmpy_headers(source, "Ramp1", dest, flags=BROKEN1["shared"],
+                                  suffix="_only_once",
+                                  model_description=_declaring_only_once(source, dest, "fmi1"))
+    if variant in BROKEN1:
+        return _with_fmpy_headers(source, "Ramp1", dest, flags=BROKEN1[variant],
+                                  suffix=f"_{variant}")
     assert variant == "x_start", variant
     text = source.with_name("modelDescription.xml").read_text()
     old = '<Real unit="m"/>'   # x's, the first
@@ -130,22 +165,19 @@ def build_ramp1(dest: Path, variant: str = "") -> Path:
                               model_description=xml)
 
 
-# the broken variants of types3.c and bounce3.c (FMI 3.0): the compile flags of each (the
-# sources say what each one breaks); each fails one check of auvtrack check
-BROKEN3 = {"nan": ["-DNAN_AFTER=0.5"], "state_keeps_count": ["-DSET_STATE_KEEPS_COUNT"],
-           "reset_keeps_count": ["-DRESET_KEEPS_COUNT"], "shared": ["-DSHARED_STATE"],
-           "needs_logging": ["-DFAIL_WITHOUT_LOGGING"],
-           "abort_at_exit": ["-DABORT_AT_EXIT", "-Wl,-z,nodelete"]}
-
-
 def build_types3(dest: Path, end_at: float | None = None, variant: str = "") -> Path:
     """``dest/Types3.fmu``: FMI 3.0 co-simulation with every FMI 3.0 type but Clock
     (Float64, Float32, Int8, UInt8, Int16, UInt16, Int32, UInt32, Int64, UInt64, Boolean,
     String, Binary, an Enumeration) and Float64 and Int32 arrays (c_fmu/fmi3/types3.c);
     ``end_at``: ``dest/Types3_ends.fmu``, which ends the simulation at that time;
-    ``variant``: one of ``BROKEN3``, ``dest/Types3_<variant>.fmu``."""
+    ``variant``: one of ``BROKEN3`` or "only_once", ``dest/Types3_<variant>.fmu``."""
+    source = C_FMU / "fmi3" / "types3.c"
+    if variant == "only_once":
+        return _with_fmpy_headers(source, "Types3", dest, "x86_64-linux",
+                                  flags=BROKEN3["shared"], suffix="_only_once",
+                                  model_description=_declaring_only_once(source, dest, "fmi3"))
     if variant:
-        return _with_fmpy_headers(C_FMU / "fmi3" / "types3.c", "Types3", dest, "x86_64-linux",
+        return _with_fmpy_headers(source, "Types3", dest, "x86_64-linux",
                                   flags=BROKEN3[variant], suffix=f"_{variant}")
     if end_at is None:
         return _with_fmpy_headers(C_FMU / "fmi3" / "types3.c", "Types3", dest, "x86_64-linux")
@@ -198,11 +230,14 @@ def build_bounce3(dest: Path, variant: str = "") -> Path:
                               suffix=f"_{variant}" if variant else "")
 
 
-def build_tank1(dest: Path) -> Path:
+def build_tank1(dest: Path, variant: str = "") -> Path:
     """``dest/Tank1.fmu``: FMI 1.0 Model Exchange, x' = q_in - c x with a state event (an
     overflow at a level drains the tank) and time events (a sampled output)
-    (c_fmu/me1/tank1.c)."""
-    return _with_fmpy_headers(C_FMU / "me1" / "tank1.c", "Tank1", dest)
+    (c_fmu/me1/tank1.c); ``variant``: one of ``BROKEN1`` but "reset_keeps_count",
+    ``dest/Tank1_<variant>.fmu``."""
+    return _with_fmpy_headers(C_FMU / "me1" / "tank1.c", "Tank1", dest,
+                              flags=BROKEN1[variant] if variant else [],
+                              suffix=f"_{variant}" if variant else "")
 
 
 def step_model_exchange(fmu: Path, stop: float, h: float, inputs=lambda t: {}, start=None,

@@ -78,8 +78,9 @@ class MeRun:
                 bad = [names[i] if i < len(names) else str(i)
                        for i in np.flatnonzero(~np.isfinite(values))]
                 if bad:
-                    self.problem = (f"t = {self.t_fmu:g} s (in CVode's step): {function} "
-                                    f"gave non-finite values: {', '.join(bad)}")
+                    self.problem = (f"t = {self.t_fmu:g} s (in CVode's step): "
+                                    f"{self.inst.name_of(function)} gave non-finite values: "
+                                    f"{', '.join(bad)}")
         return call
 
     def _set_time(self, t: float) -> None:

@@ -1,7 +1,8 @@
 """`auvtrack check` on FMI 1.0 and 3.0 FMUs, co-simulation and Model Exchange: the project's C
 test FMUs of those versions (c_fmu/fmi1/ramp1.c, me1/tank1.c, fmi3/types3.c, me3/bounce3.c)
 pass every check the version has (the others skipped, saying why); each broken variant of
-types3.c and bounce3.c (fmu_kit.BROKEN3) fails exactly the check meant for it; the contract
+them (fmu_kit.BROKEN3, BROKEN1) fails exactly the check meant for it; two instances are not
+run where canBeInstantiatedOnlyOncePerProcess is declared; the contract
 of a role holds on every version (FMI 3.0 types mapped onto the contract's); ``--json``
 names the version and the interfaces."""
 from __future__ import annotations
@@ -76,28 +77,50 @@ def test_fmi3_types_arrays_and_the_serialized_state(built):
     assert got["reset"] == ("pass", "the run after fmi3Reset repeats 10 steps exactly")
 
 
-@pytest.mark.parametrize("build, suffix", [(fmu_kit.build_types3, ""),
-                                           (fmu_kit.build_bounce3, " (ME)")])
-@pytest.mark.parametrize("variant, expected", [
-    ("state_keeps_count", {"FMU state": "get/set: after "}),
-    ("reset_keeps_count", {"reset": "the run after fmi3Reset differs in "}),
-    ("shared", {"two instances": "instance2: "}),
-    ("needs_logging", {"logging off": "fmi3ExitInitializationMode returned fmi3Error: "
-                                      "fmi3ExitInitializationMode: this FMU needs "
-                                      "loggingOn=true"}),
-    ("abort_at_exit", {"exit": "the FMU crashed the process at exit (SIGABRT)"}),
-    # a defect every run meets: each check that compares or reads values fails
-    ("nan", {"simulation": "", "FMU state": "", "reset": "", "two instances": ""}),
-])
-def test_a_broken_fmi3_fmu_fails_exactly_its_check(built, build, suffix, variant, expected):
+# what each broken variant fails (the words in its detail); "nan" is a defect every run
+# meets: each check that compares or reads the values fails
+BROKEN = {"state_keeps_count": {"FMU state": "get/set: after "},
+          "reset_keeps_count": {"reset": "the run after {reset} differs in "},
+          "shared": {"two instances": ""},
+          "needs_logging": {"logging off": "{init} returned {fmi}Error: {init}: this FMU "
+                                           "needs loggingOn=true"},
+          "abort_at_exit": {"exit": "the FMU crashed the process at exit (SIGABRT)"},
+          "nan": {"simulation": "", "FMU state": "", "reset": "", "two instances": ""}}
+# (builder, name suffix, the names of the version's calls, the checks the version lacks)
+FMUS = {"types3": (fmu_kit.build_types3, "", dict(reset="fmi3Reset", fmi="fmi3",
+                                                  init="fmi3ExitInitializationMode"), ()),
+        "bounce3": (fmu_kit.build_bounce3, " (ME)", dict(reset="fmi3Reset", fmi="fmi3",
+                                                        init="fmi3ExitInitializationMode"), ()),
+        "ramp1": (fmu_kit.build_ramp1, "", dict(reset="fmiResetSlave", fmi="fmi",
+                                                init="fmiInitializeSlave"), ("FMU state",)),
+        "tank1": (fmu_kit.build_tank1, " (ME)", dict(fmi="fmi", init="fmiInitialize"),
+                  ("FMU state", "reset"))}
+
+
+@pytest.mark.parametrize("fmu, variant", [
+    (fmu, variant) for fmu, (_, _, _, lacks) in FMUS.items() for variant, fails in BROKEN.items()
+    if not set(fails) <= set(lacks)])
+def test_a_broken_fmu_of_fmi_1_or_3_fails_exactly_its_check(built, fmu, variant):
+    build, suffix, names, lacks = FMUS[fmu]
     report = check_fmu(built(build, variant))
     failed = {name: detail for name, (status, detail) in statuses(report).items()
               if status == "fail"}
+    expected = {name: words.format(**names) for name, words in BROKEN[variant].items()
+                if name not in lacks}
     if variant == "nan" and suffix:   # Model Exchange: the derivative, in every run
-        expected = {**expected, "logging off": ""}
+        expected["logging off"] = "gave non-finite values"
     assert list(failed) == [name + suffix for name in expected], report.format()
     for name, words in expected.items():
         assert words in failed[name + suffix], (name, failed[name + suffix])
+
+
+@pytest.mark.parametrize("build", [fmu_kit.build_types3, fmu_kit.build_ramp1])
+def test_two_instances_is_not_run_where_the_fmu_can_be_instantiated_only_once(built, build):
+    """The shared-state variant, declaring canBeInstantiatedOnlyOncePerProcess="true"."""
+    report = check_fmu(built(build, "only_once"))
+    assert report.passed, report.format()
+    assert statuses(report)["two instances"] == (
+        "skip", "canBeInstantiatedOnlyOncePerProcess is declared")
 
 
 def _description(tmp_path, version: str, y_type: str):

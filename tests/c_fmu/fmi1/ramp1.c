@@ -18,8 +18,15 @@
  * fmiInitializeSlave, as FMI 1.0 allows for a variable with a start value: the value is x's
  * start, i.e. x0 (as Vico's BouncingBall SSP binds the ball's output h); after
  * fmiInitializeSlave setting x is an error.
+ * Broken variants, for the tests of auvtrack check (each breaks the one rule a check tests):
+ *   -DNAN_AFTER=T            x is NaN after t = T
+ *   -DRESET_KEEPS_COUNT      fmiResetSlave leaves steps as it is
+ *   -DSHARED_STATE           every instantiation returns the same one instance
+ *   -DFAIL_WITHOUT_LOGGING   fmiInitializeSlave fails with loggingOn = false
+ *   -DABORT_AT_EXIT          a destructor raises SIGABRT (link with -Wl,-z,nodelete: at exit)
  */
 #include <math.h>
+#include <signal.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -43,7 +50,15 @@ typedef struct {
     int steps, initialized;
     fmi1CallbackFunctions cb;
     char name[64];
+    int logging;
 } Model;
+
+#ifdef ABORT_AT_EXIT
+__attribute__((destructor)) static void crash(void) { raise(SIGABRT); }
+#endif
+#ifdef SHARED_STATE
+static Model the_one;
+#endif
 
 static void fail(Model *m, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
 static void fail(Model *m, const char *fmt, ...)
@@ -89,17 +104,29 @@ fmi1Component FN(fmiInstantiateSlave)(fmi1String instanceName, fmi1String fmuGUI
                              "wrong GUID %s (this FMU is " GUID ")", fmuGUID ? fmuGUID : "(null)");
         return NULL;
     }
+#ifdef SHARED_STATE
+    m = &the_one;
+#else
     m = calloc(1, sizeof *m);
     if (!m)
         return NULL;
+#endif
     m->cb = functions;
+    m->logging = loggingOn;
     snprintf(m->name, sizeof m->name, "%s", instanceName ? instanceName : "");
     defaults(m);
     return m;
 }
 
 DECLARE(FreeSlaveInstance)
-void FN(fmiFreeSlaveInstance)(fmi1Component c) { free(c); }
+void FN(fmiFreeSlaveInstance)(fmi1Component c)
+{
+#ifndef SHARED_STATE
+    free(c);
+#else
+    (void)c;
+#endif
+}
 
 DECLARE(SetDebugLogging)
 fmi1Status FN(fmiSetDebugLogging)(fmi1Component c, fmi1Boolean loggingOn)
@@ -118,6 +145,12 @@ fmi1Status FN(fmiInitializeSlave)(fmi1Component c, fmi1Real tStart, fmi1Boolean 
         fail(m, "fmiInitializeSlave: already initialized (fmiResetSlave first)");
         return fmi1Error;
     }
+#ifdef FAIL_WITHOUT_LOGGING
+    if (!m->logging) {
+        fail(m, "fmiInitializeSlave: this FMU needs loggingOn=true");
+        return fmi1Error;
+    }
+#endif
     m->time = tStart;
     m->x = m->x0;
     m->initialized = 1;
@@ -130,7 +163,13 @@ fmi1Status FN(fmiTerminateSlave)(fmi1Component c) { (void)c; return fmi1OK; }
 DECLARE(ResetSlave)
 fmi1Status FN(fmiResetSlave)(fmi1Component c)
 {
-    defaults(c);
+    Model *m = c;
+    int steps = m->steps;
+    defaults(m);
+#ifdef RESET_KEEPS_COUNT
+    m->steps = steps;
+#endif
+    (void)steps;
     return fmi1OK;
 }
 
@@ -233,6 +272,10 @@ fmi1Status FN(fmiDoStep)(fmi1Component c, fmi1Real currentCommunicationPoint,
     m->x += (m->k + m->u) * h;
     m->time = t + h;
     m->steps += 1;
+#ifdef NAN_AFTER
+    if (m->time > NAN_AFTER)
+        m->x = NAN;
+#endif
     return fmi1OK;
 }
 

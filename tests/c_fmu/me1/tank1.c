@@ -23,8 +23,14 @@
  * drain_to >= high or a start with x >= high, a wrong number of states or event indicators,
  * the continuous part or fmiEventUpdate before fmiInitialize, fmiInitialize twice, any call
  * but the gets after fmiTerminate.
+ * Broken variants, for the tests of auvtrack check (each breaks the one rule a check tests):
+ *   -DNAN_AFTER=T            the derivative is NaN after t = T
+ *   -DSHARED_STATE           every instantiation returns the same one instance
+ *   -DFAIL_WITHOUT_LOGGING   fmiInitialize fails with loggingOn = false
+ *   -DABORT_AT_EXIT          a destructor raises SIGABRT (link with -Wl,-z,nodelete: at exit)
  */
 #include <math.h>
+#include <signal.h>
 #include <stdio.h>
 #include <string.h>
 
@@ -49,7 +55,15 @@ typedef struct {
     int overflows, stage;
     fmi1CallbackFunctions cb;
     char name[64], text[320];
+    int logging;
 } Tank;
+
+#ifdef ABORT_AT_EXIT
+__attribute__((destructor)) static void crash(void) { raise(SIGABRT); }
+#endif
+#ifdef SHARED_STATE
+static Tank the_one;
+#endif
 
 /* ---- errors ---------------------------------------------------------------------------- */
 
@@ -134,9 +148,15 @@ fmi1Component Tank1_fmiInstantiateModel(fmi1String instanceName, fmi1String GUID
                              "wrong GUID %s (Tank1's is %s)", GUID_ ? GUID_ : "(null)", GUID);
         return NULL;
     }
+#ifdef SHARED_STATE
+    t = &the_one;
+    memset(t, 0, sizeof *t);
+#else
     t = functions.allocateMemory ? functions.allocateMemory(1, sizeof *t) : NULL;
+#endif
     if (t) {                         /* zeroed, as calloc's */
         t->cb = functions;
+        t->logging = loggingOn;
         strncpy(t->name, instanceName ? instanceName : "Tank1", sizeof t->name - 1);
         defaults(t);
     }
@@ -147,8 +167,12 @@ STANDARD(FreeModelInstance)
 void Tank1_fmiFreeModelInstance(fmi1Component c)
 {
     Tank *t = c;
+#ifndef SHARED_STATE
     if (t)
         t->cb.freeMemory(t);         /* with the importer's functions, as it was allocated */
+#else
+    (void)t;
+#endif
 }
 
 STANDARD(SetDebugLogging)
@@ -166,6 +190,10 @@ fmi1Status Tank1_fmiInitialize(fmi1Component c, fmi1Boolean toleranceControlled,
     (void)toleranceControlled; (void)relativeTolerance;
     if (!at(t, "fmiInitialize", CREATED))
         return fmi1Error;
+#ifdef FAIL_WITHOUT_LOGGING
+    if (!t->logging)
+        return COMPLAIN(t, "fmiInitialize: this FMU needs loggingOn=true");
+#endif
     if (!(t->c >= 0.0) || !(t->period > 0.0) || !(t->drain_to < t->high) || !(t->x < t->high))
         return COMPLAIN(t, "fmiInitialize: need c >= 0, period > 0, drain_to < high and x < "
                         "high (got c = %g, period = %g, drain_to = %g, high = %g, x = %g)",
@@ -245,7 +273,14 @@ fmi1Status Tank1_fmiSetContinuousStates(fmi1Component c, const fmi1Real x[], siz
     return fmi1OK;
 }
 
-static double derivative(const Tank *t) { return t->q_in - t->c * t->x; }
+static double derivative(const Tank *t)
+{
+#ifdef NAN_AFTER
+    if (t->time > NAN_AFTER)
+        return NAN;
+#endif
+    return t->q_in - t->c * t->x;
+}
 
 /* The getters of the continuous part, of one element. */
 #define ONE_VALUE(Name, args, n, target, value)                                              \
