@@ -1,15 +1,16 @@
-"""Compliance check of one FMI 2.0 FMU (ours or anyone's), through each of its interfaces:
-``auvtrack check FMU [--role ROLE] [--interface cs|me|both]``.
+"""Compliance check of one FMI 1.0, 2.0 or 3.0 FMU (ours or anyone's), through each of its
+interfaces: ``auvtrack check FMU [--role ROLE] [--interface cs|me|both]``.
 
 Checks, in order (docs/compliance.md explains each):
 
-* ``model description``: the archive holds an FMI 2.0 modelDescription.xml with
-  ``<CoSimulation>`` and/or ``<ModelExchange>`` and the binary of each for this platform
+* ``model description``: the archive holds an FMI 1.0, 2.0 or 3.0 modelDescription.xml with
+  a co-simulation and/or Model Exchange interface and the binary of each for this platform
   (the other checks need them);
 * ``fmpy validation``: ``fmpy.validation.validate_fmu``;
-* ``FMI 2.0 XSD``: modelDescription.xml against FMPy's copy of the FMI 2.0 schema;
-* ``units``: a unit is defined in UnitDefinitions; a Real without a unit is a warning (FMI
-  2.0 does not require units), a failure with a role (the contract does);
+* ``XSD``: modelDescription.xml against FMPy's copy of its version's schema;
+* ``units``: a unit is defined in UnitDefinitions; a Real (FMI 3.0: Float32, Float64) without
+  a unit is a warning (FMI does not require units), a failure with a role (the contract does);
+* ``clocks`` (FMI 3.0 with Clock variables or scheduled execution): one line, not checked;
 * per interface (``auvtrack.check.runs``): ``simulation``, ``FMU state``, ``reset``, ``two
   instances``, ``logging off`` and ``exit`` in a child process, ``C host``, and
   ``self-contained`` (``auvtrack.check.selfcontained``: the C host where this machine's
@@ -19,7 +20,9 @@ Checks, in order (docs/compliance.md explains each):
 * ``contract ROLE`` (with a role): the role's inputs and outputs of ``fmus/contract.py`` --
   names, causalities, types and units -- so the FMU can replace ours in that role.
 
-FMI 1.0 and 3.0 FMUs are not checked: ``CheckError`` says so.
+FMI 1.0 and 3.0 FMUs run through the master's adapters (``auvtrack.check.other_versions``);
+a check the version lacks is skipped saying why (FMI 1.0: FMU state; FMI 1.0 Model Exchange:
+reset); ``C host`` and ``self-contained`` are FMI 2.0's only.
 """
 from __future__ import annotations
 
@@ -171,7 +174,8 @@ def check_units(md, required: bool = False, xml: bytes | None = None) -> Result:
     unit = {v.name: v.unit or getattr(v.declaredType, "unit", None) for v in reals}
     missing = [name for name, u in unit.items() if not u]
     undefined = sorted({f"{name} ({u})" for name, u in unit.items() if u and u not in defined})
-    without = f"{len(missing)} Real variable(s) without a unit: {listing(missing)}"
+    kind = "Float32/Float64" if md.fmiVersion == "3.0" else "Real"
+    without = f"{len(missing)} {kind} variable(s) without a unit: {listing(missing)}"
     problems = [f"unit(s) not in UnitDefinitions: {listing(undefined)}"] if undefined else []
     warning = []
     if missing and required:
@@ -181,8 +185,8 @@ def check_units(md, required: bool = False, xml: bytes | None = None) -> Result:
                        "--role does)")
     if problems or warning:
         return Result("units", FAIL if problems else PASS, "; ".join(problems + warning))
-    return Result("units", PASS, f"all {len(reals)} {'/'.join(sorted(set(v.type for v in reals)))} "
-                  "variables have units defined in UnitDefinitions")
+    return Result("units", PASS, f"all {len(reals)} {kind} variables have units defined in "
+                  "UnitDefinitions")
 
 
 def check_contract(md, role_name: str) -> Result:
@@ -254,8 +258,8 @@ def check_interface(report: Report, path: Path, md, interface: str, steps: int,
 def check_fmu(path, role: str | None = None, steps: int = 10, timeout: float = 120.0,
               interface: str | None = None) -> Report:
     """Run every check on the FMU at ``path`` through ``interface`` ("cs", "me", "both"; by
-    default each one it has); ``CheckError`` if it is not an FMI 2.0 FMU at all or lacks
-    the interface asked for."""
+    default each one it has); ``CheckError`` if it is not an FMU at all or lacks the
+    interface asked for."""
     path = Path(path)
     if role is not None and role not in ROLES:
         raise CheckError(f"unknown role '{role}' (one of {', '.join(ROLES)})")

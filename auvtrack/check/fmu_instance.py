@@ -1,5 +1,6 @@
-"""FMI 2.0 instances whose calls report their status, for ``auvtrack check``'s child process
-(``auvtrack.check.fmu_probe``) and the tests.
+"""FMU instances whose calls report their status, for ``auvtrack check``'s child process
+(``auvtrack.check.fmu_probe``) and the tests: FMI 2.0 through fmpy's classes, FMI 1.0 and 3.0
+through ``auvtrack.check.other_versions`` with the same (FMI 2.0) method names.
 
 ``Instance`` is one ``fmpy.fmi2.FMU2Slave`` (co-simulation, ``interface="cs"``) or
 ``FMU2Model`` (Model Exchange, ``"me"``) with the statuses and log messages of its calls;

@@ -1,4 +1,5 @@
-"""Run an FMU (anyone's) through the FMI 2.0 calls of one interface and report what happens.
+"""Run an FMU (anyone's) through the calls of one interface and report what happens (FMI 2.0's
+calls; FMI 1.0 and 3.0 through ``auvtrack.check.other_versions``, the same sequence).
 
 Used by ``auvtrack check`` in a child process, because loading a stranger's FMU can crash
 the process, while it runs or when it unloads or exits::

@@ -1,4 +1,5 @@
-"""``MeRun``: one FMI 2.0 Model Exchange instance driven from t = 0 to the default
+"""``MeRun``: one Model Exchange instance (FMI 2.0's calls; FMI 1.0 and 3.0 through
+``auvtrack.check.other_versions``) driven from t = 0 to the default
 experiment's stop time as a host drives it (fmpy's CVode, events), for the Model Exchange
 checks of ``auvtrack check`` (``auvtrack.check.probe_me``)."""
 from __future__ import annotations

@@ -1,5 +1,5 @@
-"""``auvtrack check``: is an FMU a clean FMI 2.0 FMU (co-simulation, Model Exchange), and can it
-play a role?"""
+"""``auvtrack check``: is an FMU a clean FMI 1.0, 2.0 or 3.0 FMU (co-simulation, Model
+Exchange), and can it play a role?"""
 from __future__ import annotations
 
 import argparse
@@ -13,14 +13,17 @@ from fmus.contract import ROLES
 NAME = "check"
 
 EPILOG = """\
-checks: model description, fmpy validation, FMI 2.0 XSD, units (a Real without a unit is a
+checks: model description, fmpy validation, XSD (of the FMU's FMI version), units (a Real without a unit is a
 warning, with --role a failure), then for each interface checked: simulation, FMU state
 (when declared), reset, two instances, logging off, exit (the check process unloads the FMU
 and exits normally), C host (the FMU in a C program compiled with $CC or cc, empty
-environment), named "simulation (ME)" and so on when Model Exchange is checked; and with
+environment; FMI 2.0 only, skipped on FMI 1.0 and 3.0), named "simulation (ME)" and so on
+when Model Exchange is checked; FMI 3.0 clocks and scheduled execution: one line, not
+checked; and with
 --role the role's interface contract (docs/interface.md). Co-simulation runs N steps
 (--steps), Model Exchange to the default experiment's stop time. The FMU runs in child
-processes. FMI 1.0 and 3.0 FMUs are not checked (exit status 1). See docs/compliance.md.
+processes. FMI 1.0, 2.0 and 3.0 FMUs; a check the version lacks (FMI 1.0: FMU state) is
+skipped. See docs/compliance.md.
 
 examples:
   auvtrack check out/fmus/Vehicle.fmu --role vehicle
@@ -39,9 +42,10 @@ def positive(text: str) -> int:
 
 
 def add_parser(sub):
-    c = sub.add_parser(NAME, help="check an FMU (ours or anyone's) for FMI 2.0 compliance and "
+    c = sub.add_parser(NAME, help="check an FMU (ours or anyone's) for FMI compliance and "
                        "a role's interface", epilog=EPILOG,
-                       description="Check one FMI 2.0 FMU: co-simulation, Model Exchange.", formatter_class=argparse.RawDescriptionHelpFormatter)
+                       description="Check one FMI 1.0, 2.0 or 3.0 FMU: co-simulation, Model "
+                       "Exchange.", formatter_class=argparse.RawDescriptionHelpFormatter)
     c.add_argument("fmu", type=Path, metavar="FMU", help="the .fmu file")
     c.add_argument("--role", choices=list(ROLES),
                    help="also check the role's interface contract (names, causalities, types, "
