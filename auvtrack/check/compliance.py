@@ -123,9 +123,10 @@ def select_interfaces(path: Path, md, asked: str | None) -> list[str]:
     wanted = present if asked is None else ["cs", "me"] if asked == "both" else [asked]
     lacking = [i for i in wanted if i not in present]
     if lacking:
+        has = " and ".join(NAMES[i] for i in present) or "neither: FMI 3.0 scheduled execution"
         raise CheckError(f"{path}: --interface {asked}: the FMU has no "
                          f"{' and no '.join(NAMES[i] for i in lacking)} interface (it has "
-                         f"{' and '.join(NAMES[i] for i in present)})")
+                         f"{has})")
     return wanted
 
 
