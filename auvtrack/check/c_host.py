@@ -1,4 +1,5 @@
-"""The C host ``auvtrack/check/hosts/fmi2_host.c``: a host with no Python in it, compiled with the
+"""The C hosts ``auvtrack/check/hosts/fmi2_host.c`` and ``fmi3_host.c`` (FMI 3.0): hosts with no
+Python in them, compiled with the
 machine's C compiler (``$CC``, else ``cc``) and run on an extracted FMU with an empty
 environment in an empty working folder. ``auvtrack check`` uses it (check ``C host``), the
 tests too; its command line is in the source and in docs/compliance.md.
@@ -13,6 +14,8 @@ import tempfile
 from pathlib import Path
 
 SOURCE = Path(__file__).resolve().parent / "hosts" / "fmi2_host.c"
+# the host of each FMI version (FMI 1.0 has none yet)
+SOURCES = {"2.0": SOURCE, "3.0": SOURCE.with_name("fmi3_host.c")}
 FLAGS = ("-std=c99", "-O1", "-Wall", "-Wextra", "-pthread")
 
 
@@ -28,13 +31,18 @@ def compiler() -> list[str] | None:
     return None
 
 
-def compile_host(dest: Path, flags=()) -> Path:
-    """``dest/fmi2_host``, compiled from ``SOURCE``; ``HostUnavailable`` if it cannot be."""
+def compile_host(dest: Path, flags=(), version: str = "2.0") -> Path:
+    """``dest/fmi2_host`` (``fmi3_host`` for ``version`` "3.0"), compiled from its source in
+    ``SOURCES``; ``HostUnavailable`` if it cannot be."""
     command = compiler()
     if command is None:
         raise HostUnavailable("no C compiler ($CC or cc on PATH)")
-    exe = Path(dest) / "fmi2_host"
-    proc = subprocess.run([*command, *FLAGS, *flags, "-o", str(exe), str(SOURCE), "-ldl"],
+    source = SOURCES.get(version)
+    if source is None:
+        raise HostUnavailable(f"no C host for FMI {version} yet (auvtrack/check/hosts/ has "
+                              f"{', '.join(f'FMI {v}' for v in SOURCES)})")
+    exe = Path(dest) / source.stem
+    proc = subprocess.run([*command, *FLAGS, *flags, "-o", str(exe), str(source), "-ldl"],
                           capture_output=True, text=True)
     if proc.returncode != 0:
         first = (proc.stderr.strip().splitlines() or ["no output"])[0]

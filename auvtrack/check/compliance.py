@@ -22,7 +22,7 @@ Checks, in order (docs/compliance.md explains each):
 
 FMI 1.0 and 3.0 FMUs run through the master's adapters (``auvtrack.check.other_versions``);
 a check the version lacks is skipped saying why (FMI 1.0: FMU state; FMI 1.0 Model Exchange:
-reset); ``C host`` and ``self-contained`` are FMI 2.0's only.
+reset); ``C host`` and ``self-contained`` need a C host of the version (FMI 2.0, 3.0).
 """
 from __future__ import annotations
 
@@ -242,18 +242,13 @@ def check_interface(report: Report, path: Path, md, interface: str, steps: int,
     suffix = SUFFIX[interface] if "me" in report.interfaces else ""
     dynamic, taken = run_probe(path, steps, timeout, interface, suffix)
     report.results += dynamic
-    if md.fmiVersion != "2.0":
-        why = (f"no C host for FMI {md.fmiVersion} yet (auvtrack/check/hosts/ has FMI 2.0's); "
-               "not run")
-        report.results += [Result(C_HOST + suffix, SKIP, why),
-                           Result(SELF_CONTAINED + suffix, SKIP, f"needs the C host: {why}")]
-        return
     ran = steps if taken is None else taken
     report.results.append(check_c_host(path, md, ran, default_step(md), timeout,
                                        asked_to_stop=taken is not None and taken < steps,
                                        interface=interface, suffix=suffix))
     options, _, _ = host_options(md, ran, default_step(md), interface)
-    report.results.append(check_self_contained(path, options, timeout, suffix))
+    report.results.append(check_self_contained(path, options, timeout, suffix,
+                                               md.fmiVersion))
 
 
 def check_fmu(path, role: str | None = None, steps: int = 10, timeout: float = 120.0,

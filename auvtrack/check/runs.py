@@ -96,13 +96,14 @@ def run_probe(path: Path, steps: int, timeout: float, interface: str = "cs",
     return results, taken
 
 
-def _host_failure(proc: subprocess.CompletedProcess) -> str:
+def _host_failure(proc: subprocess.CompletedProcess, prefix: str = "fmi2") -> str:
     """Why the C host failed, from its exit status, its FAIL line and its stderr (log lines
     are "[instance] ...", anything else is the C library's or the FMU's own)."""
     lines = proc.stdout.splitlines()
     err = proc.stderr.strip().splitlines()
     if proc.returncode < 0:
-        where = ("after the steps (in fmi2Terminate, fmi2FreeInstance, dlclose or at exit)"
+        where = (f"after the steps (in {prefix}Terminate, {prefix}FreeInstance, dlclose or at "
+                 "exit)"
                  if any(" t=" in line for line in lines) else "during the run")
         said = next((f": {line}" for line in reversed(err) if not line.startswith("[")), "")
         return f"the FMU crashed the C host {where} ({_signal(proc.returncode)}){said}"
@@ -112,7 +113,7 @@ def _host_failure(proc: subprocess.CompletedProcess) -> str:
         if len(failed) == 4 and failed[2] == "status" and failed[3].isdigit():
             code = int(failed[3])
             name = STATUS[code] if code < len(STATUS) else str(code)
-            return f"{failed[1]} returned fmi2{name} (status {code}){logged}"
+            return f"{failed[1]} returned {prefix}{name} (status {code}){logged}"
         return " ".join(failed[1:]) + logged
     return f"the C host ended with status {proc.returncode}: {_tail(proc.stderr)}"
 
@@ -130,8 +131,9 @@ def host_options(md, steps: int, h: float, interface: str = "cs") -> tuple[list,
     """The C host's options for ``steps`` steps of ``h`` (co-simulation) or forward Euler to
     the experiment's stop time (Model Exchange), printing every Real output; with the steps
     and step size they give."""
+    real = "Float64" if md.fmiVersion == "3.0" else "Real"   # FMI 3.0: scalars only
     reals = [str(v.valueReference) for v in md.modelVariables
-             if v.type == "Real" and v.causality == "output"]
+             if v.type == real and v.causality == "output" and not getattr(v, "dimensions", None)]
     if interface == "me":
         experiment = me_experiment(md)
         h = experiment.step
@@ -152,7 +154,7 @@ def check_c_host(path: Path, md, steps: int, h: float, timeout: float,
     options, steps, h = host_options(md, steps, h, interface)
     with tempfile.TemporaryDirectory(prefix="auvtrack_check_") as work:
         try:
-            exe = c_host.compile_host(Path(work))
+            exe = c_host.compile_host(Path(work), version=md.fmiVersion)
         except c_host.HostUnavailable as e:
             return Result(name, SKIP, str(e))
         folder = Path(work, "fmu")
@@ -162,9 +164,10 @@ def check_c_host(path: Path, md, steps: int, h: float, timeout: float,
             proc = c_host.run_host(exe, [folder], options, timeout)
         except subprocess.TimeoutExpired:
             return Result(name, FAIL, f"no answer within {timeout:g} s (the FMU hangs?)")
+    prefix = "fmi3" if md.fmiVersion == "3.0" else "fmi2"
     if proc.returncode != 0:
-        return Result(name, FAIL, _host_failure(proc).replace(f"{folder}/", ""))
-    end = "fmi2Terminate, fmi2FreeInstance, dlclose, main returned (empty environment)"
+        return Result(name, FAIL, _host_failure(proc, prefix).replace(f"{folder}/", ""))
+    end = f"{prefix}Terminate, {prefix}FreeInstance, dlclose, main returned (empty environment)"
     if interface == "me":
         t = _reached(proc.stdout)
         t = steps * h if t is None else t

@@ -97,9 +97,9 @@ HIDE = 'for d in "$@"; do [ "$d" = -- ] && break; mount -t tmpfs -o size=64k,mod
 
 
 def check_self_contained(path: Path, options: list[str], timeout: float,
-                         suffix: str = "") -> Result:
-    """The ``self-contained`` check of the FMU at ``path``; ``options`` are the C host's
-    (steps, step size, the Real outputs to print)."""
+                         suffix: str = "", version: str = "2.0") -> Result:
+    """The ``self-contained`` check of the FMU at ``path`` (FMI ``version``: its C host);
+    ``options`` are the C host's (steps, step size, the Real outputs to print)."""
     name = NAME + suffix
     namespace = namespace_command()
     if isinstance(namespace, str):
@@ -115,7 +115,7 @@ def check_self_contained(path: Path, options: list[str], timeout: float,
             return Result(name, SKIP, f"the temporary folder {work} lies in a folder the "
                           "check hides (set TMPDIR elsewhere)")
         try:
-            exe = c_host.compile_host(work)
+            exe = c_host.compile_host(work, version=version)
         except c_host.HostUnavailable as e:
             return Result(name, SKIP, str(e))
         folder = work / "fmu"

@@ -17,7 +17,7 @@ from auvtrack.check.compliance import check_contract, check_fmu
 from test_check_command import check
 
 DYNAMIC = ["simulation", "FMU state", "reset", "two instances", "logging off", "exit"]
-NO_C_HOST = ["C host", "self-contained"]   # skipped: no C host of FMI 1.0 or 3.0 yet
+C_HOST = ["C host", "self-contained"]   # FMI 3.0: fmi3_host.c; FMI 1.0: skipped (no host yet)
 STATIC = ["model description", "fmpy validation", "XSD", "units"]
 
 
@@ -51,7 +51,7 @@ def test_the_test_fmus_of_fmi_1_and_3_pass(built, build, version, suffix, skippe
     got = statuses(report)
     assert report.passed, report.format()
     assert report.version == version
-    assert list(got) == [*STATIC, *(n + suffix for n in DYNAMIC + NO_C_HOST)]
+    assert list(got) == [*STATIC, *(n + suffix for n in DYNAMIC + C_HOST)]
     assert got["model description"][1].startswith(f"FMI {version} ")
     assert got["XSD"] == ("pass", "modelDescription.xml is valid against the FMI "
                                   f"{version} schema (fmpy/schema/fmi{version[0]}/"
@@ -60,8 +60,17 @@ def test_the_test_fmus_of_fmi_1_and_3_pass(built, build, version, suffix, skippe
         status, detail = got[name + suffix]
         assert (status, detail) == ("skip", skipped[name]) if name in skipped else \
             status == "pass", (name, status, detail)
-    for name in NO_C_HOST:
-        assert got[name + suffix][0] == "skip"
+    for name in C_HOST:
+        status, detail = got[name + suffix]
+        if version == "1.0":
+            assert (status, detail) == ("skip", "no C host for FMI 1.0 yet (auvtrack/check/"
+                                                "hosts/ has FMI 2.0, FMI 3.0)")
+        elif name == "C host":
+            assert status == "pass" and detail.endswith(
+                "fmi3Terminate, fmi3FreeInstance, dlclose, main returned (empty "
+                "environment)"), detail
+        else:   # self-contained: skipped where namespaces or strace are missing
+            assert status in ("pass", "skip"), detail
     if suffix:   # Model Exchange: events, and the same values as fmpy.simulate_fmu
         detail = got["simulation (ME)"][1]
         assert " state, " in detail and " time)" in detail, detail
@@ -84,7 +93,10 @@ BROKEN = {"state_keeps_count": {"FMU state": "get/set: after "},
           "shared": {"two instances": ""},
           "needs_logging": {"logging off": "{init} returned {fmi}Error: {init}: this FMU "
                                            "needs loggingOn=true"},
-          "abort_at_exit": {"exit": "the FMU crashed the process at exit (SIGABRT)"},
+          "abort_at_exit": {"exit": "the FMU crashed the process at exit (SIGABRT)",
+                            "C host": "the FMU crashed the C host after the steps (in "
+                                      "fmi3Terminate, fmi3FreeInstance, dlclose or at exit) "
+                                      "(SIGABRT)"},
           "nan": {"simulation": "", "FMU state": "", "reset": "", "two instances": ""}}
 # (builder, name suffix, the names of the version's calls, the checks the version lacks)
 FMUS = {"types3": (fmu_kit.build_types3, "", dict(reset="fmi3Reset", fmi="fmi3",
@@ -106,7 +118,7 @@ def test_a_broken_fmu_of_fmi_1_or_3_fails_exactly_its_check(built, fmu, variant)
     failed = {name: detail for name, (status, detail) in statuses(report).items()
               if status == "fail"}
     expected = {name: words.format(**names) for name, words in BROKEN[variant].items()
-                if name not in lacks}
+                if name not in lacks and not (name == "C host" and names["fmi"] == "fmi")}
     if variant == "nan" and suffix:   # Model Exchange: the derivative, in every run
         expected["logging off"] = "gave non-finite values"
     assert list(failed) == [name + suffix for name in expected], report.format()

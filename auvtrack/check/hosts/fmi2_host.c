@@ -45,6 +45,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "host_common.h"
+
 typedef void *Component;
 typedef void *ComponentEnvironment;
 typedef int Status; /* 0 OK, 1 Warning, 2 Discard, 3 Error, 4 Fatal, 5 Pending */
@@ -142,32 +144,6 @@ static int report(const Instance *in)
     return 2;
 }
 
-/* The value of attribute `name` at or after `from` in `xml` (single or double quotes). */
-static int attribute(const char *xml, const char *from, const char *name, char *out, size_t n)
-{
-    size_t len = strlen(name);
-    for (const char *p = strstr(from, name); p != NULL; p = strstr(p + 1, name)) {
-        const char *q = p + len;
-        if (p == xml || !strchr(" \t\r\n", p[-1]))
-            continue;
-        while (*q && strchr(" \t\r\n", *q))
-            ++q;
-        if (*q++ != '=')
-            continue;
-        while (*q && strchr(" \t\r\n", *q))
-            ++q;
-        if (*q != '"' && *q != '\'')
-            continue;
-        const char *end = strchr(q + 1, *q);
-        if (end == NULL || (size_t)(end - q - 1) >= n)
-            return 0;
-        memcpy(out, q + 1, (size_t)(end - q - 1));
-        out[end - q - 1] = '\0';
-        return 1;
-    }
-    return 0;
-}
-
 /* The number of <Unknown> elements of <Derivatives>: the continuous states. */
 static size_t count_derivatives(const char *xml)
 {
@@ -179,21 +155,6 @@ static size_t count_derivatives(const char *xml)
     for (p = strstr(p, "<Unknown"); p != NULL && p < end; p = strstr(p + 1, "<Unknown"))
         ++n;
     return n;
-}
-
-static char *read_file(const char *path)
-{
-    FILE *f = fopen(path, "rb");
-    char *text = NULL;
-    long size;
-    if (f == NULL)
-        return NULL;
-    if (fseek(f, 0, SEEK_END) == 0 && (size = ftell(f)) >= 0 && fseek(f, 0, SEEK_SET) == 0
-        && (text = malloc((size_t)size + 1)) != NULL) {
-        text[fread(text, 1, (size_t)size, f)] = '\0';
-    }
-    fclose(f);
-    return text;
 }
 
 /* 0, 64 (not an FMU folder) or 2 (the library or a function is missing). */
@@ -432,14 +393,8 @@ static int run(int argc, char **argv)
             if (*end || end == value || count < 1 || count > 1000)
                 return usage();
         } else if (strcmp(opt, "--real") == 0) {
-            for (const char *p = value;; p = end + 1) {
-                unsigned long v = strtoul(p, &end, 10);
-                if (end == p || (*end && *end != ',') || nvr == 256)
-                    return usage();
-                vr[nvr++] = (ValueReference)v;
-                if (!*end)
-                    break;
-            }
+            if ((nvr = value_references(value, vr, 256)) < 0)
+                return usage();
         } else
             return usage();
     }
