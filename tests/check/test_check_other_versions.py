@@ -121,6 +121,8 @@ def test_a_broken_fmu_of_fmi_1_or_3_fails_exactly_its_check(built, fmu, variant)
                 if name not in lacks and not (name == "C host" and names["fmi"] == "fmi")}
     if variant == "nan" and suffix:   # Model Exchange: the derivative, in every run
         expected["logging off"] = "gave non-finite values"
+        if names["fmi"] == "fmi3":   # and the C host's forward Euler sets a NaN state
+            expected["C host"] = "the states must be finite (got "
     assert list(failed) == [name + suffix for name in expected], report.format()
     for name, words in expected.items():
         assert words in failed[name + suffix], (name, failed[name + suffix])
