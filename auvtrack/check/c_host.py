@@ -1,5 +1,5 @@
-"""The C hosts ``auvtrack/check/hosts/fmi2_host.c`` and ``fmi3_host.c`` (FMI 3.0): hosts with no
-Python in them, compiled with the
+"""The C hosts ``auvtrack/check/hosts/fmi2_host.c``, ``fmi1_host.c`` and ``fmi3_host.c`` (one
+per FMI version): hosts with no Python in them, compiled with the
 machine's C compiler (``$CC``, else ``cc``) and run on an extracted FMU with an empty
 environment in an empty working folder. ``auvtrack check`` uses it (check ``C host``), the
 tests too; its command line is in the source and in docs/compliance.md.
@@ -14,8 +14,9 @@ import tempfile
 from pathlib import Path
 
 SOURCE = Path(__file__).resolve().parent / "hosts" / "fmi2_host.c"
-# the host of each FMI version (FMI 1.0 has none yet)
-SOURCES = {"2.0": SOURCE, "3.0": SOURCE.with_name("fmi3_host.c")}
+# the host of each FMI version
+SOURCES = {"1.0": SOURCE.with_name("fmi1_host.c"), "2.0": SOURCE,
+           "3.0": SOURCE.with_name("fmi3_host.c")}
 FLAGS = ("-std=c99", "-O1", "-Wall", "-Wextra", "-pthread")
 
 
@@ -32,7 +33,8 @@ def compiler() -> list[str] | None:
 
 
 def compile_host(dest: Path, flags=(), version: str = "2.0") -> Path:
-    """``dest/fmi2_host`` (``fmi3_host`` for ``version`` "3.0"), compiled from its source in
+    """``dest/fmi2_host`` (``fmi1_host``, ``fmi3_host`` for ``version`` "1.0", "3.0"), compiled
+    from its source in
     ``SOURCES``; ``HostUnavailable`` if it cannot be."""
     command = compiler()
     if command is None:

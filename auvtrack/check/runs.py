@@ -17,6 +17,7 @@ from pathlib import Path
 from auvtrack.check import c_host
 from auvtrack.check.fmu_instance import STATUS, me_experiment
 from auvtrack.check.fmu_probe import CHECKS
+from auvtrack.check.other_versions import PREFIX
 from auvtrack.check.report import FAIL, PASS, SKIP, Result
 
 DYNAMIC = tuple(CHECKS)  # reported by the child process, in this order
@@ -96,14 +97,26 @@ def run_probe(path: Path, steps: int, timeout: float, interface: str = "cs",
     return results, taken
 
 
-def _host_failure(proc: subprocess.CompletedProcess, prefix: str = "fmi2") -> str:
+# the C host's last calls, by FMI version and interface
+ENDS = {("1.0", "cs"): ("fmiTerminateSlave", "fmiFreeSlaveInstance"),
+        ("1.0", "me"): ("fmiTerminate", "fmiFreeModelInstance")}
+
+
+def _ends(version: str, interface: str) -> str:
+    """'fmi2Terminate, fmi2FreeInstance' and the like of the version."""
+    prefix = PREFIX[version]
+    return ", ".join(ENDS.get((version, interface),
+                              (f"{prefix}Terminate", f"{prefix}FreeInstance")))
+
+
+def _host_failure(proc: subprocess.CompletedProcess, prefix: str = "fmi2",
+                  ends: str = "fmi2Terminate, fmi2FreeInstance") -> str:
     """Why the C host failed, from its exit status, its FAIL line and its stderr (log lines
     are "[instance] ...", anything else is the C library's or the FMU's own)."""
     lines = proc.stdout.splitlines()
     err = proc.stderr.strip().splitlines()
     if proc.returncode < 0:
-        where = (f"after the steps (in {prefix}Terminate, {prefix}FreeInstance, dlclose or at "
-                 "exit)"
+        where = (f"after the steps (in {ends}, dlclose or at exit)"
                  if any(" t=" in line for line in lines) else "during the run")
         said = next((f": {line}" for line in reversed(err) if not line.startswith("[")), "")
         return f"the FMU crashed the C host {where} ({_signal(proc.returncode)}){said}"
@@ -164,10 +177,11 @@ def check_c_host(path: Path, md, steps: int, h: float, timeout: float,
             proc = c_host.run_host(exe, [folder], options, timeout)
         except subprocess.TimeoutExpired:
             return Result(name, FAIL, f"no answer within {timeout:g} s (the FMU hangs?)")
-    prefix = "fmi3" if md.fmiVersion == "3.0" else "fmi2"
+    prefix = PREFIX[md.fmiVersion]
+    ends = _ends(md.fmiVersion, interface)
     if proc.returncode != 0:
-        return Result(name, FAIL, _host_failure(proc, prefix).replace(f"{folder}/", ""))
-    end = f"{prefix}Terminate, {prefix}FreeInstance, dlclose, main returned (empty environment)"
+        return Result(name, FAIL, _host_failure(proc, prefix, ends).replace(f"{folder}/", ""))
+    end = f"{ends}, dlclose, main returned (empty environment)"
     if interface == "me":
         t = _reached(proc.stdout)
         t = steps * h if t is None else t

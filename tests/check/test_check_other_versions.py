@@ -17,7 +17,7 @@ from auvtrack.check.compliance import check_contract, check_fmu
 from test_check_command import check
 
 DYNAMIC = ["simulation", "FMU state", "reset", "two instances", "logging off", "exit"]
-C_HOST = ["C host", "self-contained"]   # FMI 3.0: fmi3_host.c; FMI 1.0: skipped (no host yet)
+C_HOST = ["C host", "self-contained"]   # hosts/fmi1_host.c, fmi3_host.c
 STATIC = ["model description", "fmpy validation", "XSD", "units"]
 
 
@@ -37,16 +37,18 @@ def built(tmp_path_factory):
     return get
 
 
-@pytest.mark.parametrize("build, version, suffix, skipped", [
-    (fmu_kit.build_types3, "3.0", "", {}),
-    (fmu_kit.build_bounce3, "3.0", " (ME)", {}),
+@pytest.mark.parametrize("build, version, suffix, skipped, ends", [
+    (fmu_kit.build_types3, "3.0", "", {}, "fmi3Terminate, fmi3FreeInstance"),
+    (fmu_kit.build_bounce3, "3.0", " (ME)", {}, "fmi3Terminate, fmi3FreeInstance"),
     (fmu_kit.build_ramp1, "1.0", "",
-     {"FMU state": "FMI 1.0 has no FMU state (fmiGetFMUstate is FMI 2.0's)"}),
+     {"FMU state": "FMI 1.0 has no FMU state (fmiGetFMUstate is FMI 2.0's)"},
+     "fmiTerminateSlave, fmiFreeSlaveInstance"),
     (fmu_kit.build_tank1, "1.0", " (ME)",
      {"FMU state": "FMI 1.0 has no FMU state (fmiGetFMUstate is FMI 2.0's)",
-      "reset": "FMI 1.0 Model Exchange has no reset function"}),
+      "reset": "FMI 1.0 Model Exchange has no reset function"},
+     "fmiTerminate, fmiFreeModelInstance"),
 ])
-def test_the_test_fmus_of_fmi_1_and_3_pass(built, build, version, suffix, skipped):
+def test_the_test_fmus_of_fmi_1_and_3_pass(built, build, version, suffix, skipped, ends):
     report = check_fmu(built(build))
     got = statuses(report)
     assert report.passed, report.format()
@@ -62,13 +64,9 @@ def test_the_test_fmus_of_fmi_1_and_3_pass(built, build, version, suffix, skippe
             status == "pass", (name, status, detail)
     for name in C_HOST:
         status, detail = got[name + suffix]
-        if version == "1.0":
-            assert (status, detail) == ("skip", "no C host for FMI 1.0 yet (auvtrack/check/"
-                                                "hosts/ has FMI 2.0, FMI 3.0)")
-        elif name == "C host":
+        if name == "C host":
             assert status == "pass" and detail.endswith(
-                "fmi3Terminate, fmi3FreeInstance, dlclose, main returned (empty "
-                "environment)"), detail
+                f"{ends}, dlclose, main returned (empty environment)"), detail
         else:   # self-contained: skipped where namespaces or strace are missing
             assert status in ("pass", "skip"), detail
     if suffix:   # Model Exchange: events, and the same values as fmpy.simulate_fmu
@@ -95,17 +93,19 @@ BROKEN = {"state_keeps_count": {"FMU state": "get/set: after "},
                                            "needs loggingOn=true"},
           "abort_at_exit": {"exit": "the FMU crashed the process at exit (SIGABRT)",
                             "C host": "the FMU crashed the C host after the steps (in "
-                                      "fmi3Terminate, fmi3FreeInstance, dlclose or at exit) "
-                                      "(SIGABRT)"},
+                                      "{ends}, dlclose or at exit) (SIGABRT)"},
           "nan": {"simulation": "", "FMU state": "", "reset": "", "two instances": ""}}
 # (builder, name suffix, the names of the version's calls, the checks the version lacks)
-FMUS = {"types3": (fmu_kit.build_types3, "", dict(reset="fmi3Reset", fmi="fmi3",
-                                                  init="fmi3ExitInitializationMode"), ()),
-        "bounce3": (fmu_kit.build_bounce3, " (ME)", dict(reset="fmi3Reset", fmi="fmi3",
-                                                        init="fmi3ExitInitializationMode"), ()),
+FMI3 = dict(reset="fmi3Reset", fmi="fmi3", init="fmi3ExitInitializationMode",
+            ends="fmi3Terminate, fmi3FreeInstance")
+FMUS = {"types3": (fmu_kit.build_types3, "", FMI3, ()),
+        "bounce3": (fmu_kit.build_bounce3, " (ME)", FMI3, ()),
         "ramp1": (fmu_kit.build_ramp1, "", dict(reset="fmiResetSlave", fmi="fmi",
-                                                init="fmiInitializeSlave"), ("FMU state",)),
-        "tank1": (fmu_kit.build_tank1, " (ME)", dict(fmi="fmi", init="fmiInitialize"),
+                                                init="fmiInitializeSlave",
+                                                ends="fmiTerminateSlave, fmiFreeSlaveInstance"),
+                  ("FMU state",)),
+        "tank1": (fmu_kit.build_tank1, " (ME)", dict(fmi="fmi", init="fmiInitialize",
+                                                    ends="fmiTerminate, fmiFreeModelInstance"),
                   ("FMU state", "reset"))}
 
 
@@ -118,11 +118,11 @@ def test_a_broken_fmu_of_fmi_1_or_3_fails_exactly_its_check(built, fmu, variant)
     failed = {name: detail for name, (status, detail) in statuses(report).items()
               if status == "fail"}
     expected = {name: words.format(**names) for name, words in BROKEN[variant].items()
-                if name not in lacks and not (name == "C host" and names["fmi"] == "fmi")}
+                if name not in lacks}
     if variant == "nan" and suffix:   # Model Exchange: the derivative, in every run
         expected["logging off"] = "gave non-finite values"
-        if names["fmi"] == "fmi3":   # and the C host's forward Euler sets a NaN state
-            expected["C host"] = "the states must be finite (got "
+        # and the C host's forward Euler sets a NaN state, which the FMU refuses
+        expected["C host"] = "SetContinuousStates returned "
     assert list(failed) == [name + suffix for name in expected], report.format()
     for name, words in expected.items():
         assert words in failed[name + suffix], (name, failed[name + suffix])
