@@ -22,7 +22,8 @@ Checks, in order (docs/compliance.md explains each):
 
 FMI 1.0 and 3.0 FMUs run through the master's adapters (``auvtrack.check.other_versions``);
 a check the version lacks is skipped saying why (FMI 1.0: FMU state; FMI 1.0 Model Exchange:
-reset); ``C host`` and ``self-contained`` need a C host of the version (FMI 2.0, 3.0).
+reset); ``C host`` and ``self-contained`` run the C host of the FMU's version
+(``auvtrack/check/hosts/fmi1_host.c``, ``fmi2_host.c``, ``fmi3_host.c``).
 """
 from __future__ import annotations
 

@@ -250,6 +250,13 @@ class Probe:
             return other_versions.fmi1_capability(self.unzipped, capability)
         return bool(getattr(self.flags, capability, False))
 
+    def only_once(self) -> tuple[str, str] | None:
+        """The ``two instances`` checks' skip where the FMU declares it can be instantiated
+        only once per process (a second instance is outside what it promises)."""
+        if self.declares("canBeInstantiatedOnlyOncePerProcess"):
+            return "skip", "canBeInstantiatedOnlyOncePerProcess is declared"
+        return None
+
     @property
     def version(self) -> str:
         return self.md.fmiVersion

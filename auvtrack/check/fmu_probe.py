@@ -128,8 +128,8 @@ def two_instances(p: Probe) -> tuple[str, str]:
     """An instance alone, n + 1 steps; then two instances stepped in turn, n steps: each
     identical to the one alone; the first freed, the second's next step still identical.
     Not where the FMU declares canBeInstantiatedOnlyOncePerProcess."""
-    if p.declares("canBeInstantiatedOnlyOncePerProcess"):
-        return "skip", "canBeInstantiatedOnlyOncePerProcess is declared"
+    if p.only_once():
+        return p.only_once()
     alone = p.started("alone")
     reference = run_steps(alone, p.outputs, 0.0, p.h, p.n + 1)
     p.finish(alone)

@@ -84,9 +84,9 @@ def fmi1_capability(unzipped: str | Path, name: str) -> bool:
 def sizes(fmu, md) -> tuple[int, int]:
     """(continuous states, event indicators): FMI 3.0 counts array elements (the FMU
     says), the others as the model description."""
-    counted = getattr(fmu, "counts", None)
-    return counted() if counted else (md.numberOfContinuousStates,
-                                      md.numberOfEventIndicators)
+    if isinstance(fmu, MeModel):
+        return fmu.counts()
+    return md.numberOfContinuousStates, md.numberOfEventIndicators
 
 
 class Cs3Slave(Fmi3Slave):

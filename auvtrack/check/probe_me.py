@@ -167,8 +167,8 @@ def two_instances(p: Probe) -> tuple[str, str]:
     """One instance alone; then two run in turn, point by point, each identical to it; the
     first freed before the second's last point. Not where the FMU declares
     canBeInstantiatedOnlyOncePerProcess."""
-    if p.declares("canBeInstantiatedOnlyOncePerProcess"):
-        return "skip", "canBeInstantiatedOnlyOncePerProcess is declared"
+    if p.only_once():
+        return p.only_once()
     alone = started(p, "alone")
     alone.advance(p.n)
     p.finish(alone.inst)

@@ -13,6 +13,7 @@ import fmpy
 import pytest
 
 import fmu_kit
+from auvtrack.check import c_host
 from auvtrack.check.compliance import check_contract, check_fmu
 from test_check_command import check
 
@@ -187,3 +188,11 @@ def test_json_names_the_version_and_the_interfaces(built):
     contract = report["checks"][-1]
     assert contract["name"] == "contract target" and contract["status"] == "fail"
     assert "missing output 'x' [Real, m]" in contract["detail"], contract["detail"]
+
+
+@pytest.mark.parametrize("version", ["1.0", "3.0"])
+def test_the_c_hosts_of_fmi_1_and_3_compile_without_a_warning(tmp_path, version):
+    exe = c_host.compile_host(tmp_path, flags=["-Werror"], version=version)
+    assert exe.name == f"fmi{version[0]}_host"
+    proc = c_host.run_host(exe, [], ["--steps", "x"])
+    assert proc.returncode == 64 and proc.stderr.startswith(f"usage: fmi{version[0]}_host ")
