@@ -44,9 +44,10 @@ from fmus.contract import ROLES
 
 # FMPy's copies of the standards' schemas (BSD licence of the Modelica Association, in each file)
 SCHEMA = Path(fmpy.__file__).parent / "schema"
-XSD = {"1.0": SCHEMA / "fmi1" / "fmiModelDescription.xsd",
-       "2.0": SCHEMA / "fmi2" / "fmi2ModelDescription.xsd",
-       "3.0": SCHEMA / "fmi3" / "fmi3ModelDescription.xsd"}
+XSDS = {"1.0": SCHEMA / "fmi1" / "fmiModelDescription.xsd",
+        "2.0": SCHEMA / "fmi2" / "fmi2ModelDescription.xsd",
+        "3.0": SCHEMA / "fmi3" / "fmi3ModelDescription.xsd"}
+XSD = XSDS["2.0"]   # FMI 2.0's (our FMUs')
 REALS = ("Real", "Float32", "Float64")   # FMI 1.0 and 2.0's Real, FMI 3.0's floats
 # the FMI 3.0 types a contract's FMI 2.0 type may have (the values convert exactly)
 FMI3_TYPES = {"Real": ("Float64",), "Integer": ("Int32", "Int64"), "Boolean": ("Boolean",),
@@ -97,7 +98,7 @@ def check_model_description(path: Path):
         md = fmpy.read_model_description(str(path), validate=False)
     except Exception as e:  # noqa: BLE001 - anything fmpy cannot read is reported
         return Result(name, FAIL, f"cannot be read: {e}"), None
-    if md.fmiVersion not in XSD:
+    if md.fmiVersion not in XSDS:
         return Result(name, FAIL, f"fmiVersion is {md.fmiVersion!r}, not '1.0', '2.0' or "
                       "'3.0'"), None
     present = interfaces_of(md)
@@ -142,13 +143,13 @@ def check_fmpy_validation(path: Path) -> Result:
 
 def check_xsd(xml: bytes, version: str = "2.0") -> Result:
     """modelDescription.xml against the schema of its FMI version (FMPy's copy)."""
-    schema = etree.XMLSchema(etree.parse(str(XSD[version])))
+    schema = etree.XMLSchema(etree.parse(str(XSDS[version])))
     parser = etree.XMLParser(resolve_entities=False, no_network=True)
     try:
         doc = etree.fromstring(xml, parser)
     except etree.XMLSyntaxError as e:
         return Result(XSD_CHECK, FAIL, f"not well-formed XML: {e}")
-    against = f"the FMI {version} schema ({XSD[version].relative_to(SCHEMA.parent.parent)})"
+    against = f"the FMI {version} schema ({XSDS[version].relative_to(SCHEMA.parent.parent)})"
     if schema.validate(doc):
         return Result(XSD_CHECK, PASS, f"modelDescription.xml is valid against {against}")
     errors = [f"line {e.line}: {e.message}" for e in schema.error_log]
