@@ -1,4 +1,5 @@
-"""``MeRun``: one FMI 2.0 Model Exchange instance driven from t = 0 to the default
+"""``MeRun``: one Model Exchange instance (FMI 2.0's calls; FMI 1.0 and 3.0 through
+``auvtrack.check.other_versions``) driven from t = 0 to the default
 experiment's stop time as a host drives it (fmpy's CVode, events), for the Model Exchange
 checks of ``auvtrack check`` (``auvtrack.check.probe_me``)."""
 from __future__ import annotations
@@ -36,10 +37,12 @@ class MeRun:
         self.outputs = p.outputs
         self.reals = [n for n in p.outputs if inst.variables[n].type == "Real"]
         self.keys = [*p.outputs, STATES, DERIVATIVES, INDICATORS]
-        self.nx, self.nz = p.md.numberOfContinuousStates, p.md.numberOfEventIndicators
+        self.nx, self.nz = inst.sizes
         self.derivatives = [d.variable.name for d in p.md.derivatives]
         self.states = [getattr(d.variable.derivative, "name", d.variable.name)
                        for d in p.md.derivatives]
+        if len(self.derivatives) != self.nx:   # FMI 3.0 arrays: by index
+            self.derivatives = self.states = [f"state {i + 1}" for i in range(self.nx)]
         self.t, self.k, self.next_event = 0.0, 0, math.inf
         self.t_fmu = 0.0   # the time CVode last set
         self.close = 1e-9 * self.exp.interval
@@ -76,8 +79,9 @@ class MeRun:
                 bad = [names[i] if i < len(names) else str(i)
                        for i in np.flatnonzero(~np.isfinite(values))]
                 if bad:
-                    self.problem = (f"t = {self.t_fmu:g} s (in CVode's step): {function} "
-                                    f"gave non-finite values: {', '.join(bad)}")
+                    self.problem = (f"t = {self.t_fmu:g} s (in CVode's step): "
+                                    f"{self.inst.name_of(function)} gave non-finite values: "
+                                    f"{', '.join(bad)}")
         return call
 
     def _set_time(self, t: float) -> None:
