@@ -352,52 +352,17 @@ static int usage(void)
 
 static int run(int argc, char **argv)
 {
-    long count = 1;
-    int threads = 0, leave_alive = 0, logging = 1, nfmus = 0, nvr = 0, code = 0;
-    ValueReference vr[256];
+    int nfmus = 0, code = 0;
     Fmu *fmus;
     Instance *ins;
-    char *end;
-    int i = 1;
-    for (; i < argc && strncmp(argv[i], "--", 2) == 0; ++i) {
-        const char *opt = argv[i];
-        if (strcmp(opt, "--threads") == 0) {
-            threads = 1;
-            continue;
-        }
-        if (strcmp(opt, "--leave-alive") == 0) {
-            leave_alive = 1;
-            continue;
-        }
-        if (strcmp(opt, "--logging-off") == 0) {
-            logging = 0;
-            continue;
-        }
-        if (strcmp(opt, "--model-exchange") == 0) {
-            model_exchange = 1;
-            continue;
-        }
-        if (i + 1 == argc)
-            return usage();
-        const char *value = argv[++i];
-        if (strcmp(opt, "--steps") == 0) {
-            steps = strtol(value, &end, 10);
-            if (*end || end == value || steps < 0)
-                return usage();
-        } else if (strcmp(opt, "--step-size") == 0) {
-            step_size = strtod(value, &end);
-            if (*end || end == value || !(step_size > 0))
-                return usage();
-        } else if (strcmp(opt, "--instances") == 0) {
-            count = strtol(value, &end, 10);
-            if (*end || end == value || count < 1 || count > 1000)
-                return usage();
-        } else if (strcmp(opt, "--real") == 0) {
-            if ((nvr = value_references(value, vr, 256)) < 0)
-                return usage();
-        } else
-            return usage();
-    }
+    Options o;
+    int i = parse_options(argc, argv, 1, &o);
+    if (i < 0)
+        return usage();
+    long count = o.count;
+    int threads = o.threads, leave_alive = o.leave_alive, logging = o.logging, nvr = o.nvr;
+    ValueReference *vr = o.vr;
+    steps = o.steps, step_size = o.step_size, model_exchange = o.model_exchange;
     if (i == argc)
         return usage();
     nfmus = argc - i;

@@ -299,39 +299,16 @@ static int usage(void)
 
 static int run(int argc, char **argv)
 {
-    int logging = 1, nvr = 0, code;
-    ValueReference vr[256];
+    int code;
     Fmu fmu = {0};
     Run in = {0};
-    char *end;
-    int i = 1;
-    for (; i < argc && strncmp(argv[i], "--", 2) == 0; ++i) {
-        const char *opt = argv[i];
-        if (strcmp(opt, "--logging-off") == 0) {
-            logging = 0;
-            continue;
-        }
-        if (strcmp(opt, "--model-exchange") == 0) {
-            model_exchange = 1;
-            continue;
-        }
-        if (i + 1 == argc)
-            return usage();
-        const char *value = argv[++i];
-        if (strcmp(opt, "--steps") == 0) {
-            steps = strtol(value, &end, 10);
-            if (*end || end == value || steps < 0)
-                return usage();
-        } else if (strcmp(opt, "--step-size") == 0) {
-            step_size = strtod(value, &end);
-            if (*end || end == value || !(step_size > 0))
-                return usage();
-        } else if (strcmp(opt, "--real") == 0) {
-            if ((nvr = value_references(value, vr, 256)) < 0)
-                return usage();
-        } else
-            return usage();
-    }
+    Options o;
+    int i = parse_options(argc, argv, 0, &o);
+    if (i < 0)
+        return usage();
+    int logging = o.logging, nvr = o.nvr;
+    ValueReference *vr = o.vr;
+    steps = o.steps, step_size = o.step_size, model_exchange = o.model_exchange;
     if (i + 1 != argc)
         return usage();
     if ((code = load(&fmu, argv[i])) != 0)

@@ -64,4 +64,63 @@ static int value_references(const char *text, unsigned int *vr, int max)
     }
 }
 
+/* The options of the hosts: --model-exchange, --logging-off, --steps N, --step-size H,
+ * --real VR[,VR...]; where `extended` (fmi2_host) also --threads, --leave-alive and
+ * --instances K (1..1000). */
+typedef struct {
+    int model_exchange, logging, threads, leave_alive, nvr;
+    long steps, count;
+    double step_size;
+    unsigned int vr[256];
+} Options;
+
+/* argv's leading options into `o` (after the defaults: logging on, 10 steps of 0.1 s, one
+ * instance); the index of the first argument after them, or -1 on a usage error. */
+static int parse_options(int argc, char **argv, int extended, Options *o)
+{
+    char *end;
+    int i = 1;
+    *o = (Options){.logging = 1, .steps = 10, .step_size = 0.1, .count = 1};
+    for (; i < argc && strncmp(argv[i], "--", 2) == 0; ++i) {
+        const char *opt = argv[i];
+        if (strcmp(opt, "--logging-off") == 0) {
+            o->logging = 0;
+            continue;
+        }
+        if (strcmp(opt, "--model-exchange") == 0) {
+            o->model_exchange = 1;
+            continue;
+        }
+        if (extended && strcmp(opt, "--threads") == 0) {
+            o->threads = 1;
+            continue;
+        }
+        if (extended && strcmp(opt, "--leave-alive") == 0) {
+            o->leave_alive = 1;
+            continue;
+        }
+        if (i + 1 == argc)
+            return -1;
+        const char *value = argv[++i];
+        if (strcmp(opt, "--steps") == 0) {
+            o->steps = strtol(value, &end, 10);
+            if (*end || end == value || o->steps < 0)
+                return -1;
+        } else if (strcmp(opt, "--step-size") == 0) {
+            o->step_size = strtod(value, &end);
+            if (*end || end == value || !(o->step_size > 0))
+                return -1;
+        } else if (extended && strcmp(opt, "--instances") == 0) {
+            o->count = strtol(value, &end, 10);
+            if (*end || end == value || o->count < 1 || o->count > 1000)
+                return -1;
+        } else if (strcmp(opt, "--real") == 0) {
+            if ((o->nvr = value_references(value, o->vr, 256)) < 0)
+                return -1;
+        } else
+            return -1;
+    }
+    return i;
+}
+
 #endif
