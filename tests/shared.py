@@ -68,3 +68,20 @@ def venv_with(tmp_path_factory, python: str, version: str, packages: tuple[str, 
                              f"{proc.stderr.strip().splitlines()[-1:]}"}
         return {"python": exe}
     return once(folder, make)
+
+
+def linked_copy(source: Path, dest: Path, suffixes: tuple[str, ...] | None = None) -> Path:
+    """A copy of the folder ``source`` whose files (those ending in ``suffixes``; all when
+    None) are hard links where the file system allows, so that copying a built SSP folder
+    does not write its 70 MB of FMUs again (hard links, not symbolic: an SSP's files must
+    lie inside its folder). A linked file must not be written in place (it
+    is the original): unlink it first, then write the new one."""
+    def copy(src, dst):
+        if suffixes is None or src.endswith(suffixes):
+            try:
+                return os.link(src, dst)
+            except OSError:
+                pass
+        return shutil.copy2(src, dst)
+    shutil.copytree(source, dest, copy_function=copy)
+    return dest

@@ -2,11 +2,11 @@
 traceback, and no results.csv."""
 from __future__ import annotations
 
-import shutil
 import subprocess
 import sys
 
 import pytest
+from shared import linked_copy
 
 
 def run(*args):
@@ -16,10 +16,9 @@ def run(*args):
 
 @pytest.fixture
 def paper_copy(build_dir, tmp_path):
-    """An editable copy of the built paper SSP folder."""
+    """An editable copy of the built paper SSP folder (its 70 MB of FMUs linked)."""
     folder = tmp_path / "paper"
-    shutil.copytree(build_dir / "paper", folder)
-    return folder
+    return linked_copy(build_dir / "paper", folder, (".fmu",))
 
 
 def edit_ssd(folder, old, new):

@@ -10,7 +10,6 @@ run: AUVTRACK_FUZZ=50 .venv/bin/python -m pytest tests/fuzz -p no:cacheprovider)
 from __future__ import annotations
 
 import os
-import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -18,6 +17,7 @@ from pathlib import Path
 import pytest
 from hypothesis import HealthCheck, given, settings
 from mutations import mutated_toml, mutated_xml
+from shared import linked_copy
 
 from auvtrack.sweep import CampaignError, load_campaign
 from master import MasterError
@@ -79,7 +79,7 @@ class Cases:
         self.n += 1
         case = self.root / f"case{self.n}"
         folder = case / "system"
-        shutil.copytree(self.build_dir / "paper", folder, copy_function=_link)
+        linked_copy(self.build_dir / "paper", folder)
         (folder / name).unlink()
         (folder / name).write_bytes(content)
         return folder
@@ -90,14 +90,6 @@ class Cases:
         path = folder.parent / "c.toml"
         path.write_bytes(content)
         return path
-
-
-def _link(src, dst):
-    """Hard links: the FMUs stay inside the SSP folder (a symbolic link would lead out)."""
-    try:
-        os.link(src, dst)
-    except OSError:
-        shutil.copy2(src, dst)
 
 
 @pytest.fixture
