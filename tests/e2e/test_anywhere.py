@@ -72,9 +72,12 @@ def auvtrack(place: Path, *args, env: dict | None = None) -> subprocess.Complete
 
 @pytest.fixture(scope="module")
 def built(place):
-    """`auvtrack build` with no --build-dir: the cache folder it printed."""
+    """`auvtrack build` with no --build-dir: the cache folder it printed (having written
+    nothing into the working folder)."""
+    before = files_under(place / "work")
     proc = auvtrack(place, "build")
     assert proc.returncode == 0, proc.stderr
+    assert files_under(place / "work") == before
     line = proc.stdout.strip().splitlines()[-1]
     assert line.startswith("built ") and line.endswith("/fmus/*.fmu"), line
     ssp = Path(line.split()[1])
@@ -84,9 +87,10 @@ def built(place):
 
 def test_the_default_build_goes_to_the_cache_and_nowhere_else(place, built):
     assert {p.name for p in built.iterdir()} >= {"fmus", "paper", "paper.ssp", "paper_ekf.ssp"}
-    assert files_under(place / "work") == set()
+    before = files_under(place / "work")          # (other tests here write into it)
     again = auvtrack(place, "build")                # up to date: the same folder, no rebuild
     assert again.returncode == 0 and str(built) in again.stdout
+    assert files_under(place / "work") == before
 
 
 def test_run_writes_results_relative_to_the_working_folder(place, built):
