@@ -8,8 +8,8 @@ a ZIP extraction does not keep.
 """
 from __future__ import annotations
 
-import importlib.util
 import py_compile
+import sys
 import tempfile
 from pathlib import Path, PurePosixPath
 
@@ -29,5 +29,8 @@ def compiled(source: bytes, name: str, mode=CHECKED) -> bytes:
 
 
 def cache_name(member: str) -> str:
-    """The archive member of ``member``'s .pyc for this interpreter (``__pycache__``)."""
-    return PurePosixPath(importlib.util.cache_from_source(member)).as_posix()
+    """The archive member of ``member``'s .pyc for this interpreter: ``__pycache__`` beside
+    it, whatever ``sys.pycache_prefix`` the build runs with."""
+    path = PurePosixPath(member)
+    return (path.parent / "__pycache__" /
+            f"{path.stem}.{sys.implementation.cache_tag}.pyc").as_posix()

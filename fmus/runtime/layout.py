@@ -21,7 +21,6 @@ inputs give the same runtime digest.
 from __future__ import annotations
 
 import hashlib
-import importlib.util
 import json
 import os
 import shutil
@@ -186,7 +185,7 @@ def _copy_package(root: Path, files: set[Path], site: Path) -> None:
         dest.parent.mkdir(parents=True, exist_ok=True)
         shutil.copy2(source, dest)
         if source.suffix == ".py":
-            pyc = Path(importlib.util.cache_from_source(str(dest)))
+            pyc = Path(bytecode.cache_name(dest.as_posix()))
             pyc.parent.mkdir(exist_ok=True)
             pyc.write_bytes(_pyc(source, rel.as_posix()))
 
