@@ -120,10 +120,14 @@ class Session:
 
     ``record``: globs of ``Component.variable`` (default: the SSD's connectors), the
     columns of every run (``columns``). ``warnings`` are the loader's warnings.
+    ``scratch``: the folder in which the session makes its temporary folder (default: the
+    system's temporary folder), e.g. one that its caller removes however the process ends.
     """
 
-    def __init__(self, ssp_path: str | Path, *, record: list[str] = ()):
-        self._tmp = tempfile.TemporaryDirectory(prefix="master-session-", ignore_cleanup_errors=True)
+    def __init__(self, ssp_path: str | Path, *, record: list[str] = (),
+                 scratch: str | Path | None = None):
+        self._tmp = tempfile.TemporaryDirectory(prefix="master-session-", dir=scratch,
+                                                ignore_cleanup_errors=True)
         self._execution: Execution | None = None
         self.usable = False
         try:

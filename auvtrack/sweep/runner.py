@@ -1,9 +1,12 @@
 """Running a campaign on Dask: a LocalCluster (one worker process per core) or a scheduler.
 
-The client sends the system once (the .ssp bytes, broadcast to every worker), submits one
-task per run that has not finished in an earlier sweep of the same folder, and writes each
-row to the journal as it arrives (``store``). Workers keep one ``master.session.Session``
-each (``worker``): per-run cost is the run, not the FMUs' start-up.
+The client names the system to the local cluster's workers (the .ssp archive's path and
+fingerprint: they open it where it is) or sends it once to another cluster's (the .ssp
+bytes, broadcast to every worker), submits one task per run that has not finished in an
+earlier sweep of the same folder, and writes each row to the journal as it arrives
+(``store``). Workers keep one ``master.session.Session`` each (``worker``): per-run cost is
+the run, not the FMUs' start-up. Once the last row is in, the cluster closes in the
+background while the client writes the tables and figures.
 """
 from __future__ import annotations
 
@@ -13,9 +16,10 @@ import logging
 import math
 import os
 import tempfile
+import threading
 import time
 import zipfile
-from contextlib import contextmanager
+from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -69,9 +73,10 @@ def pack_ssp(path: Path) -> bytes:
     return buf.getvalue()
 
 
-def check_names(ssp_bytes: bytes, names: list[str], variables: list[str]) -> None:
-    """Refuse, before any run, parameter names the system does not have or cannot set,
-    and metric variables it does not have (reads the model descriptions only)."""
+def check_names(ssp: Path, names: list[str], variables: list[str]) -> None:
+    """Refuse, before any run, parameter names the system ``ssp`` (a .ssp, a .ssd or a
+    folder) does not have or cannot set, and metric variables it does not have (reads the
+    model descriptions only)."""
     from master import MasterError
     from master.fmi.model import ModelCache
     from master.run.parameters import not_settable_reason, resolve_name
@@ -80,11 +85,8 @@ def check_names(ssp_bytes: bytes, names: list[str], variables: list[str]) -> Non
     from master.ssp.ssd import load_ssd
 
     with tempfile.TemporaryDirectory(prefix="auvtrack-check-", ignore_cleanup_errors=True) as tmp:
-        archive = Path(tmp) / "system.ssp"
-        archive.write_bytes(ssp_bytes)
-        work = Path(tmp) / "work"
-        work.mkdir()
-        source = open_source(archive, work)
+        work = Path(tmp)
+        source = open_source(ssp, work)
         system = flatten(load_ssd(source))
         cache = ModelCache(work / "fmus")
         models = [cache.load(c.path, source.display(c.path)) for c in system.components]
@@ -97,21 +99,36 @@ def check_names(ssp_bytes: bytes, names: list[str], variables: list[str]) -> Non
             resolve_name(name, system, models, f"metric variable '{name}'")
 
 
+def system_file(ssp: Path, ssp_bytes: bytes, scratch: Path):
+    """What the local cluster's workers open: ``ssp`` itself when it is an archive, else the
+    packed bytes written into the sweep's scratch folder; with the archive's fingerprint."""
+    from master.extracted import fingerprint
+    from auvtrack.sweep.worker import SystemFile
+
+    with zipfile.ZipFile(io.BytesIO(ssp_bytes)) as archive:
+        contents = fingerprint(archive)
+    path = Path(ssp)
+    if not (path.is_file() and path.suffix.lower() != ".ssd"):
+        path = scratch / "system.ssp"
+        path.write_bytes(ssp_bytes)
+    return SystemFile(str(path.resolve()), contents)
+
+
 @contextmanager
 def _scratch_space():
-    """Dask's scratch space (its workers' local folders and lock files) in a temporary
-    folder of our own, removed when the sweep ends, not left in the system's; also the
-    local workers' TMPDIR, so that what a worker stopped in the middle of a run leaves
-    (its extracted SSP, its session's folder) goes with it."""
+    """The sweep's scratch folder (``scratch``), also Dask's scratch space (its workers'
+    local folders and lock files) and the local workers' TMPDIR, so that what a worker
+    stopped in the middle of a run leaves goes with it."""
     import dask
-    with tempfile.TemporaryDirectory(prefix="auvtrack-dask-", ignore_cleanup_errors=True) as tmp, \
-            dask.config.set({"temporary-directory": tmp}):
+
+    from auvtrack.sweep.scratch import scratch_folder
+    with scratch_folder() as tmp, dask.config.set({"temporary-directory": str(tmp)}):
         # inherited by the worker processes (Dask's own environment settings come too late
         # for them: their temporary folder is chosen while they start)
         given = os.environ.get("TMPDIR")
-        os.environ["TMPDIR"] = tmp
+        os.environ["TMPDIR"] = str(tmp)
         try:
-            yield
+            yield tmp
         finally:
             if given is None:
                 os.environ.pop("TMPDIR", None)
@@ -120,6 +137,7 @@ def _scratch_space():
 
 
 def _client(workers: int | None, scheduler: str | None):
+    import dask
     from dask.distributed import Client, LocalCluster
 
     if scheduler:
@@ -133,9 +151,11 @@ def _client(workers: int | None, scheduler: str | None):
     # (inherited; and ignored once QuietWorker has set them up), and the client alone stops
     # the sweep and closes them; one that comes while the cluster starts is raised once it
     # has started, and the cluster closed
+    # the workers' statistical profiler (a thread sampling every task's stack every 10 ms,
+    # for the dashboard, which a sweep does not show) off: it costs a run a few per cent
     cluster = None
     try:
-        with deferred():
+        with deferred(), dask.config.set({"distributed.worker.profile.enabled": False}):
             cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
                                    processes=True, silence_logs=logging.ERROR,
                                    # its HTTP server (/health, even without a dashboard) on a
@@ -176,7 +196,7 @@ def run_campaign(campaign: Campaign, out_dir: Path, *, workers: int | None = Non
     ssp = resolve_ssp(campaign, build_dir)
     ssp_bytes = pack_ssp(ssp)
     digest = hashlib.sha256(ssp_bytes).hexdigest()
-    check_names(ssp_bytes, campaign.parameter_names, list(record))
+    check_names(ssp, campaign.parameter_names, list(record))
     specs = campaign.runs(digest)
     store = RunStore(out_dir, campaign, specs, metric_columns)
     finished = store.finished(retry_failed)
@@ -187,28 +207,31 @@ def run_campaign(campaign: Campaign, out_dir: Path, *, workers: int | None = Non
     n_workers = 0
     ran = 0
     interrupted = False
-    try:
-        if pending:
-            with _scratch_space():
-                ran, n_workers = _submit(pending, ssp_bytes, digest, record, campaign,
-                                         metric_names, store, workers, scheduler, progress,
-                                         len(specs))
-    except KeyboardInterrupt:
-        interrupted = True
-        store.reload()  # the journal is the record: a run may have reached it just now
-    finally:
-        runs_path = store.write_runs(fmt)
-        aggregate = store.aggregate()
-        aggregate_path = store.write_aggregate(aggregate)
-    rows = store.table_rows()
-    if interrupted:
-        from master.errors import Interrupted
-        raise Interrupted(f"{len(rows)} of {len(specs)} runs finished, kept in {runs_path} "
-                          f"(journal {store.journal}); the same command runs the rest")
     figures = []
-    if plots:
-        from auvtrack.sweep.figures import write_figures
-        figures = write_figures(rows, aggregate, campaign, plot_metrics, out_dir)
+    # unwound last: the cluster's closing joined, then the scratch folder removed
+    with ExitStack() as stack:
+        try:
+            if pending:
+                scratch = stack.enter_context(_scratch_space())
+                system = ssp_bytes if scheduler else system_file(ssp, ssp_bytes, scratch)
+                ran, n_workers = _submit(pending, system, digest, record, campaign,
+                                         metric_names, store, workers, scheduler, progress,
+                                         len(specs), stack)
+        except KeyboardInterrupt:
+            interrupted = True
+            store.reload()  # the journal is the record: a run may have reached it just now
+        finally:
+            runs_path = store.write_runs(fmt)
+            aggregate = store.aggregate()
+            aggregate_path = store.write_aggregate(aggregate)
+        rows = store.table_rows()
+        if interrupted:
+            from master.errors import Interrupted
+            raise Interrupted(f"{len(rows)} of {len(specs)} runs finished, kept in {runs_path} "
+                              f"(journal {store.journal}); the same command runs the rest")
+        if plots:
+            from auvtrack.sweep.figures import write_figures
+            figures = write_figures(rows, aggregate, campaign, plot_metrics, out_dir)
     return SweepResult(Path(out_dir), runs_path, aggregate_path, len(specs),
                        len(specs) - len(pending), ran,
                        sum(r["status"] == "ok" for r in rows),
@@ -216,8 +239,12 @@ def run_campaign(campaign: Campaign, out_dir: Path, *, workers: int | None = Non
                        time.perf_counter() - began, n_workers, figures)
 
 
-def _submit(pending, ssp_bytes, digest, record, campaign, metric_names, store, workers,
-            scheduler, progress, total) -> tuple[int, int]:
+def _submit(pending, system, digest, record, campaign, metric_names, store, workers,
+            scheduler, progress, total, stack: ExitStack) -> tuple[int, int]:
+    """Run the pending runs; each row to the journal as it comes. Once all are in, the
+    client and the cluster close in a thread that ``stack`` joins when it unwinds (after
+    the tables and figures); after an interruption or a failure they close before this
+    returns."""
     from dask.distributed import as_completed
     from tqdm import tqdm
 
@@ -227,15 +254,17 @@ def _submit(pending, ssp_bytes, digest, record, campaign, metric_names, store, w
     futures = []
     bar = None
     ran = 0
+    done = False
     try:
         n_workers = len(client.scheduler_info(n_workers=-1).get("workers", {}))
-        ssp_future = client.scatter(ssp_bytes, broadcast=True, hash=False)
+        if isinstance(system, bytes):  # another cluster's workers: the bytes, once to each
+            system = client.scatter(system, broadcast=True, hash=False)
         by_key = {}
         for spec in pending:
             task = {"run_id": spec.run_id, "parameters": spec.parameters,
                     "stop_time": campaign.stop_time, "step": campaign.step,
                     "algorithm": campaign.algorithm, "metrics": metric_names}
-            f = client.submit(run_task, ssp_future, digest, record, task, pure=False)
+            f = client.submit(run_task, system, digest, record, task, pure=False)
             futures.append(f)
             by_key[f.key] = spec
         bar = tqdm(total=total, initial=total - len(pending), unit="run", desc="sweep",
@@ -251,14 +280,54 @@ def _submit(pending, ssp_bytes, digest, record, campaign, metric_names, store, w
             ran += 1
             bar.update(1)
             f.release()
+        done = True
         return ran, n_workers
     finally:
         if bar is not None:
             bar.close()
+        if done:
+            stack.callback(_Closing(client, cluster).join)
+        else:
+            _close(client, cluster, futures)
+
+
+def _close(client, cluster, futures=()) -> None:
+    try:
+        client.cancel([f for f in futures if not f.done()])
+    except Exception:
+        pass
+    client.close()
+    if cluster is not None:
+        cluster.close()
+
+
+class _Closing(threading.Thread):
+    """The client and the cluster closing in the background (the workers end their
+    sessions and exit while the client writes the tables); ``join`` waits for it and
+    raises what closing raised."""
+
+    def __init__(self, client, cluster):
+        super().__init__(name="auvtrack-sweep-close")
+        self._args = (client, cluster)
+        self._error: BaseException | None = None
+        self.start()
+
+    def run(self) -> None:
         try:
-            client.cancel([f for f in futures if not f.done()])
-        except Exception:
-            pass
-        client.close()
-        if cluster is not None:
-            cluster.close()
+            _close(*self._args)
+        except BaseException as e:
+            self._error = e
+
+    def join(self, timeout=None) -> None:
+        interrupted = None
+        while self.is_alive():
+            try:
+                super().join(timeout)
+            except KeyboardInterrupt as e:  # a stop signal: the workers still close first
+                interrupted = e
+            if timeout is not None:
+                break
+        if interrupted is not None:
+            raise interrupted
+        if self._error is not None:
+            raise self._error

@@ -1,10 +1,21 @@
 """What runs inside a Dask worker process: one ``master.session.Session`` per system,
 loaded on the worker's first run and reused (fmi2Reset) for every later one.
 
-The system arrives as the bytes of an .ssp archive (scattered once to every worker), so a
-remote worker needs the same installation, not the same files. Runs in one process are
-serialised by a lock: a session is one set of FMU instances (start workers with one
-thread, ``dask worker --nthreads 1``, to use every core).
+The system reaches a worker in one of two forms (``runner``):
+
+* ``SystemFile``: the path of the .ssp archive on the worker's own machine and the
+  fingerprint of its contents (``master.extracted.fingerprint``): workers of the local
+  cluster open the client's file where it is, nothing is copied; a file that no longer has
+  that fingerprint (rebuilt during the sweep) fails the run rather than run another system;
+* bytes of the .ssp archive (scattered once to every worker) for the workers of another
+  cluster (``--scheduler``), which need the same installation, not the same files. They
+  are written into the Dask worker's own folder (``Worker.local_directory``), which Dask
+  removes when the worker closes and purges when a killed worker left it.
+
+A session's own temporary folder (its FMUs' unpacked model descriptions, or the whole
+system when the per-user extraction cache is off) is in that folder too. Runs in one
+process are serialised by a lock: a session is one set of FMU instances (start workers
+with one thread, ``dask worker --nthreads 1``, to use every core).
 
 At interpreter exit (``atexit``) a worker process that loaded a session closes its
 sessions: it frees the instances and removes the extracted files; then it exits normally.
@@ -20,6 +31,8 @@ import signal
 import tempfile
 import threading
 import time
+import zipfile
+from dataclasses import dataclass
 from pathlib import Path
 
 from distributed import WorkerPlugin
@@ -31,6 +44,14 @@ _SESSIONS: dict[tuple, object] = {}
 _FILES: dict[str, Path] = {}
 _TMP: tempfile.TemporaryDirectory | None = None
 _HOOKED = False
+
+
+@dataclass(frozen=True)
+class SystemFile:
+    """An .ssp archive the worker reads where it is (the client's machine's file)."""
+
+    path: str
+    fingerprint: str   # master.extracted.fingerprint of the archive when the sweep began
 
 
 class QuietWorker(WorkerPlugin):
@@ -49,7 +70,7 @@ class QuietWorker(WorkerPlugin):
         logging.getLogger("distributed.worker").setLevel(logging.CRITICAL)
 
 
-def run_task(ssp: bytes, digest: str, record: tuple[str, ...], spec: dict) -> dict:
+def run_task(ssp: SystemFile | bytes, digest: str, record: tuple[str, ...], spec: dict) -> dict:
     """Run one campaign run; return its row (never raises for a failed run).
 
     ``spec``: ``run_id``, ``parameters``, ``stop_time``, ``step``, ``algorithm``,
@@ -80,7 +101,7 @@ def run_task(ssp: bytes, digest: str, record: tuple[str, ...], spec: dict) -> di
         return row
 
 
-def _session(ssp: bytes, digest: str, record: tuple[str, ...]):
+def _session(ssp: SystemFile | bytes, digest: str, record: tuple[str, ...]):
     from master.session import Session
 
     key = (digest, record)
@@ -90,22 +111,48 @@ def _session(ssp: bytes, digest: str, record: tuple[str, ...]):
         session = None
     if session is None:
         _hook_exit()
-        session = Session(_file(ssp, digest), record=list(record))
+        session = Session(_file(ssp, digest), record=list(record), scratch=_scratch())
         _SESSIONS[key] = session
     return session
 
 
-def _file(ssp: bytes, digest: str) -> Path:
-    global _TMP
+def _file(ssp: SystemFile | bytes, digest: str) -> Path:
+    """The archive to open: the client's file (checked unchanged) or the bytes written once
+    into this worker's scratch folder."""
+    from master.errors import MasterError
+    from master.extracted import fingerprint
+
+    if isinstance(ssp, SystemFile):
+        try:
+            with zipfile.ZipFile(ssp.path) as archive:
+                now = fingerprint(archive)
+        except (OSError, zipfile.BadZipFile) as e:
+            raise MasterError(f"{ssp.path}: cannot read the system: {e}") from None
+        if now != ssp.fingerprint:
+            raise MasterError(f"{ssp.path}: the system changed after the sweep began (rebuilt?); "
+                              "run the sweep again")
+        return Path(ssp.path)
     if digest not in _FILES:
         if hashlib.sha256(ssp).hexdigest() != digest:
             raise ValueError("the SSP bytes do not match their digest")
-        if _TMP is None:
-            _TMP = tempfile.TemporaryDirectory(prefix="auvtrack-sweep-", ignore_cleanup_errors=True)
-        path = Path(_TMP.name) / f"{digest[:16]}.ssp"
+        path = _scratch() / f"{digest[:16]}.ssp"
         path.write_bytes(ssp)
         _FILES[digest] = path
     return _FILES[digest]
+
+
+def _scratch() -> Path:
+    """This worker's folder for files: the Dask worker's local directory (removed by Dask
+    when the worker closes, purged by Dask when a killed worker left it); outside a Dask
+    worker (a direct call), a temporary folder removed by ``close_sessions``."""
+    global _TMP
+    try:
+        from distributed import get_worker
+        return Path(get_worker().local_directory)
+    except ValueError:  # not in a worker
+        if _TMP is None:
+            _TMP = tempfile.TemporaryDirectory(prefix="auvtrack-sweep-", ignore_cleanup_errors=True)
+        return Path(_TMP.name)
 
 
 def close_sessions() -> None:
@@ -116,6 +163,11 @@ def close_sessions() -> None:
         try:
             session.close()
         except Exception:
+            pass
+    for path in _FILES.values():
+        try:
+            path.unlink(missing_ok=True)
+        except OSError:
             pass
     _FILES.clear()
     if _TMP is not None:

@@ -7,6 +7,7 @@ import os
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -112,19 +113,86 @@ def test_a_folder_is_packed_as_an_archive(build_dir, tmp_path):
     assert "SystemStructure.ssd" in names and any(n.endswith(".fmu") for n in names)
 
 
+def test_a_system_rebuilt_during_the_sweep_fails_the_run_not_the_sweep(paper_ssp):
+    """A local worker opens the client's .ssp where it is; one whose contents are no longer
+    those the sweep began with is not run (its row says why)."""
+    from auvtrack.sweep import worker
+    row = worker.run_task(worker.SystemFile(str(paper_ssp), "0" * 32), "d" * 64, ("Vehicle.x",),
+                          {"run_id": "r", "parameters": {}, "stop_time": 1.0, "step": 0.1,
+                           "algorithm": "jacobi", "metrics": ["max:Vehicle.x"]})
+    assert row["status"] == "failed"
+    assert row["message"] == (f"{paper_ssp}: the system changed after the sweep began "
+                              "(rebuilt?); run the sweep again")
+
+
+def test_stale_scratch_folders_are_removed_and_live_ones_kept(tmp_path, monkeypatch):
+    """A sweep first removes the scratch folders that killed clients left: marked, of a
+    process that is gone, locked by none; never one of a running client."""
+    from auvtrack.sweep import scratch
+
+    def folder(name, pid):
+        path = tmp_path / f"{scratch.PREFIX}{name}"
+        (path / "worker-1").mkdir(parents=True)
+        if pid is not None:
+            (path / scratch.MARK).write_text(f"{pid}\n")
+        return path
+
+    gone, alive, unmarked = folder("gone", dead_pid()), folder("alive", os.getpid()), folder("x", None)
+    held = folder("held", dead_pid())              # its client's pid reused, say: the lock says
+    holder = subprocess.Popen([sys.executable, "-c", "import fcntl, os, sys, time; "
+                               f"fd = os.open({str(held)!r}, os.O_RDONLY); "
+                               "fcntl.flock(fd, fcntl.LOCK_EX); print(flush=True); time.sleep(60)"],
+                              stdout=subprocess.PIPE, text=True)
+    try:
+        holder.stdout.readline()
+        assert scratch.purge_stale(tmp_path) == [gone]
+    finally:
+        holder.kill()
+        holder.wait()
+    assert not gone.exists() and alive.is_dir() and unmarked.is_dir() and held.is_dir()
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
+    with scratch.scratch_folder() as live:          # this process's own, while it runs
+        assert live.parent == tmp_path and not held.exists()   # purged as it began
+        assert (live / scratch.MARK).is_file() and scratch.purge_stale(tmp_path) == []
+        assert live.is_dir()
+    assert not live.exists()
+
+
 # --- a campaign on a LocalCluster ----------------------------------------------------------
+
+def dead_pid() -> int:
+    proc = subprocess.Popen(["true"])
+    proc.wait()
+    return proc.pid          # ended and reaped: no process has it (for now)
+
 
 @pytest.fixture(scope="module")
 def small(paper_ssp, tmp_path_factory):
+    """The small campaign, run with TMPDIR an empty folder of its own, in which a sweep's
+    scratch folder that a killed client left waits (and a folder that is not one)."""
     folder = tmp_path_factory.mktemp("sweep")
     campaign = load_campaign(write(folder, SMALL.format(ssp=paper_ssp)))
     out = folder / "out"
-    result = run_campaign(campaign, out, workers=2, progress=False, log=lambda *a: None)
-    return campaign, out, result
+    tmp = tmp_path_factory.mktemp("tmpdir")
+    stale = tmp / "auvtrack-sweep-stale"
+    (stale / "dask-scratch-space").mkdir(parents=True)
+    (stale / ".auvtrack-sweep").write_text(f"{dead_pid()}\n")
+    (tmp / "auvtrack-sweep-unmarked").mkdir()
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setenv("TMPDIR", str(tmp))
+        patch.setattr(tempfile, "tempdir", str(tmp))
+        result = run_campaign(campaign, out, workers=2, progress=False, log=lambda *a: None)
+    return campaign, out, result, tmp
+
+
+def test_a_sweep_leaves_nothing_in_the_temporary_folder(small):
+    *_, tmp = small
+    # its own scratch folder removed, the killed client's too; what is not a sweep's stays
+    assert [p.name for p in tmp.iterdir()] == ["auvtrack-sweep-unmarked"]
 
 
 def test_small_campaign_on_two_workers(small):
-    campaign, out, result = small
+    campaign, out, result, _ = small
     assert (result.total, result.ran, result.skipped, result.ok, result.failed) == (6, 6, 0, 6, 0)
     assert result.workers == 2
     rows = pq.read_table(out / "runs.parquet").to_pylist()
@@ -149,18 +217,33 @@ def test_small_campaign_on_two_workers(small):
 
 
 def test_session_metrics_equal_a_fresh_run(small, paper_ssp, tmp_path):
+    """A run on a reused session (a worker's later run: its instances reset, the system
+    opened where the client has it) gives every metric of a fresh run, bit for bit."""
+    import math
+
     from auvtrack import claims
+    from auvtrack.sweep import metrics
     from master import simulate
-    _, out, _ = small
-    row = pq.read_table(out / "runs.parquet").to_pylist()[3]   # sigma_bearing 0.034907, seed 2
+    _, out, _, _ = small
+    rows = pq.read_table(out / "runs.parquet").to_pylist()
+    journal = {j["run_id"]: j for j in map(json.loads, (out / "runs.jsonl").read_text().splitlines())}
+    later = [r for r in rows if journal[r["run_id"]]["session_runs"] > 0]
+    row = later[-1]
+    params = {"Sonar.sigma_bearing": row["Sonar.sigma_bearing"], "Sonar.seed": row["seed"]}
     result = simulate(paper_ssp, tmp_path, stop_time=60.0,
-                      parameters={"Sonar.sigma_bearing": "0.034907", "Sonar.seed": "2"})
-    summary = claims.evaluate(claims.load_columns(result.results_path))
+                      parameters={k: repr(v) for k, v in params.items()})
+    columns = claims.load_columns(result.results_path)
+    fresh = metrics.compute(list(metrics.TRACKING), columns, result.parameters)
+    assert set(fresh) <= set(row)
+    for name, value in fresh.items():
+        assert row[name] == value or (isinstance(value, float) and math.isnan(value)
+                                      and math.isnan(row[name])), name
+    summary = claims.evaluate(columns)
     assert row["ukf_rmse"] == summary.ukf_rmse and row["distance_max"] == summary.distance_max
 
 
 def test_resume_skips_every_finished_run(small):
-    campaign, out, first = small
+    campaign, out, first, _ = small
     before = (out / "runs.parquet").read_bytes()
     again = run_campaign(campaign, out, workers=2, progress=False, log=lambda *a: None)
     assert (again.ran, again.skipped, again.ok) == (0, 6, 6)
@@ -254,18 +337,20 @@ range = [1, 40]
 
 def test_worker_processes_exit_cleanly(paper_ssp, tmp_path, monkeypatch):
     """The workers close their sessions at exit and end normally: every worker exits with
-    status 0 and leaves no extracted files (in a temporary folder of this test's own, which
-    the worker processes inherit, so that other tests' sweeps running meanwhile are not
-    seen)."""
+    status 0 and leaves no files (in a temporary folder of this test's own, which the
+    worker processes inherit, so that other tests' sweeps running meanwhile are not seen).
+    Here the system goes as bytes (as to another cluster's workers): each worker writes
+    them once into its Dask folder, and its session's folder is there too."""
     import hashlib
     import logging
 
+    import dask
     from dask.distributed import Client, LocalCluster
 
     from auvtrack.sweep import metrics, worker
 
     monkeypatch.setenv("TMPDIR", str(tmp_path))
-    before = set(tmp_path.glob("auvtrack-sweep-*"))
+    monkeypatch.setitem(dask.config.config, "temporary-directory", str(tmp_path))
     data = paper_ssp.read_bytes()
     digest = hashlib.sha256(data).hexdigest()
     record = tuple(metrics.recorded_variables(["distance_min"]))
@@ -279,10 +364,16 @@ def test_worker_processes_exit_cleanly(paper_ssp, tmp_path, monkeypatch):
         rows = client.gather([client.submit(worker.run_task, f, digest, record, spec, pure=False)
                               for _ in range(4)])
         assert all(r["status"] == "ok" for r in rows)
-        assert set(tmp_path.glob("auvtrack-sweep-*")) - before   # the workers' own, here
+        folders = client.run(lambda dask_worker: dask_worker.local_directory)
+        for folder in folders.values():       # the bytes, once, and the session, per worker
+            folder = Path(folder)
+            assert folder.is_relative_to(tmp_path)
+            assert [p.name for p in folder.glob("*.ssp")] == [f"{digest[:16]}.ssp"]
+            assert len(list(folder.glob("master-session-*"))) == 1
         processes = [n.process.process for n in cluster.workers.values()]
     finally:
         client.close()
         cluster.close()
     assert [p.exitcode for p in processes] == [0, 0]
-    assert set(tmp_path.glob("auvtrack-sweep-*")) <= before
+    assert not [p for p in tmp_path.rglob("*") if p.name.endswith(".ssp")
+                or p.name.startswith(("master-session-", "worker-"))]

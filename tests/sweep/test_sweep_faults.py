@@ -83,8 +83,12 @@ def test_sigterm_keeps_the_finished_runs_and_a_rerun_does_the_rest(paper_ssp, tm
 
 @pytest.mark.slow
 def test_a_killed_worker_loses_no_run(paper_ssp, tmp_path):
+    """... and leaves nothing in the temporary folder (TMPDIR an empty folder of its own):
+    the killed worker's files were in the sweep's scratch folder, which the client removes."""
     path, out = campaign(tmp_path, paper_ssp), tmp_path / "out"
-    proc = sweep(path, out)
+    tmp = tmp_path / "tmp"
+    tmp.mkdir()
+    proc = sweep(path, out, env={**os.environ, "TMPDIR": str(tmp)})
     first = wait_for_runs(out, proc, 2)
     pid = int(first[0]["worker"].rsplit(":", 1)[1])
     os.kill(pid, signal.SIGKILL)                 # one Dask worker process, mid-sweep
@@ -98,3 +102,4 @@ def test_a_killed_worker_loses_no_run(paper_ssp, tmp_path):
     assert len(done) == RUNS and len({r["run_id"] for r in done}) == RUNS
     workers = {r["worker"] for r in done}
     assert len(workers) >= 2 and any(int(w.rsplit(":", 1)[1]) != pid for w in workers)
+    assert list(tmp.iterdir()) == []
