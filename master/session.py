@@ -217,6 +217,27 @@ class Session:
             parameters=effective_parameters(self.names, self.models, start_values),
             algorithm=algo.name, retried_steps=algo.retries, ended=str(ended) if ended else None)
 
+    def warm_up(self, step_size: float | None = None) -> bool:
+        """One run of one macro step (``step_size``, default the SSD's) with the SSD's
+        values, neither counted in ``runs`` nor returned: what a system's first run pays
+        once (modules its FMUs or the master import on first use, first calls) is paid now,
+        e.g. while a caller waits for other work anyway. The next run resets the instances
+        as after any run. True when it ran; a failure is ignored (the next run meets it
+        again and reports it; after fmi2Fatal the session is not ``usable``)."""
+        before = self.runs
+        try:
+            default = self.system.experiment
+            start = default.start_time if default.start_time is not None else 0.0
+            h = step_size if step_size is not None else default.step_size
+            if h is None:
+                return False
+            self.run(start_time=start, stop_time=start + h, step_size=h)
+        except MasterError:
+            return False
+        finally:
+            self.runs = before
+        return True
+
     def _prepare(self, experiment: Experiment) -> None:
         """Reset and set up every instance, unless they are untouched and set up for
         this experiment's times already."""

@@ -136,7 +136,7 @@ def _scratch_space():
                 os.environ["TMPDIR"] = given
 
 
-def _client(workers: int | None, scheduler: str | None):
+def _client(workers: int | None, scheduler: str | None, warm: dict | None = None):
     import dask
     from dask.distributed import Client, LocalCluster
 
@@ -144,7 +144,7 @@ def _client(workers: int | None, scheduler: str | None):
         client = Client(scheduler, timeout="20s")
         return client, None
     from auvtrack.interrupt import deferred
-    from auvtrack.sweep.worker import QuietWorker
+    from auvtrack.sweep.worker import WARM, QuietWorker
 
     # Ctrl-C in a terminal, and SIGTERM or SIGHUP sent to the process group (timeout,
     # Slurm), reach every process of the group: the workers start with them blocked
@@ -152,10 +152,15 @@ def _client(workers: int | None, scheduler: str | None):
     # the sweep and closes them; one that comes while the cluster starts is raised once it
     # has started, and the cluster closed
     # the workers' statistical profiler (a thread sampling every task's stack every 10 ms,
-    # for the dashboard, which a sweep does not show) off: it costs a run a few per cent
+    # for the dashboard, which a sweep does not show) off: it costs a run a few per cent;
+    # each worker loads the system's session as it starts (worker.dask_setup), while the
+    # others start and the client submits the runs
+    config = {"distributed.worker.profile.enabled": False}
+    if warm:
+        config.update({"distributed.worker.preload": ["auvtrack.sweep.worker"], WARM: warm})
     cluster = None
     try:
-        with deferred(), dask.config.set({"distributed.worker.profile.enabled": False}):
+        with deferred(), dask.config.set(config):
             cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
                                    processes=True, silence_logs=logging.ERROR,
                                    # its HTTP server (/health, even without a dashboard) on a
@@ -250,7 +255,11 @@ def _submit(pending, system, digest, record, campaign, metric_names, store, work
 
     from auvtrack.sweep.worker import run_task
 
-    client, cluster = _client(workers, scheduler)
+    warm = None
+    if not isinstance(system, bytes):
+        warm = {"path": system.path, "fingerprint": system.fingerprint, "digest": digest,
+                "record": list(record), "step": campaign.step}
+    client, cluster = _client(workers, scheduler, warm)
     futures = []
     bar = None
     ran = 0

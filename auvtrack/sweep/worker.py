@@ -75,15 +75,16 @@ def run_task(ssp: SystemFile | bytes, digest: str, record: tuple[str, ...], spec
 
     ``spec``: ``run_id``, ``parameters``, ``stop_time``, ``step``, ``algorithm``,
     ``metrics``. The row has ``status`` 'ok' or 'failed', ``message``, ``wall_time_s``
-    (on the worker, including ``setup_s``: loading the session, on its first run only),
+    (on the worker, including ``setup_s``: loading the session or waiting for its loading
+    as the worker started, on its first run only, and waiting for another thread's run),
     ``worker`` (host:pid), ``session_runs`` (runs the session had done before) and the
     metrics.
     """
     from master import MasterError
     from auvtrack.sweep import metrics
 
+    began = time.perf_counter()  # waiting for the session loading as the worker started too
     with _LOCK:
-        began = time.perf_counter()
         row = {"run_id": spec["run_id"], "worker": f"{os.uname().nodename}:{os.getpid()}"}
         try:
             session = _session(ssp, digest, record)
@@ -101,7 +102,40 @@ def run_task(ssp: SystemFile | bytes, digest: str, record: tuple[str, ...], spec
         return row
 
 
-def _session(ssp: SystemFile | bytes, digest: str, record: tuple[str, ...]):
+WARM = "auvtrack-sweep-warm"  # the Dask configuration key of ``dask_setup``
+
+
+def dask_setup(worker) -> None:
+    """Dask's preload hook (the local cluster's workers are started with this module as
+    their preload, ``runner._client``): when the configuration names the sweep's system
+    (``WARM``: path, fingerprint, digest, record, step), load its session at once in a
+    thread of the worker's own, and warm it up (``Session.warm_up``: one macro step, so that
+    the first run pays no first-use imports), while the worker registers and the client
+    submits the runs. The first run waits for it (the lock); a load that fails is left to
+    that run to report."""
+    import dask
+
+    warm = dask.config.get(WARM, None)
+    if not warm:
+        return
+    system = SystemFile(warm["path"], warm["fingerprint"])
+    folder = Path(worker.local_directory)
+    threading.Thread(target=_warm, name="auvtrack-sweep-warm", daemon=False,
+                     args=(system, warm["digest"], tuple(warm["record"]), warm.get("step"),
+                           folder)).start()
+
+
+def _warm(system: SystemFile, digest: str, record: tuple[str, ...], step: float | None,
+          folder: Path) -> None:
+    with _LOCK:
+        try:
+            _session(system, digest, record, folder).warm_up(step)
+        except Exception:  # the first run loads it again and reports why it fails
+            pass
+
+
+def _session(ssp: SystemFile | bytes, digest: str, record: tuple[str, ...],
+             folder: Path | None = None):
     from master.session import Session
 
     key = (digest, record)
@@ -111,12 +145,13 @@ def _session(ssp: SystemFile | bytes, digest: str, record: tuple[str, ...]):
         session = None
     if session is None:
         _hook_exit()
-        session = Session(_file(ssp, digest), record=list(record), scratch=_scratch())
+        folder = folder or _scratch()
+        session = Session(_file(ssp, digest, folder), record=list(record), scratch=folder)
         _SESSIONS[key] = session
     return session
 
 
-def _file(ssp: SystemFile | bytes, digest: str) -> Path:
+def _file(ssp: SystemFile | bytes, digest: str, folder: Path) -> Path:
     """The archive to open: the client's file (checked unchanged) or the bytes written once
     into this worker's scratch folder."""
     from master.errors import MasterError
@@ -135,7 +170,7 @@ def _file(ssp: SystemFile | bytes, digest: str) -> Path:
     if digest not in _FILES:
         if hashlib.sha256(ssp).hexdigest() != digest:
             raise ValueError("the SSP bytes do not match their digest")
-        path = _scratch() / f"{digest[:16]}.ssp"
+        path = folder / f"{digest[:16]}.ssp"
         path.write_bytes(ssp)
         _FILES[digest] = path
     return _FILES[digest]

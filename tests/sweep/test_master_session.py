@@ -20,12 +20,19 @@ def session(paper_ssp):
     s.close()
 
 
-def test_runs_after_reset_equal_fresh_simulations(session, paper_ssp, tmp_path):
+@pytest.fixture(scope="module")
+def fresh(paper_ssp, tmp_path_factory):
+    """The columns of a fresh simulation: seed 1, 20 s."""
+    result = simulate(paper_ssp, tmp_path_factory.mktemp("fresh"), stop_time=20.0,
+                      parameters={"Sonar.seed": "1"})
+    return load_columns(result.results_path)
+
+
+def test_runs_after_reset_equal_fresh_simulations(session, fresh):
     first = session.run({"Sonar.seed": 1}, stop_time=20.0)
     other = session.run({"Sonar.seed": 2}, stop_time=30.0)
     again = session.run({"Sonar.seed": 1}, stop_time=20.0)
-    fresh = simulate(paper_ssp, tmp_path, stop_time=20.0, parameters={"Sonar.seed": "1"})
-    columns = load_columns(fresh.results_path)
+    columns = fresh
     assert first.rows == again.rows == 201 and other.rows == 301
     for name in ("time", *RECORD):
         assert np.array_equal(first.columns[name], columns[name]), name   # bit for bit
@@ -35,6 +42,17 @@ def test_runs_after_reset_equal_fresh_simulations(session, paper_ssp, tmp_path):
     assert first.columns["Sonar.ping_count"].dtype == np.int64
     assert first.parameters["Sonar.seed"] == 1 and other.parameters["Sonar.seed"] == 2
     assert session.column_names[0] == "time" and sorted(session.column_names[1:]) == sorted(RECORD)
+
+
+def test_a_warm_up_is_not_counted_and_changes_no_run(paper_ssp, fresh):
+    """warm_up (what a sweep's worker does as it starts): one macro step, not counted; the
+    first run after it is the fresh simulation's, bit for bit."""
+    with Session(paper_ssp, record=RECORD) as s:
+        assert s.warm_up() is True and s.runs == 0
+        first = s.run({"Sonar.seed": 1}, stop_time=20.0)
+        assert s.runs == 1 and first.rows == 201
+        for name in ("time", *RECORD):
+            assert np.array_equal(first.columns[name], fresh[name]), name
 
 
 def test_a_failed_run_leaves_the_session_usable(session):
