@@ -29,7 +29,12 @@ breakdown needs nothing of the version measured beyond what every version writes
 * ``idle``: per worker, the time between its first run's start and its last run's end in
   which it ran nothing (waiting for a task, the result's trip);
 * ``tail``: from the last run's arrival to the command's exit (tables, plots, closing
-  the cluster).
+  the cluster);
+* ``running``: the runs' own time (``wall_time_s`` less ``setup_s``) summed over the runs
+  and divided by the workers: what the command would take if it did nothing but run;
+  ``not running`` is the rest (``total`` less it);
+* ``cpu``: user + system time of the command and every process it started (the
+  workers), which moves less with the machine's other load than wall time does.
 
 Printed per checkout: the medians over the rounds (and min, max) and, per figure, the ratio
 to the first checkout's (this one). The runs' tables of every checkout and round are
@@ -43,6 +48,7 @@ import json
 import math
 import os
 import re
+import resource
 import statistics
 import subprocess
 import sys
@@ -88,6 +94,7 @@ def sweep(checkout: Path, campaign: Path, out: Path, workers: int) -> dict:
         env["PYTHONPATH"] = str(checkout)
     cmd += ["sweep", str(campaign), "--workers", str(workers), "--out", str(out), "--no-progress"]
     journal = out / "runs.jsonl"
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     arrived: list[float] = []            # when each journal line was first seen
     first_line = None
     with tempfile.TemporaryFile("w+") as stdout:
@@ -109,12 +116,16 @@ def sweep(checkout: Path, campaign: Path, out: Path, workers: int) -> dict:
         err = proc.stderr.read()
         stdout.seek(0)
         text = stdout.read()
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
     if proc.returncode != 0:
         sys.exit(f"{checkout}: {' '.join(cmd)}: exit {proc.returncode}: {err.strip()[-800:]}")
     rows = [json.loads(line) for line in journal.read_text().splitlines() if line.strip()]
     arrived += [ended] * (len(rows) - len(arrived))     # lines written in the last poll
-    return figures(rows, [t - began for t in arrived], ended - began,
-                   (first_line or ended) - began, text)
+    f = figures(rows, [t - began for t in arrived], ended - began,
+                (first_line or ended) - began, text)
+    f["cpu"] = cpu
+    return f
 
 
 def figures(rows: list[dict], arrived: list[float], total: float, prepare: float,
@@ -131,8 +142,10 @@ def figures(rows: list[dict], arrived: list[float], total: float, prepare: float
         later += [r[2]["wall_time_s"] for r in runs[1:]]
         busy = sum(r[1] - r[0] for r in runs)
         idle.append(max(runs[-1][1] - runs[0][0] - busy, 0.0))
+    simulating = sum(r["wall_time_s"] - r.get("setup_s", 0.0) for r in rows) / len(by_worker)
     return {"total": total, "prepare": prepare, "first start": max(firsts), "ready": max(ready),
             "load": statistics.median(loads), "per run": statistics.median(later) if later else math.nan,
+            "running": simulating, "not running": total - simulating,
             "idle": sum(idle) / len(idle), "tail": total - max(arrived),
             "workers": len(by_worker), "runs": len(rows), "stdout": text}
 
@@ -193,7 +206,8 @@ def main() -> None:
                       f"{f['workers']} workers (load average before {load:.1f}); "
                       + ("results identical" if not diff else f"RESULTS DIFFER: {diff}"),
                       flush=True)
-    keys = ("total", "prepare", "first start", "load", "ready", "per run", "idle", "tail")
+    keys = ("total", "cpu", "running", "not running", "prepare", "first start", "load", "ready",
+            "per run", "idle", "tail")
     print(f"\n{a.campaign.name}{f', stop time {a.stop_time:g} s' if a.stop_time else ''}, "
           f"{a.workers} workers, {a.rounds} rounds; medians [min, max] in s; ratio to "
           f"{checkouts[0].name}")
