@@ -55,10 +55,15 @@ run: $(STAMP)
 # PYTHONDONTWRITEBYTECODE is set each would compile the project's modules again
 BYTECODE = $(PY) -m compileall -q auvtrack master fmus components tests >/dev/null
 
-# every test, on every core (pytest-xdist: one worker per core; the FMUs are built once)
+# every test, on every core (pytest-xdist: one worker per core; the FMUs are built once),
+# in a private temporary folder that must be left as it was found (--leak-check); removed
+# when every test passed, kept (and named) for a look when one failed
 test: $(DEV_STAMP) browser tbb strace
 	$(BYTECODE)
-	$(PY) -m pytest -n auto --dist loadgroup
+	@tmp=$$(mktemp -d -t auvtrack-test.XXXXXX); \
+	TMPDIR=$$tmp $(PY) -m pytest -n auto --dist loadgroup --leak-check $(PYTEST_ARGS); \
+	status=$$?; if [ $$status = 0 ]; then rm -rf $$tmp; else echo "test files kept in $$tmp"; fi; \
+	exit $$status
 
 # the inner loop: the components, the master on small test FMUs, the layout and the CLI's
 # errors, none marked slow; the paper FMUs from the per-user build cache

@@ -7,13 +7,17 @@ wait (``auvtrack.build`` takes turns with a lock and skips an up-to-date build;
 ``shared.once`` does the same for the tests' own FMUs)."""
 from __future__ import annotations
 
+import fnmatch
+import os
 import signal
+import tempfile
 import threading
 import warnings
 
 import pytest
 
 from auvtrack.build import build
+import shared
 from shared import shared_folder
 
 
@@ -38,7 +42,9 @@ def default_ctrl_c():
 def fmu_extractions(tmp_path_factory):
     """The FMUs the tests run are extracted into one folder of the test run's
     (``master.extracted``), shared by its workers and the processes they start, never
-    into the user's cache."""
+    into the user's cache; and the tests' own extractions (``shared.unzip``) into one
+    of this worker's."""
+    shared.UNZIP_ROOT = tmp_path_factory.mktemp("unzipped")
     with pytest.MonkeyPatch.context() as patch:
         patch.setenv("AUVTRACK_FMU_CACHE", str(shared_folder(tmp_path_factory, "extracted")))
         yield
@@ -77,6 +83,37 @@ def pytest_addoption(parser):
                           "marked slow, and take the paper FMUs from the per-user build cache")
     parser.addoption("--build-dir", help="the build folder of the paper FMUs (built there if "
                      "it is not up to date; default: one new folder per test run)")
+    parser.addoption("--leak-check", action="store_true",
+                     help="fail the run if it leaves anything in the temporary folder ($TMPDIR) "
+                          "but pytest's own base folders (make test gives it a private one)")
+
+
+# what third-party tools leave in the temporary folder after their own runs, each
+# named with its tool; nothing of ours may be left there
+THEIR_LEFTOVERS = {
+    "dask-scratch-space": "Dask's worker scratch space (its default local_directory), kept "
+                          "for later clusters",
+}
+
+
+def pytest_sessionstart(session):
+    if session.config.getoption("--leak-check") and not os.environ.get("PYTEST_XDIST_WORKER"):
+        session.config._tmp_before = set(os.listdir(tempfile.gettempdir()))
+
+
+def pytest_sessionfinish(session, exitstatus):
+    before = getattr(session.config, "_tmp_before", None)
+    if before is None:
+        return
+    left = sorted(name for name in set(os.listdir(tempfile.gettempdir())) - before
+                  if not name.startswith("pytest-of-")
+                  and not any(fnmatch.fnmatch(name, p) for p in THEIR_LEFTOVERS))
+    if left:
+        report = session.config.pluginmanager.get_plugin("terminalreporter")
+        report.ensure_newline()
+        report.write_line(f"the tests left {len(left)} file(s) or folder(s) in {tempfile.gettempdir()}: "
+                          + ", ".join(left[:20]) + (" ..." if len(left) > 20 else ""), red=True)
+        session.exitstatus = pytest.ExitCode.TESTS_FAILED
 
 
 def pytest_collection_modifyitems(config, items):

@@ -31,6 +31,7 @@ import zipfile
 from pathlib import Path
 
 import fmpy
+from shared import unzip
 
 from auvtrack.check import c_host
 from fmus.build import NATIVE, adopt
@@ -258,7 +259,7 @@ def step_model_exchange(fmu: Path, stop: float, h: float, inputs=lambda t: {}, s
     md = fmpy.read_model_description(str(fmu))
     vr = {v.name: v.valueReference for v in md.modelVariables}
     model = FMU2Model(guid=md.guid, modelIdentifier=md.modelExchange.modelIdentifier,
-                      unzipDirectory=fmpy.extract(str(fmu)), instanceName="me")
+                      unzipDirectory=unzip(fmu), instanceName="me")
     model.instantiate()
     model.setupExperiment(startTime=0.0)
     for name, value in (start or {}).items():

@@ -1,6 +1,8 @@
 """What the workers of one test run share (pytest-xdist runs each worker as a session of
 its own): a folder (``shared_folder``), a build made in it by one of them (``once``), and
-fresh venvs of this machine's other Pythons (``other_pythons``, ``venv_with``)."""
+fresh venvs of this machine's other Pythons (``other_pythons``, ``venv_with``); and
+``unzip``, an FMU extracted where pytest cleans up (fmpy's own default, a new folder in
+the system's temporary folder, is never removed)."""
 from __future__ import annotations
 
 import fcntl
@@ -9,6 +11,7 @@ import os
 import shutil
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 MINE = f"{sys.version_info.major}.{sys.version_info.minor}"
@@ -21,6 +24,21 @@ def shared_folder(tmp_path_factory, name: str) -> Path:
     if os.environ.get("PYTEST_XDIST_WORKER"):
         base = base.parent
     return base / name
+
+
+UNZIP_ROOT: Path | None = None      # set by conftest: a folder in this worker's basetemp
+
+
+def unzip_folder(prefix: str = "fmu.") -> str:
+    """A new empty folder under ``UNZIP_ROOT`` (pytest removes old base temporary folders)."""
+    return tempfile.mkdtemp(prefix=prefix, dir=UNZIP_ROOT)
+
+
+def unzip(fmu) -> str:
+    """The FMU extracted into a new folder of its own (``unzip_folder``); returns the
+    folder, as ``fmpy.extract`` does."""
+    import fmpy
+    return fmpy.extract(str(fmu), unzipdir=unzip_folder(Path(fmu).stem + "."))
 
 
 def once(folder: Path, make) -> dict:

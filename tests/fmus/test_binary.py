@@ -20,7 +20,8 @@ from pathlib import Path
 
 import fmu_kit
 import pytest
-from fmpy import extract, read_model_description
+from shared import unzip
+from fmpy import read_model_description
 
 from auvtrack.check import c_host
 from auvtrack.check.fmu_probe import DISCARD, ERROR, OK, Instance, InstantiateError
@@ -38,7 +39,7 @@ def host(tmp_path_factory) -> Path:
 @pytest.fixture(scope="module")
 def folders(build_dir) -> dict[str, Path]:
     """model -> its extracted FMU folder."""
-    return {m: Path(extract(str(build_dir / "fmus" / f"{m}.fmu"))) for m in MODELS}
+    return {m: Path(unzip(build_dir / "fmus" / f"{m}.fmu")) for m in MODELS}
 
 
 def run(host, fmu_dirs, *options, cwd="/", env=None) -> subprocess.CompletedProcess:
@@ -263,7 +264,7 @@ class Talker(Fmi2Slave):
 @pytest.fixture(scope="module")
 def talker(tmp_path_factory):
     fmu = fmu_kit.build_pythonfmu(TALKER, "talker.py", tmp_path_factory.mktemp("talker"))
-    return read_model_description(str(fmu)), extract(str(fmu))
+    return read_model_description(str(fmu)), unzip(fmu)
 
 
 def test_a_slave_exception_is_an_error_naming_it_and_the_instance_lives_on(talker):

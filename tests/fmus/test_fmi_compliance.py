@@ -12,6 +12,7 @@ import zipfile
 import fmpy
 import fmu_kit
 import pytest
+from shared import unzip
 from lxml import etree
 
 from auvtrack.check import compliance
@@ -46,7 +47,7 @@ def stimulus(model: str, t: float) -> dict:
 def unzipped(build_dir):
     """model -> (model description, unzip folder) of the built FMUs."""
     return {m: (fmpy.read_model_description(str(build_dir / "fmus" / f"{m}.fmu")),
-                fmpy.extract(str(build_dir / "fmus" / f"{m}.fmu"))) for m in INSTANCES}
+                unzip(build_dir / "fmus" / f"{m}.fmu")) for m in INSTANCES}
 
 
 def new(unzipped, model, name="a") -> Instance:

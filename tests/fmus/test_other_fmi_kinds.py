@@ -25,6 +25,7 @@ from fmpy.fmi1 import FMICallException, FMU1Slave
 from fmpy.fmi2 import FMU2Model
 from fmpy.fmi3 import FMU3Slave, fmi3Binary, fmi3String, fmi3ValueReference
 
+from shared import unzip
 from fmu_kit import build_decay, build_ramp1, build_types3, step_model_exchange
 
 
@@ -40,7 +41,7 @@ def loaded(fmu, cls, name="instance"):
     md = fmpy.read_model_description(str(fmu))
     interface = md.modelExchange if cls is FMU2Model else md.coSimulation
     return md, cls(guid=md.guid, modelIdentifier=interface.modelIdentifier,
-                   unzipDirectory=fmpy.extract(str(fmu)), instanceName=name)
+                   unzipDirectory=unzip(fmu), instanceName=name)
 
 
 def test_each_is_valid_and_of_its_version_and_interface(fmus):

@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Model
+from shared import unzip
 from fmu_kit import FMPY_HEADERS, cc, step_model_exchange
 from test_fmu_matches_component import H, N, T, run_fmu, signals
 
@@ -85,7 +86,7 @@ class Sink:
 def instantiated(me, sink=None, guid=None) -> tuple[FMU2Model, dict]:
     md = fmpy.read_model_description(str(me))
     model = FMU2Model(guid=guid or md.guid, modelIdentifier="VehicleME",
-                      unzipDirectory=fmpy.extract(str(me)), instanceName="me")
+                      unzipDirectory=unzip(me), instanceName="me")
     sink = sink or Sink()
     model.sink, model.callbacks_ = sink, callbacks_for(sink)
     model.instantiate(callbacks=model.callbacks_)

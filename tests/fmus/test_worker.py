@@ -27,7 +27,7 @@ import pytest
 from fmpy import read_model_description
 
 from fmus.build import SLAVES
-from shared import MINE, other_pythons, venv_with
+from shared import MINE, other_pythons, unzip_folder, venv_with
 from test_binary import folders, host  # noqa: F401 - fixtures: the C host, the FMUs unzipped
 
 MODELS = list(SLAVES)
@@ -208,9 +208,9 @@ HOST = r"""
 import json, os, signal, sys, threading, time
 from fmpy import extract, read_model_description
 from auvtrack.check.fmu_instance import Instance
-fmu, what = sys.argv[1:3]
+fmu, what, into = sys.argv[1:4]
 md = read_model_description(fmu)
-folder = extract(fmu)
+folder = extract(fmu, unzipdir=into)
 
 def worker_pids():
     pids = []
@@ -262,7 +262,7 @@ if what == "sleep":
 
 
 def run_host(fmu: Path, what: str, **kwargs) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-c", HOST, str(fmu), what], capture_output=True,
+    return subprocess.run([sys.executable, "-c", HOST, str(fmu), what, unzip_folder()], capture_output=True,
                           text=True, cwd=ROOT, env={**os.environ, "AUVTRACK_FMU_ISOLATE":
                                                     "worker"}, **kwargs)
 
@@ -303,7 +303,7 @@ def test_no_worker_outlives_a_host_that_exits_with_the_instance_alive(build_dir)
 
 def test_no_worker_outlives_a_host_killed_with_sigkill(build_dir):
     host = subprocess.Popen([sys.executable, "-c", HOST, str(build_dir / "fmus" / "Target.fmu"),
-                             "sleep"], stdout=subprocess.PIPE, text=True, cwd=ROOT,
+                             "sleep", unzip_folder()], stdout=subprocess.PIPE, text=True, cwd=ROOT,
                             env={**os.environ, "AUVTRACK_FMU_ISOLATE": "worker"})
     try:
         pid = json.loads(host.stdout.readline())["worker"]

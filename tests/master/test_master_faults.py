@@ -352,7 +352,9 @@ def test_a_signal_ends_the_master_and_a_hung_worker(system, tmp_path, function, 
         time.sleep(0.02)
     assert hanging.exists(), (tmp_path / "stderr").read_text()
     proc.send_signal(stop)
-    code, stdout, stderr = ended(proc, tmp_path, timeout=15)
+    # 0.1-2.5 s measured with 6 busy loops beside it; once more than 15 s in a full run
+    # beside three other developers' builds (not reproduced)
+    code, stdout, stderr = ended(proc, tmp_path)
     assert code == 128 + stop, stderr
     line = f"auvtrack: interrupted by {stop.name}" + (" (Ctrl-C)" if stop == signal.SIGINT else "")
     if kept is not None:

@@ -399,10 +399,10 @@ def test_killed_worker_stops_the_run(fmus, tmp_path, marker):
 
     spy = Spy(marker, kill)
     # the kill comes while the workers' step from t=0.3 runs (Jacobi starts it before the
-    # master records t=0.3) or after it finished: the run stops at the first step that
-    # finds the worker gone
+    # master records t=0.3) or after it finished: the run stops at the first call that
+    # finds the worker gone, the step's or the next exchange's
     with pytest.raises(MasterError, match=r"^component 'I1': its worker process ended \(signal 9: "
-                                          r"SIGKILL\) during fmi2DoStep at t=0\.[34] \(results up "
+                                          r"SIGKILL\) during fmi2(DoStep|GetReal) at t=0\.[34] \(results up "
                                           r"to t=0\.[34] kept in ") as e:
         simulate(path, tmp_path / "out", parallel=["I1", "I2"], progress=spy)
     last = float(re.search(r"up to t=(0\.[34])", str(e.value)).group(1))
