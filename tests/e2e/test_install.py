@@ -1,7 +1,8 @@
-"""The README's Install section: a wheel (a platform wheel carrying the FMU binary) installs
-into a fresh virtual environment and runs from an empty folder on a PATH with no C
-compiler; run, sweep, check and export each exit 0 and write nothing outside the cache,
-./results and the folders named."""
+"""The README's Install section: `pipx install` of the checkout (a platform wheel carrying
+the FMU binary, built and installed into a fresh virtual environment) gives a command that
+runs from an empty folder on a PATH with no C compiler; run, sweep, check and export each
+exit 0 and write nothing outside the cache, ./results and the folders named. One install
+for the module's tests (it takes most of their time)."""
 from __future__ import annotations
 
 import json
@@ -9,6 +10,7 @@ import os
 import shutil
 import subprocess
 import sys
+import zipfile
 from pathlib import Path
 
 import pyarrow.parquet as pq
@@ -29,39 +31,53 @@ def run(command, **kw) -> subprocess.CompletedProcess:
 
 
 @pytest.fixture(scope="module")
-def installed(tmp_path_factory):
-    """(venv, wheel): the project's wheel installed into a new virtual environment."""
-    base = tmp_path_factory.mktemp("install")
-    run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(base / "dist"),
-         str(ROOT)])
-    [wheel] = (base / "dist").glob("auvtrack-*.whl")
-    run([sys.executable, "-m", "venv", str(base / "venv")])
-    run([str(base / "venv" / "bin" / "python"), "-m", "pip", "install", "-q", *NO_BYTECODE,
-         str(wheel)])
-    return base / "venv", wheel
+def pipx_installed(tmp_path_factory) -> dict:
+    """The README's `pipx install /path/to/auvtrack` (pipx builds the checkout's wheel and
+    installs it into a fresh virtual environment of its own): {"venv", "bin", "cache"}, the
+    cache a per-user cache folder the module's tests share (the installed package builds
+    its FMUs there once)."""
+    base = tmp_path_factory.mktemp("pipx")
+    env = dict(os.environ, PIPX_HOME=str(base / "home"), PIPX_BIN_DIR=str(base / "bin"))
+    run([sys.executable, "-m", "pipx", "install", "--python", sys.executable,
+         "--pip-args=" + " ".join(NO_BYTECODE), str(ROOT)], env=env)
+    (base / "cache").mkdir()
+    return {"venv": base / "home" / "venvs" / "auvtrack", "bin": base / "bin",
+            "cache": base / "cache"}
+
+
+@pytest.fixture(scope="module")
+def wheel(tmp_path_factory) -> Path:
+    """The project's wheel, built from the checkout as pipx's pip builds it."""
+    dist = tmp_path_factory.mktemp("dist")
+    run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(dist), str(ROOT)])
+    [built] = dist.glob("auvtrack-*.whl")
+    return built
+
+
+PREBUILT = {"fmi2_entry.so", "auvtrack_python.so", "auvtrack_fmu_worker", "digest",
+            "VehicleME.so", "VehicleME.digest", "trace_host", "trace_host.digest"}
 
 
 @pytest.mark.slow
-def test_the_wheel_is_a_platform_wheel_with_the_binary(installed):
-    venv, wheel = installed
+def test_the_wheel_is_a_platform_wheel_with_the_binary(wheel, pipx_installed):
     tag = f"cp{sys.version_info.major}{sys.version_info.minor}"
     assert f"-{tag}-{tag}-linux_" in wheel.name
-    site = run([str(venv / "bin" / "python"), "-c",
+    with zipfile.ZipFile(wheel) as archive:
+        carried = {Path(n).name for n in archive.namelist()
+                   if n.startswith("fmus/native/prebuilt/")}
+    assert carried == PREBUILT
+    site = run([str(pipx_installed["venv"] / "bin" / "python"), "-c",
                 "import fmus, pathlib; print(pathlib.Path(fmus.__file__).parent)"],
-               cwd=venv).stdout
+               cwd=pipx_installed["venv"]).stdout
     prebuilt = Path(site.strip()) / "native" / "prebuilt"
-    assert {p.name for p in prebuilt.iterdir()} == {"fmi2_entry.so", "auvtrack_python.so",
-                                                      "auvtrack_fmu_worker",
-                                                      "digest", "VehicleME.so",
-                                                      "VehicleME.digest", "trace_host",
-                                                      "trace_host.digest"}
+    assert {p.name for p in prebuilt.iterdir()} == PREBUILT
 
 
 @pytest.mark.slow
-def test_installed_commands_run_from_an_empty_folder_without_a_compiler(installed, tmp_path):
-    venv, _ = installed
-    work, home, cache, tmp = (tmp_path / n for n in ("work", "home", "cache", "tmp"))
-    for folder in (work, home, cache, tmp):
+def test_installed_commands_run_from_an_empty_folder_without_a_compiler(pipx_installed, tmp_path):
+    venv, cache = pipx_installed["venv"], pipx_installed["cache"]
+    work, home, tmp = (tmp_path / n for n in ("work", "home", "tmp"))
+    for folder in (work, home, tmp):
         folder.mkdir()
     assert not any(shutil.which(cc, path=str(venv / "bin")) for cc in ("cc", "gcc"))
     env = {"PATH": str(venv / "bin"), "HOME": str(home), "XDG_CACHE_HOME": str(cache),
@@ -95,22 +111,14 @@ def test_installed_commands_run_from_an_empty_folder_without_a_compiler(installe
 
 
 @pytest.mark.slow
-def test_pipx_install_of_the_checkout_gives_a_working_command(tmp_path):
-    """The README's `pipx install /path/to/auvtrack`: its own environment, the command on
-    PIPX_BIN_DIR, run from an empty folder."""
-    run([sys.executable, "-m", "venv", str(tmp_path / "tools")])
-    run([str(tmp_path / "tools" / "bin" / "python"), "-m", "pip", "install", "-q", *NO_BYTECODE,
-         "pipx"])
-    env = dict(os.environ, PIPX_HOME=str(tmp_path / "pipx"), PIPX_BIN_DIR=str(tmp_path / "bin"))
-    run([str(tmp_path / "tools" / "bin" / "pipx"), "install", "--python", sys.executable,
-         "--pip-args=" + " ".join(NO_BYTECODE),
-         str(ROOT)], env=env)
+def test_pipx_install_of_the_checkout_gives_a_working_command(pipx_installed, tmp_path):
+    """The command on PIPX_BIN_DIR, run from an empty folder."""
     work = tmp_path / "work"
     work.mkdir()
-    env = {"PATH": str(tmp_path / "bin"), "HOME": str(tmp_path / "home"),
-           "XDG_CACHE_HOME": str(tmp_path / "cache"), "LANG": "C.UTF-8"}
-    version = run([str(tmp_path / "bin" / "auvtrack"), "--version"], env=env, cwd=work)
+    command = str(pipx_installed["bin"] / "auvtrack")
+    env = {"PATH": str(pipx_installed["bin"]), "HOME": str(tmp_path / "home"),
+           "XDG_CACHE_HOME": str(pipx_installed["cache"]), "LANG": "C.UTF-8"}
+    version = run([command, "--version"], env=env, cwd=work)
     assert version.stdout.startswith("auvtrack ")
-    run([str(tmp_path / "bin" / "auvtrack"), "run", "--stop-time", "5", "--no-progress",
-         "--no-report"], env=env, cwd=work)
+    run([command, "run", "--stop-time", "5", "--no-progress", "--no-report"], env=env, cwd=work)
     assert (work / "results" / "results.csv").is_file()
