@@ -10,15 +10,18 @@ from __future__ import annotations
 import fnmatch
 import os
 import signal
+import subprocess
+import sys
 import tempfile
 import threading
+from pathlib import Path
 import warnings
 
 import pytest
 
 from auvtrack.build import build
 import shared
-from shared import shared_folder
+from shared import once, shared_folder
 
 
 @pytest.fixture(autouse=True)
@@ -75,6 +78,23 @@ def tool_coupled_dir(tmp_path_factory):
 @pytest.fixture(scope="session")
 def paper_ssp(build_dir):
     return build_dir / "paper.ssp"
+
+
+@pytest.fixture(scope="session")
+def paper_lap(paper_ssp, tmp_path_factory) -> tuple[Path, str]:
+    """(output folder, stdout) of `auvtrack run paper.ssp --no-progress`: the whole default
+    paper lap (1440 s at 0.1 s, seed 1) with its report, run once per test run for the
+    tests that check the claims or compare other tools' lap with ours."""
+    folder = shared_folder(tmp_path_factory, "paper_lap")
+
+    def make(dest: Path) -> dict:
+        proc = subprocess.run([sys.executable, "-m", "auvtrack.cli", "run", str(paper_ssp),
+                               "--out", str(dest / "out"), "--no-progress"],
+                              capture_output=True, text=True)
+        return {"returncode": proc.returncode, "stdout": proc.stdout, "stderr": proc.stderr}
+    made = once(folder, make)
+    assert made["returncode"] == 0, made["stderr"][-3000:]
+    return folder / "out", made["stdout"]
 
 
 def pytest_addoption(parser):

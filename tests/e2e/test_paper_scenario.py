@@ -18,13 +18,10 @@ def auvtrack(*args, cwd=None):
                           capture_output=True, text=True, cwd=cwd)
 
 
-@pytest.fixture(scope="module")
-def paper_run(paper_ssp, tmp_path_factory):
-    """The default scenario, 1440 s at 0.1 s, seed 1."""
-    out = tmp_path_factory.mktemp("paper")
-    proc = auvtrack("run", paper_ssp, "--out", out, "--no-progress")
-    assert proc.returncode == 0, proc.stderr
-    return out, proc.stdout
+@pytest.fixture
+def paper_run(paper_lap):
+    """The default scenario, 1440 s at 0.1 s, seed 1 (conftest: run once per test run)."""
+    return paper_lap
 
 
 @pytest.mark.slow

@@ -9,7 +9,6 @@ import numpy as np
 import pytest
 from lxml import etree
 
-from interop_kit import ROOT, auvtrack
 from auvtrack.claims import load_columns
 from auvtrack.engines import ecos
 
@@ -41,24 +40,17 @@ def run_ecos(ssp, folder, **options) -> subprocess.CompletedProcess:
 
 
 @pytest.mark.slow
-def test_paper_run_agrees_with_our_master(paper_ssp, tmp_path):
+def test_paper_run_agrees_with_our_master(paper_ssp, paper_lap, tmp_path):
     """The whole paper run (1440 s, 14400 steps of 0.1 s) in Ecos, beside ours; the vehicle
     and target trajectories agree within 1e-6 m (and rad) on every one of the 14401 rows.
     (Slow: 5.5 s on an idle machine, 40 s while other jobs held both cores.)"""
     folder = tmp_path / "ecos"
     folder.mkdir()
     config = ecos.write_csv_config(folder / "log.xml", TRAJECTORIES)
-    ours = subprocess.Popen(auvtrack("run", paper_ssp, "--out", tmp_path / "ours",
-                                     "--no-progress", "--no-report"),
-                            cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
-        run_ecos(paper_ssp, folder, stop_time=1440, step_size=0.1,
-                 parameter_set="initial_conditions", csv_config=config, log_level="warn")
-    finally:
-        out, err = ours.communicate(timeout=600)
-    assert ours.returncode == 0, err[-2000:]
+    run_ecos(paper_ssp, folder, stop_time=1440, step_size=0.1,
+             parameter_set="initial_conditions", csv_config=config, log_level="warn")
     theirs = ecos.read_results(ecos.result_file(folder, paper_ssp))
-    mine = load_columns(tmp_path / "ours" / "results.csv")
+    mine = load_columns(paper_lap[0] / "results.csv")
     assert len(theirs["time"]) == len(mine["time"]) == 14401
     assert np.max(np.abs(theirs["time"] - mine["time"])) < 1e-9
     assert (theirs["Vehicle.x"][0], theirs["Vehicle.y"][0]) == (270.0, 310.0)

@@ -54,16 +54,15 @@ def test_short_run_matches_our_master_exactly(paper_ssp, tmp_path):
 
 
 @pytest.mark.slow
-def test_full_paper_run_agrees_with_our_master(paper_ssp, tmp_path):
+def test_full_paper_run_agrees_with_our_master(paper_ssp, paper_lap, tmp_path):
     """The whole paper run (1440 s, 14400 steps): every column of every shared row, bit for
     bit (the issue asks for 1e-9 m and 1e-9 rad). Both masters keep time in whole
     nanoseconds and pass doStep t_{k+1} - t_k; with a float clock (start + k h, step h) the
     UKF amplified the last-bit step differences to 3.4e-7 m (docs/interop.md)."""
-    lc, ours = tmp_path / "lc", tmp_path / "ours"
+    lc, ours = tmp_path / "lc", paper_lap[0]
     procs = run_all(
         auvtrack("run", paper_ssp, "--engine", "libcosim", "--out", lc, "--no-progress",
-                 "--no-report", "--strict"),
-        auvtrack("run", paper_ssp, "--out", ours, "--no-progress", "--no-report"))
+                 "--no-report", "--strict"))
     exact = differences(ours / "results.csv", lc / "results.csv", input_columns(paper_ssp))
     print("max |ours - libcosim|:", json.dumps(exact))
     assert len(exact) == 57
