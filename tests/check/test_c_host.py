@@ -5,6 +5,8 @@ empty environment and returning from main."""
 from __future__ import annotations
 
 import math
+import os
+import shutil
 import signal
 
 import fmu_kit
@@ -167,3 +169,38 @@ def test_model_exchange_failures_and_usage(host, decay_folders, folders):
         assert proc.returncode == 64 and proc.stdout == ""
         assert proc.stderr.endswith(f"modelDescription.xml: no <{element} modelIdentifier> or "
                                     "no guid\n")
+
+
+# --- the compiled hosts are kept in the per-user cache ----------------------------------------
+
+@pytest.fixture
+def counted_cc(tmp_path, monkeypatch):
+    """$CC a wrapper of cc that counts its runs (in tmp_path/runs), a private user cache."""
+    wrapper = tmp_path / "counting-cc"
+    wrapper.write_text(f'#!/bin/sh\necho run >> "{tmp_path / "runs"}"\nexec {shutil.which("cc")} "$@"\n')
+    wrapper.chmod(0o755)
+    monkeypatch.setenv("CC", str(wrapper))
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    return lambda: len((tmp_path / "runs").read_text().splitlines()) if os.path.exists(
+        tmp_path / "runs") else 0
+
+
+def test_a_host_is_compiled_once_and_linked_into_each_folder(tmp_path, counted_cc):
+    for name in ("a", "b", "c"):
+        (tmp_path / name).mkdir()
+    first, second = c_host.compile_host(tmp_path / "a"), c_host.compile_host(tmp_path / "b")
+    assert counted_cc() == 1
+    assert first.name == second.name == "fmi2_host" and first.parent != second.parent
+    assert first.stat().st_ino == second.stat().st_ino and first.stat().st_mode & 0o111
+    c_host.compile_host(tmp_path / "c", flags=["-DDIFFERENT"])   # other flags: compiled again
+    c_host.compile_host(tmp_path / "c", version="3.0")          # another version's host too
+    assert counted_cc() == 3
+    kept = sorted(p.name for p in (tmp_path / "cache" / "auvtrack" / "hosts").rglob("*"))
+    assert [k for k in kept if k.endswith("_host")] == ["fmi2_host", "fmi2_host", "fmi3_host"]
+
+
+def test_a_host_that_does_not_compile_leaves_nothing_in_the_cache(tmp_path, counted_cc):
+    with pytest.raises(c_host.HostUnavailable, match="does not compile"):
+        c_host.compile_host(tmp_path, flags=["-DNOT A FLAG", "--no-such-option"])
+    assert counted_cc() == 1
+    assert not [p for p in (tmp_path / "cache").rglob("*") if p.is_file()]
