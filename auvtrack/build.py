@@ -7,6 +7,8 @@ Layout of ``BUILD_DIR`` (by default the per-user cache folder, ``default_build_d
                              unless built tool-coupled (docs/design.md, "Self-contained FMUs")
     runtime/                 the relocatable Python runtime the self-contained FMUs carry
                              (linked from ``<cache_root>/runtimes/``, reused across builds)
+                             (the FMUs' C binaries from ``<cache_root>/binaries/``, compiled
+                             once per machine)
     paper/                   the SSP as a folder: SystemStructure.ssd, .ssv, resources/*.fmu
     paper.ssp                the same as an SSP archive
     paper_ekf/, paper_ekf.ssp  the same with the EKF in the Estimator's place
@@ -80,6 +82,11 @@ def default_build_dir(tool_coupled: bool = False) -> Path:
 def runtime_cache() -> Path:
     """Where the runtimes of self-contained builds are kept for later builds."""
     return cache_root() / "runtimes"
+
+
+def binary_cache() -> Path:
+    """Where the C binaries the FMUs carry are kept for later builds (a wheel has its own)."""
+    return cache_root() / "binaries"
 
 
 def ssp_path(build_dir: Path, variant: str = "paper") -> Path:
@@ -156,7 +163,8 @@ def _build(build_dir: Path, tool_coupled: bool) -> None:
         p for p in (here, os.environ.get("PYTHONPATH")) if p))
     kind = (["--tool-coupled"] if tool_coupled else
             ["--runtime", str(build_dir / "runtime"), "--runtime-cache", str(runtime_cache())])
-    proc = run_tool([sys.executable, "-m", "fmus.build", str(fmu_dir), *kind], env=env)
+    proc = run_tool([sys.executable, "-m", "fmus.build", str(fmu_dir), *kind,
+                     "--binary-cache", str(binary_cache())], env=env)
     if proc.returncode != 0:
         tail = (proc.stderr.strip().splitlines() or ["(no output)"])[-1]
         raise BuildError(f"building the FMUs failed: {tail}")

@@ -258,40 +258,69 @@ def write_prebuilt(dest: Path) -> None:
     (dest / TRACE_STAMP).write_text(trace.host_digest() + "\n")
 
 
-def _prebuilt_or_compiled(stamp: str, digest: str, names: tuple[str, ...], compile_into):
+def _prebuilt_or_compiled(stamp: str, digest: str, names: tuple[str, ...], compile_into,
+                          cache: Path | None = None):
     """The wheel's binaries ``names`` when ``PREBUILT/stamp`` holds ``digest`` (they were
-    compiled from these sources), else ``compile_into(a new temporary folder)``."""
+    compiled from these sources); else those ``cache`` keeps for ``digest`` and this
+    compiler (compiled once, into a new folder renamed into place); else (no cache)
+    ``compile_into(a new temporary folder)``."""
     stamp_file = PREBUILT / stamp
     if stamp_file.is_file() and stamp_file.read_text().strip() == digest:
         return tuple(PREBUILT / name for name in names)
-    folder = Path(tempfile.mkdtemp(prefix="auvtrack_binary_"))
-    atexit.register(shutil.rmtree, folder, True)
-    return compile_into(folder)
+    if cache is None:
+        folder = Path(tempfile.mkdtemp(prefix="auvtrack_binary_"))
+        atexit.register(shutil.rmtree, folder, True)
+        return compile_into(folder)
+    entry = cache / _compiler_key(digest)
+    if not all((entry / name).is_file() for name in names):
+        cache.mkdir(parents=True, exist_ok=True)
+        partial = Path(tempfile.mkdtemp(prefix=f"{entry.name}.", dir=cache))
+        try:
+            compile_into(partial)
+            partial.rename(entry)
+        except OSError:      # another build made it meanwhile
+            shutil.rmtree(partial, ignore_errors=True)
+            if not all((entry / name).is_file() for name in names):
+                raise
+        except BaseException:  # a failure or an interruption: nothing half made stays
+            shutil.rmtree(partial, ignore_errors=True)
+            raise
+    return tuple(entry / name for name in names)
+
+
+def _compiler_key(digest: str) -> str:
+    """``digest`` (the sources) with the compiler (its file's path, size and time) and
+    this Python's headers: what a binary kept in a cache was compiled from."""
+    cc = Path(shutil.which(find_cc()) or find_cc()).resolve()
+    stat = cc.stat()
+    salt = f"{digest}\n{cc}\n{stat.st_size}\n{stat.st_mtime_ns}\n{sysconfig.get_paths()['include']}"
+    return hashlib.sha256(salt.encode()).hexdigest()[:24]
 
 
 @functools.lru_cache(maxsize=None)
-def _compiled() -> tuple[Path, Path, Path]:
+def _compiled(cache: Path | None = None) -> tuple[Path, Path, Path]:
     """Our binary for this Python: the wheel's, when it was compiled from these sources
-    for this Python, else compiled now (once per process)."""
+    for this Python, else ``cache``'s, else compiled now (once per process)."""
     return _prebuilt_or_compiled("digest", native_digest(), ("fmi2_entry.so", RUNTIME_LIBRARY,
                                                               WORKER_EXECUTABLE),
-                                 compile_binaries)
+                                 compile_binaries, cache)
 
 
 @functools.lru_cache(maxsize=None)
-def _trace_host() -> Path:
+def _trace_host(cache: Path | None = None) -> Path:
     """The trace host of self-contained builds: the wheel's when compiled from this
-    source, else compiled now."""
+    source, else ``cache``'s, else compiled now."""
     [host] = _prebuilt_or_compiled(TRACE_STAMP, trace.host_digest(), ("trace_host",),
-                                   lambda folder: (trace.compile_host(folder),))
+                                   lambda folder: (trace.compile_host(folder),), cache)
     return host
 
 
 @functools.lru_cache(maxsize=None)
-def _compiled_me() -> Path:
-    """VehicleME's binary: the wheel's when compiled from these sources, else compiled now."""
+def _compiled_me(cache: Path | None = None) -> Path:
+    """VehicleME's binary: the wheel's when compiled from these sources, else ``cache``'s,
+    else compiled now."""
     [binary] = _prebuilt_or_compiled(ME_STAMP, me_digest(), (ME_LIBRARY,),
-                                     lambda folder: (compile_me_binary(folder),))
+                                     lambda folder: (compile_me_binary(folder),), cache)
     return binary
 
 
@@ -310,11 +339,13 @@ def bundle_package(digest: str, model: str) -> str:
 
 
 def build_fmus(dest: Path, self_contained: bool = True, runtime_dir: Path | None = None,
-               runtime_cache: Path | None = None) -> dict[str, Path]:
+               runtime_cache: Path | None = None,
+               binary_cache: Path | None = None) -> dict[str, Path]:
     """Build every FMU into ``dest`` (the pythonfmu ones, then VehicleME); returns model name
     -> .fmu path. Self-contained (``fmus.runtime``): each pythonfmu FMU carries the runtime
     laid out in ``runtime_dir`` (default ``dest/../runtime``; reused from ``runtime_cache``
-    when it holds one of the same inputs); else tool-coupled: they run in this Python."""
+    when it holds one of the same inputs); else tool-coupled: they run in this Python. The
+    C binaries are compiled once for ``binary_cache`` (none: once per process)."""
     from pythonfmu.builder import FmuBuilder
 
     from fmus import vehicle_me  # imports pythonfmu: not at module level (setup.py)
@@ -324,7 +355,7 @@ def build_fmus(dest: Path, self_contained: bool = True, runtime_dir: Path | None
     built = {}
     with tempfile.TemporaryDirectory(prefix="auvtrack_stage_") as tmp:
         stage = Path(tmp)
-        binaries = _compiled()
+        binaries = _compiled(binary_cache)
         for model, script in SLAVES.items():
             package = bundle_package(digest, model)
             bundle = stage_bundle(stage / model, package)
@@ -338,8 +369,8 @@ def build_fmus(dest: Path, self_contained: bool = True, runtime_dir: Path | None
     if self_contained:
         from fmus.runtime.bundle import make_self_contained
         make_self_contained(built, runtime_dir or dest.parent / "runtime", list(binaries),
-                            _trace_host(), runtime_cache)
-    built[ME_MODEL] = vehicle_me.build_fmu(dest / f"{ME_MODEL}.fmu", _compiled_me())
+                            _trace_host(binary_cache), runtime_cache)
+    built[ME_MODEL] = vehicle_me.build_fmu(dest / f"{ME_MODEL}.fmu", _compiled_me(binary_cache))
     return built
 
 
@@ -351,9 +382,11 @@ def main(argv: list[str]) -> None:
                         help="FMUs that run in this Python (no runtime inside)")
     parser.add_argument("--runtime", type=Path, help="where to lay out the runtime")
     parser.add_argument("--runtime-cache", type=Path, help="runtimes kept for later builds")
+    parser.add_argument("--binary-cache", type=Path,
+                        help="compiled C binaries kept for later builds")
     args = parser.parse_args(argv)
     for path in build_fmus(args.dest, not args.tool_coupled, args.runtime,
-                           args.runtime_cache).values():
+                           args.runtime_cache, args.binary_cache).values():
         print(path)
 
 
