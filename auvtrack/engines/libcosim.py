@@ -59,9 +59,13 @@ def simulate_libcosim(ssp_path: str | Path, out_dir: str | Path, *,
     out.mkdir(parents=True, exist_ok=True)
     before = set(out.glob(".results-*.tmp"))
     bar = progress(request["steps"]) if progress is not None else None
-    with tempfile.TemporaryFile(mode="w+", prefix="libcosim-log-") as log:
+    # the worker's temporary folder is ours, removed whatever it ends with: libcosim
+    # extracts the FMUs into libcosim_<uuid> there, which a crashed worker leaves behind
+    with tempfile.TemporaryFile(mode="w+", prefix="libcosim-log-") as log, \
+            tempfile.TemporaryDirectory(prefix="auvtrack-libcosim-") as scratch:
         proc = subprocess.Popen(WORKER, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
-                                stderr=log, text=True, env=worker_environment())
+                                stderr=log, text=True,
+                                env=dict(worker_environment(), TMPDIR=scratch))
         reports, done = [], 0
         try:
             proc.stdin.write(json.dumps(request))

@@ -3,6 +3,7 @@ process) and agrees with our master, row by row (docs/interop.md)."""
 from __future__ import annotations
 
 import json
+import os
 import signal
 import subprocess
 import zipfile
@@ -143,11 +144,14 @@ def test_an_fmu_that_crashes_libcosims_process_is_one_line(tmp_path):
     with zipfile.ZipFile(ssp, "w") as zf:
         zf.writestr("SystemStructure.ssd", SSD)
         zf.write(fmu, "resources/CircleC_crash.fmu")
-    out = tmp_path / "out"
+    out, scratch = tmp_path / "out", tmp_path / "tmp"
+    scratch.mkdir()
     proc = subprocess.run(auvtrack("run", ssp, "--engine", "libcosim", "--out", out),
-                          capture_output=True, text=True, cwd=ROOT)
+                          capture_output=True, text=True, cwd=ROOT,
+                          env={**os.environ, "TMPDIR": str(scratch)})
     assert "libcosim crashed its process (SIGSEGV)" in one_line_error(proc)
     assert not list(out.glob("results*")) and not list(out.glob(".results-*"))
+    assert list(scratch.iterdir()) == []     # libcosim's extracted FMUs removed too
 
 
 def test_step_that_is_not_whole_nanoseconds(paper_ssp, tmp_path):
