@@ -24,6 +24,7 @@ import fmpy
 import fmpy.validation
 import numpy as np
 import pytest
+from shared import unzip
 from fmpy.fmi1 import (FMICallException, FMU1Model, fmi1CallbackAllocateMemoryTYPE,
                        fmi1CallbackFreeMemoryTYPE, fmi1CallbackFunctions,
                        fmi1CallbackLoggerTYPE)
@@ -146,7 +147,8 @@ def test_bounce3_kick_in_simulate_fmu_is_refused_by_fmpy(fmus):
                       dtype=[("time", float), ("kick", np.bool_)])
     messages = []
     with pytest.raises(RuntimeError, match="rootfinding"):
-        fmpy.simulate_fmu(str(fmus["Bounce3"][0]), stop_time=3.5, output_interval=0.05,
+        # an unzipped folder: fmpy leaves its own extraction behind when it raises
+        fmpy.simulate_fmu(unzip(fmus["Bounce3"][0]), stop_time=3.5, output_interval=0.05,
                           relative_tolerance=1e-10, input=signal,
                           logger=lambda env, status, category, text: messages.append(text))
     assert b"fmi3SetBoolean: kick cannot be set in Continuous-Time Mode" in messages, \
