@@ -8,10 +8,11 @@ a ZIP extraction does not keep.
 """
 from __future__ import annotations
 
+import importlib.util
 import py_compile
 import sys
-import tempfile
-from pathlib import Path, PurePosixPath
+from importlib._bootstrap_external import _code_to_hash_pyc  # what py_compile writes with
+from pathlib import PurePosixPath
 
 UNCHECKED = py_compile.PycInvalidationMode.UNCHECKED_HASH  # trusted as is (the runtime)
 CHECKED = py_compile.PycInvalidationMode.CHECKED_HASH      # the source's hash is checked
@@ -19,13 +20,13 @@ CHECKED = py_compile.PycInvalidationMode.CHECKED_HASH      # the source's hash i
 
 def compiled(source: bytes, name: str, mode=CHECKED) -> bytes:
     """``source`` (Python text) compiled to .pyc bytes for this interpreter; ``name`` is the
-    file name its code objects report (tracebacks)."""
-    with tempfile.TemporaryDirectory() as tmp:
-        src, out = Path(tmp) / "module.py", Path(tmp) / "module.pyc"
-        src.write_bytes(source)
-        py_compile.compile(str(src), cfile=str(out), dfile=name, doraise=True,
-                           invalidation_mode=mode)
-        return out.read_bytes()
+    file name its code objects report (tracebacks). In memory, the bytes
+    ``py_compile.compile`` writes for a hash-based .pyc: the code as the import system's
+    ``source_to_code`` compiles it, after the PEP 552 header."""
+    if mode not in (CHECKED, UNCHECKED):
+        raise ValueError(f"a hash-based .pyc only (PEP 552), not {mode}")
+    code = compile(source, name, "exec", dont_inherit=True, optimize=-1)
+    return _code_to_hash_pyc(code, importlib.util.source_hash(source), mode == CHECKED)
 
 
 def cache_name(member: str) -> str:

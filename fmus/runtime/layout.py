@@ -28,6 +28,7 @@ import sys
 import sysconfig
 import tempfile
 import zipfile
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import asdict, dataclass
 from importlib import metadata
 from pathlib import Path
@@ -142,12 +143,19 @@ def _built(needs: Needs, dest: Path) -> Runtime:
     runtime = Runtime(root=dest, digest=_manifest(dest), glibc={}, packages=_versions(needs),
                       preload=[so for so in GCC_RUNTIME if so in needs.libs])
     (dest / "parts").mkdir()
-    for part, files in sorted(runtime.files().items()):
-        runtime.glibc[part] = elf.glibc_floor(files)[0]
+
+    def write_part(part: str, files: list[Path]) -> None:
         with archive.Writer(runtime.archive(part)) as zf:
             for file in files:
                 zf.add(f"resources/{FOLDER}/{file.relative_to(base).as_posix()}",
                        file.read_bytes(), mode=file.stat().st_mode)
+    parts = sorted(runtime.files().items())
+    for part, files in parts:
+        runtime.glibc[part] = elf.glibc_floor(files)[0]
+    # the parts' archives side by side (zlib deflates without holding the GIL)
+    with ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
+        for job in [pool.submit(write_part, part, files) for part, files in parts]:
+            job.result()
     fields = {k: v for k, v in asdict(runtime).items() if k != "root"}
     (dest / "runtime.json").write_text(json.dumps(fields, indent=1) + "\n")
     return runtime

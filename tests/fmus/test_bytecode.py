@@ -49,3 +49,27 @@ def test_an_fmu_instantiated_compiles_none_of_its_python(build_dir, tmp_path):
     assert len(loaded) > 20
     from_source = [line for line in loaded if not line.rstrip("'").endswith(".pyc")]
     assert from_source == []
+
+
+@pytest.mark.parametrize("mode", [bytecode.CHECKED, bytecode.UNCHECKED])
+def test_compiled_in_memory_is_what_py_compile_writes(tmp_path, mode):
+    """``bytecode.compiled`` (no temporary files) gives py_compile's bytes, for sources with
+    an encoding declaration, a docstring and non-ASCII text too."""
+    import py_compile
+    sources = [b"x = 1\n", b'"""doc"""\ndef f(a, *, b=2):\n    return a + b\n',
+               "# -*- coding: latin-1 -*-\ns = 'é'\n".encode("latin-1"),
+               (bytecode.__file__ and open(bytecode.__file__, "rb").read())]
+    for i, source in enumerate(sources):
+        src, out = tmp_path / f"m{i}.py", tmp_path / f"m{i}.pyc"
+        src.write_bytes(source)
+        py_compile.compile(str(src), cfile=str(out), dfile=f"pkg/m{i}.py", doraise=True,
+                           invalidation_mode=mode)
+        assert bytecode.compiled(source, f"pkg/m{i}.py", mode) == out.read_bytes(), i
+
+
+def test_compiled_refuses_a_timestamp_pyc_and_raises_on_bad_source():
+    import py_compile
+    with pytest.raises(ValueError, match="hash-based"):
+        bytecode.compiled(b"x = 1\n", "m.py", py_compile.PycInvalidationMode.TIMESTAMP)
+    with pytest.raises(SyntaxError):
+        bytecode.compiled(b"def (:\n", "m.py")
