@@ -39,11 +39,11 @@ def files_under(folder: Path) -> set[str]:
 def place(tmp_path_factory, build_dir):
     """A working folder away from the checkout, and a private cache and home. The private
     cache starts with the runtime that the test run's own build used (from the per-user
-    runtime cache, hard links where they can be): laying it out again is 20-25 s that
-    nothing here tests."""
+    runtime cache, hard links where they can be) and the compiled C binaries: laying out
+    and compiling them again is 20-25 s that nothing here tests."""
     import shutil
 
-    from auvtrack.build import runtime_cache
+    from auvtrack.build import binary_cache, runtime_cache
 
     def link(source, dest):
         try:
@@ -59,6 +59,9 @@ def place(tmp_path_factory, build_dir):
         if manifest.is_file() and manifest.samefile(used):
             shutil.copytree(entry, base / "cache" / "auvtrack" / "runtimes" / entry.name,
                             copy_function=link, symlinks=True)
+    if binary_cache().is_dir():
+        shutil.copytree(binary_cache(), base / "cache" / "auvtrack" / "binaries",
+                        copy_function=link, symlinks=True)
     return base
 
 
