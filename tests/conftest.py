@@ -14,6 +14,7 @@ import subprocess
 import sys
 import tempfile
 import threading
+import time
 from pathlib import Path
 import warnings
 
@@ -103,6 +104,9 @@ def pytest_addoption(parser):
                           "marked slow, and take the paper FMUs from the per-user build cache")
     parser.addoption("--build-dir", help="the build folder of the paper FMUs (built there if "
                      "it is not up to date; default: one new folder per test run)")
+    parser.addoption("--timeline", metavar="FILE",
+                     help="append one JSON line per test (worker, test, start, end; seconds "
+                          "since the epoch) to FILE: where the workers waited")
     parser.addoption("--leak-check", action="store_true",
                      help="fail the run if it leaves anything in the temporary folder ($TMPDIR) "
                           "but pytest's own base folders (make test gives it a private one)")
@@ -161,3 +165,30 @@ def group_by_module_fixtures(items) -> None:
         defs = info.name2fixturedefs.values() if info else ()
         if any(d[-1].scope == "module" for d in defs if d):
             item.add_marker(pytest.mark.xdist_group(item.module.__name__))
+
+
+_STARTED: dict[str, float] = {}
+
+
+def pytest_runtest_logstart(nodeid, location):
+    _STARTED[nodeid] = time.time()
+
+
+def pytest_runtest_logfinish(nodeid, location):
+    import json
+    config = _CONFIG.get("config")
+    path = config.getoption("--timeline") if config is not None else None
+    # under pytest-xdist the workers write it (the controller sees their tests too)
+    controller = not hasattr(config, "workerinput") and bool(getattr(config.option, "numprocesses", 0))
+    if path and not controller and nodeid in _STARTED:
+        with open(path, "a") as f:
+            f.write(json.dumps({"worker": os.environ.get("PYTEST_XDIST_WORKER", "main"),
+                                "test": nodeid, "start": _STARTED.pop(nodeid),
+                                "end": time.time()}) + "\n")
+
+
+_CONFIG: dict = {}
+
+
+def pytest_configure(config):
+    _CONFIG["config"] = config
