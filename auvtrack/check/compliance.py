@@ -35,7 +35,9 @@ import fmpy
 from lxml import etree
 
 from auvtrack.check.fmu_instance import NAMES, binary_of, default_step, interface_of
-from auvtrack.check.report import FAIL, PASS, SKIP, Report, Result, listing  # noqa: F401
+from auvtrack.check.report import (ERROR, FAIL, PASS, SKIP, WARNING, Report,  # noqa: F401
+                                   Result, as_finding, finding, listing)
+from auvtrack.check.rules import DESCRIPTION, UNITS, XSD as XSD_RULES, fmpy_rules, severity_of
 from auvtrack.check.runs import (C_HOST, DYNAMIC, EXIT, check_c_host, host_options,
                                  run_probe)
 from auvtrack.check.selfcontained import NAME as SELF_CONTAINED
@@ -90,29 +92,34 @@ def interfaces_of(md) -> list[str]:
     return [i for i in ("cs", "me") if interface_of(md, i) is not None]
 
 
-def check_model_description(path: Path):
+def check_model_description(path: Path, role: str | None = None):
     """(Result, model description or None): FMI 1.0, 2.0 or 3.0, an interface, each one's
-    binary."""
+    binary (none for this platform: a warning, an error with a role)."""
     name = "model description"
     try:
         md = fmpy.read_model_description(str(path), validate=False)
     except Exception as e:  # noqa: BLE001 - anything fmpy cannot read is reported
-        return Result(name, FAIL, f"cannot be read: {e}"), None
+        return finding(name, f"cannot be read: {e}", ERROR, DESCRIPTION["2.0"]), None
     if md.fmiVersion not in XSDS:
-        return Result(name, FAIL, f"fmiVersion is {md.fmiVersion!r}, not '1.0', '2.0' or "
-                      "'3.0'"), None
+        return finding(name, f"fmiVersion is {md.fmiVersion!r}, not '1.0', '2.0' or '3.0'",
+                       ERROR, "FMI 1.0, 2.0, 3.0: fmiVersion is \"1.0\", \"2.0\" or "
+                       "\"3.0\""), None
     present = interfaces_of(md)
     if not present:
         if getattr(md, "scheduledExecution", None) is not None:
             return Result(name, PASS, f"FMI 3.0 scheduled execution only, model "
                           f"{md.modelName}, {len(md.modelVariables)} variables"), md
-        return Result(name, FAIL, "neither <CoSimulation> nor <ModelExchange>: no interface "
-                      "to check"), None
+        return finding(name, "neither <CoSimulation> nor <ModelExchange>: no interface to "
+                       "check", ERROR, f"FMI {md.fmiVersion}: an FMU has at least one "
+                       "interface"), None
     binaries = sorted({binary_of(md, i) for i in present})
     with zipfile.ZipFile(path) as zf:
         missing = [b for b in binaries if b not in zf.namelist()]
     if missing:
-        return Result(name, FAIL, f"no {', '.join(missing)} in the archive"), None
+        severity, rule = severity_of("contract" if role else "no binary", md.fmiVersion)
+        return finding(name, f"no {', '.join(missing)} in the archive", severity,
+                       rule + (" (the role needs an FMU that runs here)" if role else "")), \
+            None
     kinds = " and ".join(NAMES[i] for i in present)
     return Result(name, PASS, f"FMI {md.fmiVersion} {kinds}, model {md.modelName}, "
                   f"{len(md.modelVariables)} variables, {', '.join(binaries)}"), md
@@ -132,12 +139,14 @@ def select_interfaces(path: Path, md, asked: str | None) -> list[str]:
     return wanted
 
 
-def check_fmpy_validation(path: Path) -> Result:
+def check_fmpy_validation(path: Path, version: str | None = None) -> Result:
+    """``fmpy.validation.validate_fmu``: each problem it finds restates a rule of the
+    standard (``auvtrack.check.rules.fmpy_rules``): an error."""
     from fmpy.validation import validate_fmu
     problems = validate_fmu(str(path))
     if problems:
-        return Result("fmpy validation", FAIL, f"{len(problems)} problem(s): "
-                      f"{listing(problems, 5)}")
+        return finding("fmpy validation", f"{len(problems)} problem(s): {listing(problems, 5)}",
+                       ERROR, "; ".join(fmpy_rules(problems, version)))
     return Result("fmpy validation", PASS, "no problems")
 
 
@@ -148,13 +157,13 @@ def check_xsd(xml: bytes, version: str = "2.0") -> Result:
     try:
         doc = etree.fromstring(xml, parser)
     except etree.XMLSyntaxError as e:
-        return Result(XSD_CHECK, FAIL, f"not well-formed XML: {e}")
+        return finding(XSD_CHECK, f"not well-formed XML: {e}", ERROR, XSD_RULES[version])
     against = f"the FMI {version} schema ({XSDS[version].relative_to(SCHEMA.parent.parent)})"
     if schema.validate(doc):
         return Result(XSD_CHECK, PASS, f"modelDescription.xml is valid against {against}")
     errors = [f"line {e.line}: {e.message}" for e in schema.error_log]
-    return Result(XSD_CHECK, FAIL, f"{len(errors)} error(s) against {against}: "
-                  f"{listing(errors, 3)}")
+    return finding(XSD_CHECK, f"{len(errors)} error(s) against {against}: "
+                   f"{listing(errors, 3)}", ERROR, XSD_RULES[version])
 
 
 def fmi1_units(xml: bytes) -> set[str]:
@@ -179,15 +188,17 @@ def check_units(md, required: bool = False, xml: bytes | None = None) -> Result:
     undefined = sorted({f"{name} ({u})" for name, u in unit.items() if u and u not in defined})
     kind = "Float32/Float64" if md.fmiVersion == "3.0" else "Real"
     without = f"{len(missing)} {kind} variable(s) without a unit: {listing(missing)}"
-    problems = [f"unit(s) not in UnitDefinitions: {listing(undefined)}"] if undefined else []
-    warning = []
+    if undefined:   # an error, whatever else
+        said = f"unit(s) not in UnitDefinitions: {listing(undefined)}"
+        said += (f"; {without}" + (" (the contract requires units)" if required else
+                                   " (a warning only)")) if missing else ""
+        return finding("units", said, ERROR, UNITS[md.fmiVersion])
     if missing and required:
-        problems.append(f"{without} (the contract requires units)")
-    elif missing:
-        warning.append(f"warning: {without} (FMI {md.fmiVersion} does not require units; "
-                       "--role does)")
-    if problems or warning:
-        return Result("units", FAIL if problems else PASS, "; ".join(problems + warning))
+        return finding("units", f"{without} (the contract requires units)",
+                       *severity_of("contract", md.fmiVersion))
+    if missing:
+        return finding("units", f"{without} (FMI {md.fmiVersion} does not require units; "
+                       "--role does)", *severity_of("no unit", md.fmiVersion))
     return Result("units", PASS, f"all {len(reals)} {kind} variables have units defined in "
                   "UnitDefinitions")
 
@@ -218,8 +229,9 @@ def check_contract(md, role_name: str) -> Result:
             problems.append(f"'{want.name}' has unit '{got.unit or ''}', must be '{want.unit}'")
     counts = f"{len(role.inputs)} inputs, {len(role.outputs)} outputs"
     if problems:
-        return Result(name, FAIL, f"{len(problems)} problem(s) against fmus/contract.py "
-                      f"({counts}): {listing(problems, 12)}")
+        return finding(name, f"{len(problems)} problem(s) against fmus/contract.py "
+                       f"({counts}): {listing(problems, 12)}",
+                       *severity_of("contract", md.fmiVersion))
     return Result(name, PASS, f"{counts} match fmus/contract.py (names, causalities, types, "
                   "units)")
 
@@ -238,26 +250,50 @@ def check_clocks(md) -> Result | None:
                   "scheduled execution are not checked")
 
 
+def capability(md, xml: bytes, interface: str, name: str) -> bool:
+    """Whether the interface declares the capability flag ``name`` true (FMI 1.0
+    co-simulation: its ``<Implementation>``'s ``<Capabilities>``, which fmpy does not read;
+    needsExecutionTool there: a ``<CoSimulation_Tool>`` implementation)."""
+    if md.fmiVersion == "1.0" and interface == "cs":
+        root = etree.fromstring(xml, etree.XMLParser(resolve_entities=False, no_network=True))
+        if name == "needsExecutionTool":
+            return root.find("Implementation/CoSimulation_Tool") is not None
+        found = root.find(".//Implementation//Capabilities")
+        return found is not None and found.get(name) in ("true", "1")
+    return bool(getattr(interface_of(md, interface), name, False))
+
+
 def check_interface(report: Report, path: Path, md, interface: str, steps: int,
-                    timeout: float) -> None:
-    """The dynamic checks, ``exit`` and ``C host`` through one interface."""
+                    timeout: float, xml: bytes = b"") -> None:
+    """The dynamic checks, ``exit``, ``C host`` and ``self-contained`` through one
+    interface, as its capability flags allow: with canBeInstantiatedOnlyOncePerProcess one
+    process per instance; with needsExecutionTool no ``self-contained`` (the FMU says it
+    needs a tool)."""
     suffix = SUFFIX[interface] if "me" in report.interfaces else ""
-    dynamic, taken = run_probe(path, steps, timeout, interface, suffix)
+    version = md.fmiVersion
+    only_once = bool(xml) and capability(md, xml, interface,
+                                         "canBeInstantiatedOnlyOncePerProcess")
+    dynamic, taken = run_probe(path, steps, timeout, interface, suffix, version, only_once)
     report.results += dynamic
     ran = steps if taken is None else taken
-    report.results.append(check_c_host(path, md, ran, default_step(md), timeout,
-                                       asked_to_stop=taken is not None and taken < steps,
-                                       interface=interface, suffix=suffix))
+    host = check_c_host(path, md, ran, default_step(md), timeout,
+                        asked_to_stop=taken is not None and taken < steps,
+                        interface=interface, suffix=suffix)
+    report.results.append(as_finding(host, *severity_of(C_HOST, version)))
+    if xml and capability(md, xml, interface, "needsExecutionTool"):
+        report.results.append(Result(SELF_CONTAINED + suffix, SKIP, "needsExecutionTool is "
+                                     "declared: the FMU says it needs its tool"))
+        return
     options, _, _ = host_options(md, ran, default_step(md), interface)
-    report.results.append(check_self_contained(path, options, timeout, suffix,
-                                               md.fmiVersion))
+    contained = check_self_contained(path, options, timeout, suffix, version)
+    report.results.append(as_finding(contained, *severity_of(SELF_CONTAINED, version)))
 
 
 def check_fmu(path, role: str | None = None, steps: int = 10, timeout: float = 120.0,
-              interface: str | None = None) -> Report:
+              interface: str | None = None, strict: bool = False) -> Report:
     """Run every check on the FMU at ``path`` through ``interface`` ("cs", "me", "both"; by
     default each one it has); ``CheckError`` if it is not an FMU at all or lacks the
-    interface asked for."""
+    interface asked for. ``strict``: warnings fail the report too."""
     path = Path(path)
     if role is not None and role not in ROLES:
         raise CheckError(f"unknown role '{role}' (one of {', '.join(ROLES)})")
@@ -265,8 +301,8 @@ def check_fmu(path, role: str | None = None, steps: int = 10, timeout: float = 1
         raise CheckError(f"unknown interface '{interface}' (one of "
                          f"{', '.join(INTERFACE_CHOICES)})")
     xml = read_model_description_xml(path)
-    report = Report(str(path), role)
-    result, md = check_model_description(path)
+    report = Report(str(path), role, strict=strict)
+    result, md = check_model_description(path, role)
     report.results.append(result)
     if md is None:
         later = ["fmpy validation", XSD_CHECK, "units", *DYNAMIC, EXIT, C_HOST,
@@ -277,12 +313,13 @@ def check_fmu(path, role: str | None = None, steps: int = 10, timeout: float = 1
         return report
     report.version = md.fmiVersion
     report.interfaces = select_interfaces(path, md, interface)
-    report.results += [check_fmpy_validation(path), check_xsd(xml, md.fmiVersion),
+    report.results += [check_fmpy_validation(path, md.fmiVersion),
+                       check_xsd(xml, md.fmiVersion),
                        check_units(md, required=role is not None, xml=xml)]
     clocks = check_clocks(md)
     report.results += [clocks] if clocks else []
     for each in report.interfaces:
-        check_interface(report, path, md, each, steps, timeout)
+        check_interface(report, path, md, each, steps, timeout, xml)
     if role:
         report.results.append(check_contract(md, role))
     return report

@@ -17,6 +17,7 @@ from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Model, FMU2Slave, fmi2Terminated
 
 from auvtrack.check import other_versions
+from auvtrack.check.other_versions import PREFIX
 from master.fmi.callbacks import callbacks_for
 
 STATUS = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
@@ -47,7 +48,12 @@ class InstantiateError(Exception):
 
 
 class ProbeFailure(Exception):
-    """The check fails; the message says why."""
+    """The check fails; the message says why, ``kind`` what kind of finding it is
+    (``auvtrack.check.rules``; None: the kind of the check it happened in)."""
+
+    def __init__(self, message: str, kind: str | None = None):
+        super().__init__(message)
+        self.kind = kind
 
 
 def value_type(variable) -> str:
@@ -81,6 +87,7 @@ class Instance:
         self.variables = {v.name: v for v in model_description.modelVariables}
         self.messages: list[tuple[int, str]] = []
         self.fatal = self.freed = False
+        self.states: list = []   # FMU states got, freed before the instance
         self.terminated_at: float | None = None  # when the FMU asked to terminate
         self.callbacks = callbacks_for(self)
         if self.version != "2.0":
@@ -154,15 +161,26 @@ class Instance:
         except FMICallException:
             return False
 
+    def free_states(self) -> None:
+        """fmi2FreeFMUstate of every state got (FMI 2.0 §2.1.8: before fmi2FreeInstance;
+        a state that fails to free is left to fmi2FreeInstance, which frees all)."""
+        for state in self.states:
+            self.call("freeFMUstate", state)
+        self.states = []
+
     def free(self) -> None:
-        """fmi2FreeInstance (fmpy also closes its handle of the library)."""
+        """The states got, then fmi2FreeInstance (fmpy also closes its handle of the
+        library)."""
+        if not self.fatal:
+            self.free_states()
         self.freed = True
         self.fmu.freeInstance()
 
 
-def open_fmu(path: str):
-    """(model description, unzip folder) of an FMU file."""
-    return read_model_description(path), extract(path)
+def open_fmu(path: str, folder: str):
+    """(model description, unzip folder) of an FMU file, extracted into ``folder`` (which
+    the caller owns and removes)."""
+    return read_model_description(path), extract(path, unzipdir=folder)
 
 
 def outputs_of(md) -> list[str]:
@@ -230,6 +248,8 @@ class Probe:
         self.outputs = outputs_of(md)
         self.live: list[Instance] = []
         self.steps_taken: int | None = None  # by the simulation check
+        # canBeInstantiatedOnlyOncePerProcess: this process makes one instance only
+        self.only_once_per_process = False
 
     def started(self, name: str, logging_on: bool = True, context: str = "") -> Instance:
         """A new instance after initialization."""
@@ -301,5 +321,5 @@ def chatter(inst: Instance) -> str:
     if not said:
         return ""
     status, text = said[0]
-    return (f"; warning: {len(said)} message(s) other than errors logged with logging off, "
-            f"e.g. fmi2{STATUS[status]} '{text}'")
+    return (f"{len(said)} message(s) other than errors logged with logging off, "
+            f"e.g. {PREFIX[inst.version]}{STATUS[status]} '{text}'")

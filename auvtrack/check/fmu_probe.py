@@ -23,6 +23,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import ctypes
+import faulthandler
 import json
 import math
 import sys
@@ -71,7 +72,7 @@ def smoke(p: Probe) -> tuple[str, str]:
     bad = sorted({name for row in rows for name, v in row.items()
                   if isinstance(v, float) and not math.isfinite(v)})
     if bad:
-        return "fail", f"non-finite outputs: {', '.join(bad)}"
+        return "fail", f"non-finite outputs: {', '.join(bad)}", "non-finite"
     return "pass", (f"{len(rows)} steps of {p.h:g} s, {len(p.outputs)} outputs, all finite"
                     + _stop(inst, rows))
 
@@ -93,6 +94,7 @@ def state_round_trip(p: Probe) -> tuple[str, str]:
         ensure_ok(inst.call("serializeFMUstate", saved))
         ensure_ok(inst.call("deSerializeFMUstate", inst.result))
         checks.append(("serialize/deserialize", inst.result))
+    inst.states = [state for _, state in checks]   # freed before the instance is
     for label, state in checks:
         ensure_ok(inst.call("setFMUstate", state), f"{label}: ")
         inst.terminated_at = None
@@ -101,6 +103,7 @@ def state_round_trip(p: Probe) -> tuple[str, str]:
         if diff:
             return "fail", (f"{label}: after restoring the state of t = {t1:g} s, "
                             f"{', '.join(diff)} differ from the first run")
+    inst.free_states()
     inst.call("terminate")
     return "pass", (f"{' and '.join(label for label, _ in checks)} reproduce {len(first)} "
                     f"steps exactly{_stop(inst, first)}")
@@ -164,11 +167,18 @@ def logging_off(p: Probe) -> tuple[str, str]:
     inst = p.started("logging_off", logging_on=False)
     rows = run_steps(inst, p.outputs, 0.0, p.h, p.n)
     p.finish(inst)
-    return "pass", f"{len(rows)} steps with loggingOn=false, every call OK{chatter(inst)}"
+    said = chatter(inst)
+    if said:
+        return "fail", f"{len(rows)} steps with loggingOn=false, every call OK, but {said}", \
+            "chatter"
+    return "pass", f"{len(rows)} steps with loggingOn=false, every call OK"
 
 
 CHECKS = {"simulation": smoke, "FMU state": state_round_trip, "reset": reset,
           "two instances": two_instances, "logging off": logging_off}
+# the kind of finding (auvtrack.check.rules) a failure of each check is, unless it says
+KINDS = {"simulation": "call", "FMU state": "state", "reset": "reset",
+         "two instances": "two instances", "logging off": "logging off"}
 # the checks of each interface, by the same names
 SUITES = {"cs": CHECKS, "me": probe_me.CHECKS}
 
@@ -214,7 +224,14 @@ def main(argv=None) -> int:
     parser.add_argument("--step-size", type=float, default=None)
     parser.add_argument("--work", help="an empty folder to extract the FMU into, which the "
                         "caller removes (default: a temporary folder of this process)")
+    parser.add_argument("--only", action="append", choices=list(CHECKS),
+                        help="run only this check (repeatable; default: every check)")
+    parser.add_argument("--only-once", action="store_true",
+                        help="the FMU can be instantiated only once per process: any other "
+                        "instance (fmpy.simulate_fmu's) in a process of its own")
     args = parser.parse_args(argv)
+    # a crash prints the Python stack, which names the FMI call (auvtrack.check.crash)
+    faulthandler.enable()
     with contextlib.ExitStack() as stack:
         folder = args.work or stack.enter_context(
             tempfile.TemporaryDirectory(prefix="auvtrack_probe_"))
@@ -223,20 +240,29 @@ def main(argv=None) -> int:
         library = hold_library(unzipped, md, args.interface)
         model, refused = model_of(args.fmu, unzipped, md, args.interface)
         probe = probe_for(unzipped, md if model is None else model.description, args, model)
+        probe.only_once_per_process = args.only_once
         for name, check in SUITES[args.interface].items():
+            if args.only and name not in args.only:
+                continue
             if refused:
                 emit({"check": name, "status": "skip", "detail": refused, "steps": 0})
                 continue
+            kind = KINDS[name]
             try:
-                status, detail = check(probe)
-            except (ProbeFailure, InstantiateError) as e:
+                status, detail, *said = check(probe)
+                kind = said[0] if said else kind
+            except ProbeFailure as e:
+                status, detail, kind = "fail", str(e), e.kind or kind
+            except InstantiateError as e:
                 status, detail = "fail", str(e)
             except Exception as e:  # noqa: BLE001 - reported, then the next check
-                status, detail = "fail", f"{type(e).__name__}: {e}"
+                status, detail, kind = "fail", f"{type(e).__name__}: {e}", "internal"
             finally:
                 probe.release()
             extra = {"steps": probe.steps_taken} if name == "simulation" else {}
+            extra.update({"kind": kind} if status == "fail" else {})
             emit({"check": name, "status": status, "detail": detail, **extra})
+        faulthandler.disable()   # the C library's own last words, if any, at unload and exit
         emit({"stage": "unload"})
         if library is not None:
             freeLibrary(library._handle)

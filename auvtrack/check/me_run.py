@@ -48,6 +48,7 @@ class MeRun:
         self.close = 1e-9 * self.exp.interval
         self.events = {"state": 0, "time": 0, "step": 0}
         self.problem: str | None = None   # the first failure inside CVode's callbacks
+        self.problem_kind: str | None = None   # its kind, when not a failed call
         self.solver = None
         self._event_iteration("initialization: ")
         if inst.terminated_at is None:
@@ -79,6 +80,7 @@ class MeRun:
                 bad = [names[i] if i < len(names) else str(i)
                        for i in np.flatnonzero(~np.isfinite(values))]
                 if bad:
+                    self.problem_kind = "non-finite"
                     self.problem = (f"t = {self.t_fmu:g} s (in CVode's step): "
                                     f"{self.inst.name_of(function)} gave non-finite values: "
                                     f"{', '.join(bad)}")
@@ -92,7 +94,7 @@ class MeRun:
 
     def _raise_problem(self) -> None:
         if self.problem is not None:
-            raise ProbeFailure(self.context + self.problem)
+            raise ProbeFailure(self.context + self.problem, self.problem_kind)
 
     def _cvode(self):
         from fmpy.sundials import CVodeSolver
@@ -124,7 +126,8 @@ class MeRun:
                                        f"{next_time:g} s, before the current time")
                 return
         raise ProbeFailure(f"{self.context}t = {self.t:g} s: {where}newDiscreteStatesNeeded is "
-                           f"still true after {EVENT_ITERATIONS} calls of fmi2NewDiscreteStates")
+                           f"still true after {EVENT_ITERATIONS} calls of fmi2NewDiscreteStates",
+                           "events")
 
     # ---- the run ------------------------------------------------------------------------
 
@@ -141,7 +144,8 @@ class MeRun:
         bad += [what for what in (STATES, DERIVATIVES, INDICATORS)
                 if not all(map(math.isfinite, values[what]))]
         if bad:
-            raise ProbeFailure(f"{self.context}t = {self.t:g} s: non-finite {', '.join(bad)}")
+            raise ProbeFailure(f"{self.context}t = {self.t:g} s: non-finite {', '.join(bad)}",
+                               "non-finite")
         return {**values, "time": self.t}
 
     def advance(self, k_end: int) -> list[dict]:
@@ -180,7 +184,8 @@ class MeRun:
             events += 1
             if events > EVENTS_PER_POINT:
                 raise ProbeFailure(f"{self.context}t = {self.t:g} s: more than "
-                                   f"{EVENTS_PER_POINT} events before t = {target:g} s")
+                                   f"{EVENTS_PER_POINT} events before t = {target:g} s",
+                                   "events")
             self._ok(self.inst.call("enterEventMode"))
             self._event_iteration(f"the event at t = {self.t:g} s: ")
             if self.inst.terminated_at is None:

@@ -38,15 +38,22 @@ def against_fmpy(p: Probe, rows: list[dict]) -> str:
     names = [n for n in p.outputs if kinds[n] not in ("String", "Binary")]
     if not names:
         return "; no output to compare with fmpy.simulate_fmu"
+    options = dict(validate=False, fmi_type="ModelExchange", solver="CVode", start_time=0.0,
+                   stop_time=p.me.stop, relative_tolerance=p.me.rtol,
+                   output_interval=p.me.interval,
+                   output=sorted({array_of(n)[0] for n in names}), record_events=False,
+                   debug_logging=True)   # loggingOn=true, as in our run
     try:
-        ref = simulate_fmu(p.unzipped, validate=False, fmi_type="ModelExchange", solver="CVode",
-                           start_time=0.0, stop_time=p.me.stop, relative_tolerance=p.me.rtol,
-                           output_interval=p.me.interval, output=sorted({array_of(n)[0]
-                                                                         for n in names}),
-                           record_events=False,
-                           debug_logging=True)   # loggingOn=true, as in our run
+        if p.only_once_per_process:   # fmpy's instance in a process of its own
+            import multiprocessing
+            from concurrent.futures import ProcessPoolExecutor
+            with ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn")) as pool:
+                ref = pool.submit(simulate_fmu, p.unzipped, **options).result()
+        else:
+            ref = simulate_fmu(p.unzipped, **options)
     except Exception as e:  # noqa: BLE001 - fmpy's own run of the FMU failed
-        raise ProbeFailure(f"fmpy.simulate_fmu of the same FMU failed: {e}") from None
+        raise ProbeFailure(f"fmpy.simulate_fmu of the same FMU failed: {e}",
+                           "agreement") from None
     column = {n: reference_column(ref, n) for n in names}
     names = [n for n in names if column[n] is not None]
     close = 1e-9 * p.me.interval
@@ -68,7 +75,7 @@ def against_fmpy(p: Probe, rows: list[dict]) -> str:
     if problems:
         raise ProbeFailure(f"differs from fmpy.simulate_fmu of the same FMU (CVode, rtol "
                            f"{p.me.rtol:g}, {len(pairs)} points; relative to max(1, |value|), "
-                           f"at most {limit:g}): {', '.join(problems)}")
+                           f"at most {limit:g}): {', '.join(problems)}", "agreement")
     return f"; agrees with fmpy.simulate_fmu at {len(pairs)} points (max. deviation {worst:.1g})"
 
 
@@ -125,6 +132,7 @@ def state_round_trip(p: Probe) -> tuple[str, str]:
         ensure_ok(inst.call("serializeFMUstate", saved))
         ensure_ok(inst.call("deSerializeFMUstate", inst.result))
         checks.append(("serialize/deserialize", inst.result))
+    inst.states = [state for _, state in checks]   # freed before the instance is
     for label, state in checks:
         ensure_ok(inst.call("setFMUstate", state), f"{label}: ")
         diff = differ(run.keys, [before], [run.row()])
@@ -136,6 +144,7 @@ def state_round_trip(p: Probe) -> tuple[str, str]:
         if diff:
             return "fail", (f"{label}: the run from the state of t = {t1:g} s differs from "
                             f"the first in {', '.join(diff)}")
+    inst.free_states()
     inst.call("terminate")
     return "pass", (f"{' and '.join(label for label, _ in checks)} restore the values of "
                     f"t = {t1:g} s bit for bit, and the run from there repeats {len(first)} "
@@ -197,7 +206,11 @@ def logging_off(p: Probe) -> tuple[str, str]:
     run = started(p, "logging_off", logging_on=False)
     run.advance(p.n)
     p.finish(run.inst)
-    return "pass", f"{run.described()} with loggingOn=false, every call OK{chatter(run.inst)}"
+    said = chatter(run.inst)
+    if said:
+        return "fail", (f"{run.described()} with loggingOn=false, every call OK, but "
+                        f"{said}"), "chatter"
+    return "pass", f"{run.described()} with loggingOn=false, every call OK"
 
 
 CHECKS = {"simulation": simulation, "FMU state": state_round_trip, "reset": reset,

@@ -7,29 +7,24 @@ of ``main``. Each result's name ends with ``suffix`` (" (ME)" and so on).
 from __future__ import annotations
 
 import json
-import signal
 import subprocess
 import sys
 import tempfile
 import zipfile
 from pathlib import Path
 
-from auvtrack.check import c_host
+from auvtrack.check import c_host, child, crash
+from auvtrack.check.child import signal_name
+from auvtrack.check.confirm import confirmed
 from auvtrack.check.fmu_instance import STATUS, me_experiment
-from auvtrack.check.fmu_probe import CHECKS
+from auvtrack.check.fmu_probe import CHECKS, KINDS
 from auvtrack.check.other_versions import PREFIX
-from auvtrack.check.report import FAIL, PASS, SKIP, Result
+from auvtrack.check.report import FAIL, PASS, SKIP, Result, finding
+from auvtrack.check.rules import severity_of
 
 DYNAMIC = tuple(CHECKS)  # reported by the child process, in this order
 EXIT = "exit"
 C_HOST = "C host"
-
-
-def _signal(code: int) -> str:
-    try:
-        return signal.Signals(-code).name
-    except ValueError:
-        return f"signal {-code}"
 
 
 def _tail(text: str, default: str = "no output") -> str:
@@ -37,64 +32,110 @@ def _tail(text: str, default: str = "no output") -> str:
 
 
 def _exit_result(code: int | None, stage: str | None, stderr: str, timeout: float,
-                 name: str = EXIT) -> Result:
+                 name: str = EXIT, version: str | None = None) -> Result:
     """``exit``: the child process, all checks reported, closed the library and exited."""
     if code == 0 and stage == "exit":
         return Result(name, PASS, "the check process closed the FMU's library (dlclose) and "
                       "exited normally")
+    severity, rule = severity_of("exit", version)
     where = {"unload": "when the FMU's library was closed (dlclose)",
              "exit": "at exit"}.get(stage or "", "after the checks")
     if code is None:
-        return Result(name, FAIL, f"the check process hangs {where} (no end within "
-                      f"{timeout:g} s)")
+        return finding(name, f"the check process hangs {where} (no end within {timeout:g} s)",
+                       severity, rule)
     if code < 0:
         said = f": {_tail(stderr)}" if stderr.strip() else ""
-        return Result(name, FAIL, f"the FMU crashed the process {where} ({_signal(code)})"
-                      f"{said}")
-    return Result(name, FAIL, f"the check process ended {where} with status {code}: "
-                  f"{_tail(stderr)}")
+        return finding(name, f"the FMU crashed the process {where} ({signal_name(code)})"
+                       f"{said}", severity, rule)
+    return finding(name, f"the check process ended {where} with status {code}: "
+                   f"{_tail(stderr)}", severity, rule)
 
 
-def run_probe(path: Path, steps: int, timeout: float, interface: str = "cs",
-              suffix: str = "") -> tuple[list[Result], int | None]:
-    """The dynamic checks and ``exit``, in a child process; a crash or a hang fails the check
-    it hit. Also the steps the co-simulation took (fewer when the FMU asked to terminate)."""
+def _probe_child(path: Path, steps: int, timeout: float, interface: str,
+                 only: str | None = None, only_once: bool = False):
+    """One check process (``only``: running that check alone): (its items, the last stage
+    it reported, its exit status or None after a timeout, its stderr)."""
     # the FMU is extracted into a folder of this process's: removed whatever ends the child
-    # (a crash, the timeout, or this command interrupted: the child is killed and waited for)
+    # (a crash, the timeout, or this command interrupted: its process group is killed)
     with tempfile.TemporaryDirectory(prefix="auvtrack_probe_") as work:
         cmd = [sys.executable, "-m", "auvtrack.check.fmu_probe", str(path), "--steps",
                str(steps), "--interface", interface, "--work", work]
-        try:
-            proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
-            stdout, stderr, code = proc.stdout, proc.stderr, proc.returncode
-        except subprocess.TimeoutExpired as e:
-            stdout = e.stdout.decode() if isinstance(e.stdout, bytes) else (e.stdout or "")
-            stderr, code = "", None
-    results, stage, taken = [], None, None
+        cmd += ["--only", only] if only else []
+        cmd += ["--only-once"] if only_once else []
+        stdout, stderr, code = child.run(cmd, timeout)
+    items, stage = [], None
     for line in stdout.splitlines():
         try:
             item = json.loads(line)
             if "stage" in item:
                 stage = item["stage"]
-                continue
-            results.append(Result(item["check"] + suffix, item["status"], item["detail"]))
-            taken = item.get("steps", taken)
-        except (ValueError, KeyError, TypeError, AttributeError):
+            elif {"check", "status", "detail"} <= set(item):
+                items.append(item)
+        except (ValueError, TypeError):
             continue  # the FMU printed something itself
-    reported = len(results)
-    if reported == len(DYNAMIC):
-        return [*results, _exit_result(code, stage, stderr, timeout, EXIT + suffix)], taken
-    for i, name in enumerate([*DYNAMIC[reported:], EXIT], start=reported):
-        if i > reported:
-            why = f"not run: the check process ended during '{DYNAMIC[reported]}{suffix}'"
-        elif code is None:
-            why = f"no answer within {timeout:g} s (the FMU hangs?)"
-        elif code < 0:
-            why = f"the FMU crashed the process ({_signal(code)})"
-        else:
-            why = f"the check process ended with status {code}: {_tail(stderr)}"
-        results.append(Result(name + suffix, FAIL, why))
+    return items, stage, code, stderr
+
+
+def run_probe(path: Path, steps: int, timeout: float, interface: str = "cs",
+              suffix: str = "", version: str | None = None, only_once: bool = False,
+              confirm: bool = True) -> tuple[list[Result], int | None]:
+    """The dynamic checks and ``exit``, in a child process (with ``only_once``, the FMU
+    declaring canBeInstantiatedOnlyOncePerProcess: one process per check); a crash or a
+    hang fails the check it hit. A failed ``FMU state``, ``reset`` or ``two instances`` is
+    confirmed (``auvtrack.check.confirm``). Also the steps the co-simulation took (fewer
+    when the FMU asked to terminate)."""
+    results, taken = [], None
+    if only_once:
+        runs = [_probe_child(path, steps, timeout, interface, name, True) for name in DYNAMIC]
+        for name, (items, _, code, stderr) in zip(DYNAMIC, runs):
+            mine = [item for item in items if item["check"] == name][:1]
+            results += ([_result(mine[0], suffix, version)] if mine else
+                        _unfinished(DYNAMIC.index(name), code, stderr, timeout, suffix,
+                                    version)[:1])
+            taken = mine[0].get("steps", taken) if mine else taken
+        done = [(code, stage, stderr) for items, stage, code, stderr in runs if items]
+    else:
+        items, stage, code, stderr = _probe_child(path, steps, timeout, interface)
+        results = [_result(item, suffix, version) for item in items]
+        taken = next((item["steps"] for item in items if "steps" in item), None)
+        if len(results) < len(DYNAMIC):   # the process ended during a check
+            results += _unfinished(len(results), code, stderr, timeout, suffix, version)
+        done = [(code, stage, stderr)]
+    if len(results) == len(DYNAMIC) and not done:
+        results.append(Result(EXIT + suffix, SKIP, "not run: every check process crashed"))
+    elif len(results) == len(DYNAMIC):
+        code, stage, stderr = next((d for d in done if not (d[0] == 0 and d[1] == "exit")),
+                                   done[0])
+        results.append(_exit_result(code, stage, stderr, timeout, EXIT + suffix, version))
+    if confirm:
+        results = [confirmed(r, path, r.name[:len(r.name) - len(suffix)], interface, steps,
+                             None, timeout, version or "2.0") for r in results]
     return results, taken
+
+
+def _result(item: dict, suffix: str, version: str | None) -> Result:
+    """A check's result from the child's line, with the severity and rule of its kind."""
+    result = Result(item["check"] + suffix, item["status"], item["detail"])
+    if result.status == FAIL:
+        severity, rule = severity_of(item.get("kind") or "call", version)
+        result = finding(result.name, result.detail, severity, rule)
+    return result
+
+
+def _unfinished(reported: int, code: int | None, stderr: str, timeout: float, suffix: str,
+                version: str | None) -> list[Result]:
+    """The check the process ended in (a crash names the FMI call; a hang or a crash is an
+    error: every FMI function returns a status) and those not run (skipped)."""
+    if code is None:
+        why = f"no answer within {timeout:g} s (the FMU hangs?)"
+    elif code < 0:
+        why = f"the FMU crashed the process ({signal_name(code)}){crash.where(stderr, version)}"
+    else:
+        why = f"the check process ended with status {code}: {_tail(stderr)}"
+    names = [*DYNAMIC[reported:], EXIT]
+    later = f"not run: the check process ended during '{names[0]}{suffix}'"
+    return [finding(names[0] + suffix, why, *severity_of("crash", version)),
+            *(Result(name + suffix, SKIP, later) for name in names[1:])]
 
 
 # the C host's last calls, by FMI version and interface
@@ -119,7 +160,7 @@ def _host_failure(proc: subprocess.CompletedProcess, prefix: str = "fmi2",
         where = (f"after the steps (in {ends}, dlclose or at exit)"
                  if any(" t=" in line for line in lines) else "during the run")
         said = next((f": {line}" for line in reversed(err) if not line.startswith("[")), "")
-        return f"the FMU crashed the C host {where} ({_signal(proc.returncode)}){said}"
+        return f"the FMU crashed the C host {where} ({signal_name(proc.returncode)}){said}"
     failed = next((line.split()[1:] for line in lines if line.startswith("FAIL ")), None)
     if proc.returncode == 2 and failed:
         logged = f"; it logged: {err[-1]}" if err else ""

@@ -13,11 +13,12 @@ from fmus.contract import ROLES
 NAME = "check"
 
 EPILOG = """\
-checks: model description, fmpy validation, XSD (of the FMU's FMI version), units (a Real without a unit is a
-warning, with --role a failure), then for each interface checked: simulation, FMU state
-(when declared), reset, two instances, logging off, exit (the check process unloads the FMU
+checks: model description, fmpy validation, XSD (of the FMU's FMI version), units (a Real
+without a unit is a warning, with --role a failure), then for each interface checked:
+simulation, FMU state (when declared), reset, two instances (unless
+canBeInstantiatedOnlyOncePerProcess), logging off, exit (the check process unloads the FMU
 and exits normally), C host (the FMU in a C program compiled with $CC or cc, empty
-environment; FMI 2.0 only, skipped on FMI 1.0 and 3.0), named "simulation (ME)" and so on
+environment), self-contained, named "simulation (ME)" and so on
 when Model Exchange is checked; FMI 3.0 clocks and scheduled execution: one line, not
 checked; and with
 --role the role's interface contract (docs/interface.md). Co-simulation runs N steps
@@ -30,8 +31,12 @@ examples:
   auvtrack check out/fmus/VehicleME.fmu --role vehicle
   auvtrack check their_sonar.fmu --role sonar --json
   auvtrack check both_interfaces.fmu --interface me
-exit status: 0 every check passed (or was skipped), 1 a check failed or the FMU cannot be
-read (or lacks the --interface asked for), 2 usage."""
+Each failure is an error (a rule of the FMU's standard, named: "FMI 2.0 §2.1.8: ...") or a
+warning (good practice, a host's expectation: a WARN line); a failed FMU state, reset or
+two instances is confirmed by fmpy's classes driven by hand in a fresh process, else it is
+a warning ("not confirmed").
+exit status: 0 no error (warnings and skipped checks do not count, unless --strict), 1 an
+error, or the FMU cannot be read (or lacks the --interface asked for), 2 usage."""
 
 
 def positive(text: str) -> int:
@@ -53,7 +58,11 @@ def add_parser(sub):
     c.add_argument("--interface", choices=["cs", "me", "both"],
                    help="the interface(s) to check: cs (co-simulation), me (Model Exchange) "
                    "or both (default: every interface the FMU has)")
-    c.add_argument("--json", action="store_true", help="print the report as JSON")
+    c.add_argument("--json", action="store_true", help="print the report as JSON (each "
+                   "check with its severity and rule)")
+    c.add_argument("--strict", action="store_true",
+                   help="warnings fail too (without it a warning is a WARN line and the exit "
+                   "status is 0 unless an error)")
     c.add_argument("--steps", type=positive, default=10,
                    help="steps of the co-simulation checks that run the FMU (default: 10)")
     c.add_argument("--timeout", type=float, default=120.0, metavar="S",
@@ -62,11 +71,21 @@ def add_parser(sub):
     return c
 
 
+def _terminated(signum, _frame):
+    """SIGTERM or SIGHUP: unwind (the child processes are killed and every folder the check
+    made is removed on the way), then exit 128 + the signal."""
+    raise SystemExit(128 + signum)
+
+
 def execute(args) -> int:
+    import signal
+
     from auvtrack.check.compliance import CheckError, check_fmu
+    for signum in (signal.SIGTERM, signal.SIGHUP):
+        signal.signal(signum, _terminated)
     try:
         report = check_fmu(args.fmu, role=args.role, steps=args.steps, timeout=args.timeout,
-                           interface=args.interface)
+                           interface=args.interface, strict=args.strict)
     except CheckError as e:
         print(f"auvtrack: error: {e}", file=sys.stderr)
         return EXIT_ERROR

@@ -3,12 +3,14 @@ python side_by_side_runner.py FMU... -> one JSON line {label: {output: value}} a
 of 0.1 s. Used by test_side_by_side.py to run FMUs of different builds and vendors at once."""
 import json
 import sys
+import tempfile
 
 from auvtrack.check.fmu_probe import Instance, open_fmu, outputs_of
 
 instances = []
+work = tempfile.TemporaryDirectory(prefix="side_by_side_")   # removed at exit
 for i, path in enumerate(sys.argv[1:]):
-    md, folder = open_fmu(path)
+    md, folder = open_fmu(path, f"{work.name}/{i}")
     inst = Instance(folder, md, f"fmu{i}")
     call = inst.initialize()
     assert call.status == 0, str(call)
