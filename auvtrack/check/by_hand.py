@@ -31,7 +31,7 @@ from fmpy.fmi1 import FMICallException, FMU1Model, FMU1Slave
 from fmpy.fmi2 import FMU2Model, FMU2Slave
 from fmpy.fmi3 import FMU3Model, FMU3Slave
 
-from auvtrack.check.fmu_instance import default_step, me_experiment
+from auvtrack.check.fmu_instance import default_step, differ, me_experiment
 
 CLASSES = {("1.0", "cs"): FMU1Slave, ("2.0", "cs"): FMU2Slave, ("3.0", "cs"): FMU3Slave,
            ("1.0", "me"): FMU1Model, ("2.0", "me"): FMU2Model, ("3.0", "me"): FMU3Model}
@@ -269,9 +269,7 @@ def run(inst: ByHand, h: float, n: int) -> list[dict]:
 def differs(first: list[dict], again: list[dict]) -> str | None:
     if len(first) != len(again):
         return f"the number of steps ({len(first)}, then {len(again)})"
-    names = [k for k in (first[0] if first else {}) if any(a[k] != b[k]
-                                                            for a, b in zip(first, again))]
-    return ", ".join(names) or None
+    return ", ".join(differ(list(first[0]) if first else [], first, again)) or None
 
 
 def state(open_, h: float, n: int) -> tuple[bool, str]:
@@ -287,7 +285,7 @@ def state(open_, h: float, n: int) -> tuple[bool, str]:
         states.append(("serialize/deserialize", inst.round_trip(saved)))
     for label, each in states:
         inst.set_state(each, t1, next_event)
-        if inst.interface == "me" and inst.values() != now:
+        if inst.interface == "me" and differ(list(now), [now], [inst.values()]):
             return True, f"{label}: the values right after setting the state of t = {t1:g} s " \
                 f"differ from those of then"
         diff = differs(first, run(inst, h, n))

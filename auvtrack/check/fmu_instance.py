@@ -312,7 +312,16 @@ def differ(names, first: list[dict], again: list[dict]) -> list[str]:
     names whose values differ in any row."""
     if len(first) != len(again):
         return [f"the number of steps ({len(first)}, then {len(again)})"]
-    return [name for name in names if any(a[name] != b[name] for a, b in zip(first, again))]
+    return [name for name in names
+            if not all(same(a[name], b[name]) for a, b in zip(first, again))]
+
+
+def same(a, b) -> bool:
+    """Equal values, a NaN equal to a NaN (the same calls giving NaN both times repeat
+    each other), element by element for sequences."""
+    if isinstance(a, (list, tuple)) and isinstance(b, (list, tuple)):
+        return len(a) == len(b) and all(map(same, a, b))
+    return a == b or (isinstance(a, float) and isinstance(b, float) and a != a and b != b)
 
 
 def chatter(inst: Instance) -> str:

@@ -49,12 +49,23 @@ def check(*args, env=None):
 
 
 def lines_by_check(stdout: str) -> dict[str, tuple[str, str]]:
-    """'STATUS  name  detail' lines -> {name: (STATUS, detail)}."""
+    """'STATUS  name  detail [rule]' lines -> {name: (STATUS, detail)} (``rules_by_check``:
+    the rules)."""
+    return {name: (status, detail) for name, (status, detail, _) in
+            rules_by_check(stdout).items()}
+
+
+def rules_by_check(stdout: str) -> dict[str, tuple[str, str, str | None]]:
+    """'STATUS  name  detail [rule]' lines -> {name: (STATUS, detail, rule or None)}: a FAIL
+    or WARN line ends with its rule in brackets."""
     out = {}
     for line in stdout.splitlines()[:-1]:
         status, rest = line.split(None, 1)
         name, _, detail = rest.partition("  ")
-        out[name.strip()] = (status, detail.strip())
+        rule = None
+        if status in ("FAIL", "WARN") and detail.endswith("]"):
+            detail, _, rule = detail[:-1].rpartition(" [")
+        out[name.strip()] = (status, detail.strip(), rule)
     return out
 
 
@@ -84,6 +95,10 @@ def test_json_report(build_dir):
     failed = [c for c in report["checks"] if c["status"] == "fail"]
     assert [c["name"] for c in failed] == ["contract vehicle"]
     assert "missing input 'F' [Real, N]" in failed[0]["detail"]
+    assert (failed[0]["severity"], failed[0]["rule"]) == (
+        "error", "the role's interface contract (fmus/contract.py, docs/interface.md)")
+    assert all(c["severity"] is None and c["rule"] is None for c in report["checks"]
+               if c["status"] == "pass")
 
 
 def test_c_fmu_as_a_target_fails_exactly_the_contract(strangers):
@@ -109,14 +124,14 @@ def test_pythonfmu_fmu_without_units_and_a_wrong_name(strangers):
     status = {name: s for name, (s, _) in checks.items()}
     # which binary the FMU has is fmu_kit's choice: pythonfmu's own can abort at exit in
     # some runs (docs/known-issues.md) and does not load in a host that is not Python
-    assert status.pop("exit") in {"PASS", "FAIL"}
+    assert status.pop("exit") in {"PASS", "WARN"}
     assert checks["C host"] in {
         ("PASS", "10 steps of 0.1 s, fmi2Terminate, fmi2FreeInstance, dlclose, main returned "
                  "(empty environment)"),
-        ("FAIL", "dlopen: binaries/linux64/TheirVehicle.so: undefined symbol: _Py_NoneStruct")}
+        ("WARN", "dlopen: binaries/linux64/TheirVehicle.so: undefined symbol: _Py_NoneStruct")}
     del status["C host"]
     # a tool-coupled FMU: it needs this machine's Python (its binary loads the build's)
-    assert status.pop("self-contained") in {"FAIL", "SKIP"}
+    assert status.pop("self-contained") in {"WARN", "SKIP"}
     assert status == {"model description": "PASS", "fmpy validation": "FAIL",
                       "XSD": "PASS", "units": "FAIL", "simulation": "PASS",
                       "FMU state": "SKIP", "reset": "PASS", "two instances": "PASS",
@@ -132,14 +147,21 @@ def test_pythonfmu_fmu_without_units_and_a_wrong_name(strangers):
 
 
 def test_a_crashing_fmu_fails_the_check_it_crashed_in(strangers):
+    """... naming the FMI call it crashed in, an error (every FMI function returns a
+    status); the later checks are not run; the C host's crash is a warning (a host's
+    expectation) beside it."""
     proc = check(strangers["crash"])
     assert proc.returncode == 1
-    checks = lines_by_check(proc.stdout)
-    assert checks["simulation"] == ("FAIL", "the FMU crashed the process (SIGSEGV)")
+    checks = rules_by_check(proc.stdout)
+    assert checks["simulation"] == ("FAIL", "the FMU crashed the process (SIGSEGV) in "
+                                    "fmi2DoStep", "FMI 2.0 §2.1.3 Status Returned by "
+                                    "Functions (every function returns an fmi2Status)")
     for later in ("FMU state", "reset", "two instances", "logging off", "exit"):
-        assert checks[later] == ("FAIL", "not run: the check process ended during "
-                                 "'simulation'")
-    assert checks["C host"] == ("FAIL", "the FMU crashed the C host during the run (SIGSEGV)")
+        assert checks[later] == ("SKIP", "not run: the check process ended during "
+                                 "'simulation'", None)
+    assert checks["C host"][:2] == ("WARN", "the FMU crashed the C host during the run "
+                                            "(SIGSEGV)")
+    checks = lines_by_check(proc.stdout)
     assert checks["self-contained"] == ("SKIP", "the FMU does not run in the C host even with "
                                         "this machine's Pythons visible (check 'C host')")
     assert checks["units"][0] == "PASS"

@@ -11,7 +11,7 @@ import os
 import pytest
 
 import fmu_kit
-from test_check_command import CHECKS, check, lines_by_check
+from test_check_command import CHECKS, check, lines_by_check, rules_by_check
 
 
 @pytest.fixture(scope="module")
@@ -20,8 +20,11 @@ def tickers(tmp_path_factory):
     return {variant: fmu_kit.build_ticker(work, variant) for variant in fmu_kit.TICKER}
 
 
-def failing(checks) -> dict[str, str]:
-    return {name: detail for name, (status, detail) in checks.items() if status == "FAIL"}
+def failing(checks, warnings: bool = True) -> dict[str, str]:
+    """The FAIL lines (and WARN lines, but the units' of an FMU without units) by name."""
+    shown = ("FAIL", "WARN") if warnings else ("FAIL",)
+    return {name: detail for name, (status, detail) in checks.items()
+            if status in shown and not (name == "units" and status == "WARN")}
 
 
 def test_no_units_and_an_enumeration_pass_with_a_warning(tickers):
@@ -29,10 +32,14 @@ def test_no_units_and_an_enumeration_pass_with_a_warning(tickers):
     checks = lines_by_check(proc.stdout)
     assert proc.returncode == 0, proc.stdout
     assert list(checks) == CHECKS
-    assert {s for name, (s, _) in checks.items() if name != "FMU state"} == {"PASS"}
+    assert {s for name, (s, _) in checks.items() if name not in ("FMU state", "units")} \
+        == {"PASS"}
     assert checks["FMU state"] == ("SKIP", "canGetAndSetFMUstate is not declared")
-    assert checks["units"][1] == ("warning: 2 Real variable(s) without a unit: x; k (FMI 2.0 "
-                                  "does not require units; --role does)")
+    assert rules_by_check(proc.stdout)["units"] == (
+        "WARN", "2 Real variable(s) without a unit: x; k (FMI 2.0 does not require units; "
+        "--role does)", "not a rule of the standard: FMI does not require units")
+    assert proc.stdout.splitlines()[-1].endswith("PASS (10 passed, 0 failed, 1 warned, "
+                                                 "1 skipped)")
     assert checks["simulation"][1] == "10 steps of 0.1 s, 3 outputs, all finite"
     assert checks["logging off"][1] == "10 steps with loggingOn=false, every call OK"
     assert checks["exit"][1] == ("the check process closed the FMU's library (dlclose) and "
@@ -67,50 +74,58 @@ def test_an_fmu_that_asks_to_terminate_is_not_a_failure(tickers):
 
 
 @pytest.mark.parametrize("variant, expected", [
-    ("shared", {"two instances": "2 instances stepped in turn: instance1 differs from an "
-                                 "instance alone in x, n, parity"}),
-    ("needs_logging", {"logging off": "fmi2Instantiate (loggingOn=false) returned NULL: this "
-                                      "FMU needs loggingOn=true"}),
-    ("abort_at_exit", {"exit": "the FMU crashed the process at exit (SIGABRT)",
-                       "C host": "the FMU crashed the C host after the steps (in "
-                                 "fmi2Terminate, fmi2FreeInstance, dlclose or at exit) "
-                                 "(SIGABRT)"}),
-    ("segv_at_unload", {"exit": "the FMU crashed the process when the FMU's library was "
-                                "closed (dlclose) (SIGSEGV)",
-                        "C host": "the FMU crashed the C host after the steps (in "
-                                  "fmi2Terminate, fmi2FreeInstance, dlclose or at exit) "
-                                  "(SIGSEGV)"}),
-    ("needs_home", {"C host": "fmi2ExitInitializationMode returned fmi2Error (status 3); it "
-                              "logged: [TickerC_1] status 3 logStatusError: HOME is not set"}),
+    ("shared", {"two instances": ("FAIL", "2 instances stepped in turn: instance1 differs from "
+                                          "an instance alone in x, n, parity; confirmed by "
+                                          "fmpy's FMU2Slave driven by hand in a fresh process: "
+                                          "2 instances stepped in turn: instance1 differs from "
+                                          "an instance alone in x, n, parity")}),
+    ("needs_logging", {"logging off": ("FAIL", "fmi2Instantiate (loggingOn=false) returned "
+                                               "NULL: this FMU needs loggingOn=true")}),
+    ("abort_at_exit", {"exit": ("WARN", "the FMU crashed the process at exit (SIGABRT)"),
+                       "C host": ("WARN", "the FMU crashed the C host after the steps (in "
+                                          "fmi2Terminate, fmi2FreeInstance, dlclose or at "
+                                          "exit) (SIGABRT)")}),
+    ("segv_at_unload", {"exit": ("WARN", "the FMU crashed the process when the FMU's library "
+                                         "was closed (dlclose) (SIGSEGV)"),
+                        "C host": ("WARN", "the FMU crashed the C host after the steps (in "
+                                           "fmi2Terminate, fmi2FreeInstance, dlclose or at "
+                                           "exit) (SIGSEGV)")}),
+    ("needs_home", {"C host": ("WARN", "fmi2ExitInitializationMode returned fmi2Error (status "
+                                       "3); it logged: [TickerC_1] status 3 logStatusError: "
+                                       "HOME is not set")}),
 ])
 def test_a_broken_fmu_fails_exactly_its_check(tickers, variant, expected):
-    """... and where the C host fails, self-contained (the C host again, with the Pythons
-    hidden) is skipped, naming the C host's check."""
+    """... an error (FAIL) or a warning (WARN) as its rule says, and where the C host fails,
+    self-contained (the C host again, with the Pythons hidden) is skipped, naming the C
+    host's check."""
     proc = check(tickers[variant])
-    assert proc.returncode == 1
+    errors = sum(status == "FAIL" for status, _ in expected.values())
+    assert proc.returncode == (1 if errors else 0)
     checks = lines_by_check(proc.stdout)
-    assert failing(checks) == expected
+    assert {name: checks[name] for name in failing(checks)} == expected
     skipped = 1 + ("C host" in expected)
     assert (checks["self-contained"][0] == "SKIP") == ("C host" in expected)
+    warned = len(expected) - errors + 1   # and the units'
     assert proc.stdout.splitlines()[-1].endswith(
-        f"FAIL ({12 - len(expected) - skipped} passed, {len(expected)} failed, "
-        f"{skipped} skipped)")
+        f"{'FAIL' if errors else 'PASS'} ({12 - len(expected) - skipped - 1} passed, "
+        f"{errors} failed, {warned} warned, {skipped} skipped)")
 
 
 def test_an_fmu_that_reads_a_file_outside_its_folder_is_not_self_contained(tickers):
     proc = check(tickers["reads_outside"])
     checks = lines_by_check(proc.stdout)
-    assert proc.returncode == 1, proc.stdout
+    assert proc.returncode == 0, proc.stdout   # a warning: FMI recommends it, no more
     assert failing(checks) == {"self-contained": "the FMU opened 1 file(s) outside its "
                                                  "folder: /etc/passwd"}
+    assert check(tickers["reads_outside"], "--strict").returncode == 1
 
 
 def test_messages_with_logging_off_are_a_warning(tickers):
     proc = check(tickers["chatty"])
     checks = lines_by_check(proc.stdout)
     assert proc.returncode == 0, proc.stdout
-    assert checks["logging off"] == ("PASS", "10 steps with loggingOn=false, every call OK; "
-                                     "warning: 10 message(s) other than errors logged with "
+    assert checks["logging off"] == ("WARN", "10 steps with loggingOn=false, every call OK, "
+                                     "but 10 message(s) other than errors logged with "
                                      "logging off, e.g. fmi2OK 'step 1 to t = 0.1'")
 
 
@@ -140,8 +155,13 @@ def test_a_model_description_problem_does_not_stop_the_dynamic_checks(tmp_path):
     xml.write_text((fmu_kit.C_FMU / "ticker.xml").read_text().replace(
         '<Real start="2"/>', '<Real start="2" unit="1/s"/>'))
     fmu = fmu_kit.compile_c_fmu(fmu_kit.C_FMU / "ticker.c", xml, "TickerC", tmp_path)
-    checks = lines_by_check(check(fmu).stdout)
-    assert checks["units"] == ("FAIL", "unit(s) not in UnitDefinitions: k (1/s); warning: 1 "
-                               "Real variable(s) without a unit: x (FMI 2.0 does not "
-                               "require units; --role does)")
+    proc = check(fmu)
+    checks = lines_by_check(proc.stdout)
+    assert checks["units"] == ("FAIL", "unit(s) not in UnitDefinitions: k (1/s); 1 Real "
+                               "variable(s) without a unit: x (a warning only)")
     assert list(failing(checks)) == ["fmpy validation", "units"]
+    rules = rules_by_check(proc.stdout)
+    assert rules["units"][2] == "FMI 2.0 §2.2.2 / §2.2.7: unit, the name of a Unit of " \
+        "UnitDefinitions"
+    assert rules["fmpy validation"][2] == "FMI 2.0 §2.2.2 / §2.2.7: unit, the name of a " \
+        "Unit of UnitDefinitions"

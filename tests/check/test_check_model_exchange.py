@@ -49,7 +49,8 @@ def test_decay_with_its_events_and_an_fmu_state(decays):
     assert proc.returncode == 0, proc.stdout
     checks = lines_by_check(proc.stdout)
     assert list(checks) == [*STATIC, *named("(ME)")]
-    assert {s for s, _ in checks.values()} == {"PASS"}
+    assert {s for name, (s, _) in checks.items() if name != "units"} == {"PASS"}
+    assert checks["units"][0] == "WARN"   # decay.c has no units
     assert checks["simulation (ME)"][1].startswith(
         "t = 0 to 3 s (501 output points, every 0.006 s; CVode rtol 1e-08; events: 4 state, "
         "12 time): every call OK; 1 state(s), 1 event indicator(s), 3 output(s) finite; "
@@ -69,7 +70,8 @@ def test_both_interfaces_by_default_or_one_with_interface(decays):
     assert checks["model description"][1].startswith("FMI 2.0 co-simulation and Model "
                                                      "Exchange, model Decay")
     assert checks["simulation (CS)"][1] == "10 steps of 0.1 s, 3 outputs, all finite"
-    assert proc.stdout.splitlines()[-1].endswith("PASS (18 passed, 0 failed, 2 skipped)")
+    assert proc.stdout.splitlines()[-1].endswith("PASS (17 passed, 0 failed, 1 warned, "
+                                                 "2 skipped)")
     only_me = check(fmu, "--interface", "me", "--json")
     report = json.loads(only_me.stdout)
     assert report["interfaces"] == ["me"]
@@ -78,40 +80,57 @@ def test_both_interfaces_by_default_or_one_with_interface(decays):
     assert list(only_cs) == CHECKS   # as a co-simulation FMU's report: the plain names
 
 
+BY_HAND = "; confirmed by fmpy's FMU2Model driven by hand in a fresh process: "
+
+
 @pytest.mark.parametrize("variant, expected", [
-    ("side_effect", {"simulation (ME)": "differs from fmpy.simulate_fmu of the same FMU (CVode, "
-                                        "rtol 1e-08, 501 points; relative to max(1, |value|), "
-                                        "at most 1e-06): x by "}),
-    ("state_keeps_count", {"FMU state (ME)": "get/set: after setting the state of t = 1.5 s, "
-                                             "resets differ from those of then"}),
-    ("reset_keeps_count", {"reset (ME)": "the run after fmi2Reset differs in resets"}),
-    ("shared", {"two instances (ME)": "2 instances run in turn: instance1 differs from an "
-                                      "instance alone in resets"}),
-    ("needs_logging", {"logging off (ME)": "logging_off: exitInitializationMode returned "
-                                           "fmi2Error: fmi2ExitInitializationMode: this FMU "
-                                           "needs loggingOn=true"}),
-    ("abort_at_exit", {"exit (ME)": "the FMU crashed the process at exit (SIGABRT)",
-                       "C host (ME)": "the FMU crashed the C host after the steps (in "
+    # warnings (WARN): no rule of FMI 2.0, a host's expectation
+    ("side_effect", {"simulation (ME)": "WARN differs from fmpy.simulate_fmu of the same FMU "
+                                        "(CVode, rtol 1e-08, 501 points; relative to max(1, "
+                                        "|value|), at most 1e-06): x by "}),
+    ("abort_at_exit", {"exit (ME)": "WARN the FMU crashed the process at exit (SIGABRT)",
+                       "C host (ME)": "WARN the FMU crashed the C host after the steps (in "
                                       "fmi2Terminate, fmi2FreeInstance, dlclose or at exit) "
                                       "(SIGABRT)"}),
-    ("needs_home", {"C host (ME)": "fmi2ExitInitializationMode returned fmi2Error (status 3); "
-                                   "it logged: [Decay_1] status 3 logStatusError: "
+    ("needs_home", {"C host (ME)": "WARN fmi2ExitInitializationMode returned fmi2Error (status "
+                                   "3); it logged: [Decay_1] status 3 logStatusError: "
                                    "fmi2ExitInitializationMode: HOME is not set"}),
-    # defects every run meets: each check that runs the FMU fails the same way
-    ("nan", {name: "(in CVode's step): getDerivatives gave non-finite values: der(x)"
+    # errors (FAIL), those of FMU state, reset and two instances confirmed by hand
+    ("state_keeps_count", {"FMU state (ME)": "FAIL get/set: after setting the state of t = "
+                                             "1.5 s, resets differ from those of then"
+                                             + BY_HAND + "get/set: the values right after "
+                                             "setting the state of t = "}),
+    ("reset_keeps_count", {"reset (ME)": "FAIL the run after fmi2Reset differs in resets"
+                                         + BY_HAND + "the run after reset differs in resets"}),
+    ("shared", {"two instances (ME)": "FAIL 2 instances run in turn: instance1 differs from an "
+                                      "instance alone in resets" + BY_HAND + "2 instances "
+                                      "stepped in turn: instance1 differs from an instance "
+                                      "alone in resets"}),
+    ("needs_logging", {"logging off (ME)": "FAIL logging_off: exitInitializationMode returned "
+                                           "fmi2Error: fmi2ExitInitializationMode: this FMU "
+                                           "needs loggingOn=true"}),
+    # defects every run meets: each check that runs the FMU fails the same way (a warning)
+    ("nan", {name: "WARN (in CVode's step): getDerivatives gave non-finite values: der(x)"
              for name in named("(ME)")[:5] if name != "FMU state (ME)"}),
-    ("endless_events", {**{name: "t = 0 s: initialization: newDiscreteStatesNeeded is still "
-                                 "true after 100 calls of fmi2NewDiscreteStates"
+    ("endless_events", {**{name: "WARN t = 0 s: initialization: newDiscreteStatesNeeded is "
+                                 "still true after 100 calls of fmi2NewDiscreteStates"
                            for name in named("(ME)")[:5] if name != "FMU state (ME)"},
-                        "C host (ME)": "event iteration: newDiscreteStatesNeeded stays true"}),
+                        "C host (ME)": "WARN event iteration: newDiscreteStatesNeeded stays "
+                                       "true"}),
 ])
 def test_a_broken_model_exchange_fmu_fails_exactly_its_check(decays, variant, expected):
     proc = check(decays[variant])
-    assert proc.returncode == 1
-    got = failing(lines_by_check(proc.stdout))
+    errors = any(words.startswith("FAIL ") for words in expected.values())
+    assert proc.returncode == (1 if errors else 0)
+    checks = lines_by_check(proc.stdout)
+    got = failing(checks)
     assert list(got) == list(expected), proc.stdout
     for name, words in expected.items():
+        status, words = words.split(" ", 1)
+        assert checks[name][0] == status, (name, checks[name])
         assert words in got[name], (name, got[name])
+    if variant == "side_effect":   # --strict: the warnings fail too
+        assert check(decays[variant], "--strict").returncode == 1
 
 
 @pytest.mark.parametrize("asked", ["cs", "both"])

@@ -23,7 +23,7 @@ STATIC = ["model description", "fmpy validation", "XSD", "units"]
 
 
 def statuses(report) -> dict[str, tuple[str, str]]:
-    return {r.name: (r.status, r.detail) for r in report.results}
+    return {r.name: (r.shown(report.strict), r.detail) for r in report.results}
 
 
 @pytest.fixture(scope="module")
@@ -85,17 +85,19 @@ def test_fmi3_types_arrays_and_the_serialized_state(built):
     assert got["reset"] == ("pass", "the run after fmi3Reset repeats 10 steps exactly")
 
 
-# what each broken variant fails (the words in its detail); "nan" is a defect every run
-# meets: each check that compares or reads the values fails
-BROKEN = {"state_keeps_count": {"FMU state": "get/set: after "},
-          "reset_keeps_count": {"reset": "the run after {reset} differs in "},
-          "shared": {"two instances": ""},
-          "needs_logging": {"logging off": "{init} returned {fmi}Error: {init}: this FMU "
-                                           "needs loggingOn=true"},
-          "abort_at_exit": {"exit": "the FMU crashed the process at exit (SIGABRT)",
-                            "C host": "the FMU crashed the C host after the steps (in "
-                                      "{ends}, dlclose or at exit) (SIGABRT)"},
-          "nan": {"simulation": "", "FMU state": "", "reset": "", "two instances": ""}}
+# what each broken variant fails: the status shown ("fail": an error, "warn": a warning)
+# and the words in its detail; "nan" is a defect every run meets: its outputs are not
+# finite (a warning: FMI does not forbid NaN), and the runs that compare values repeat
+# each other (a NaN where a NaN was)
+BROKEN = {"state_keeps_count": {"FMU state": ("fail", "get/set: after ")},
+          "reset_keeps_count": {"reset": ("fail", "the run after {reset} differs in ")},
+          "shared": {"two instances": ("fail", "confirmed by fmpy's ")},
+          "needs_logging": {"logging off": ("fail", "{init} returned {fmi}Error: {init}: "
+                                                    "this FMU needs loggingOn=true")},
+          "abort_at_exit": {"exit": ("warn", "the FMU crashed the process at exit (SIGABRT)"),
+                            "C host": ("warn", "the FMU crashed the C host after the steps "
+                                               "(in {ends}, dlclose or at exit) (SIGABRT)")},
+          "nan": {"simulation": ("warn", "non-finite outputs")}}
 # (builder, name suffix, the names of the version's calls, the checks the version lacks)
 FMI3 = dict(reset="fmi3Reset", fmi="fmi3", init="fmi3ExitInitializationMode",
             ends="fmi3Terminate, fmi3FreeInstance")
@@ -116,17 +118,22 @@ FMUS = {"types3": (fmu_kit.build_types3, "", FMI3, ()),
 def test_a_broken_fmu_of_fmi_1_or_3_fails_exactly_its_check(built, fmu, variant):
     build, suffix, names, lacks = FMUS[fmu]
     report = check_fmu(built(build, variant))
-    failed = {name: detail for name, (status, detail) in statuses(report).items()
-              if status == "fail"}
-    expected = {name: words.format(**names) for name, words in BROKEN[variant].items()
-                if name not in lacks}
+    # every finding but the units' (a warning of the unbroken FMUs too)
+    failed = {name: (status, detail) for name, (status, detail) in statuses(report).items()
+              if status in ("fail", "warn") and name != "units"}
+    expected = {name: (status, words.format(**names))
+                for name, (status, words) in BROKEN[variant].items() if name not in lacks}
     if variant == "nan" and suffix:   # Model Exchange: the derivative, in every run
-        expected["logging off"] = "gave non-finite values"
+        expected = {name: ("warn", "gave non-finite values") for name in
+                    ("simulation", "FMU state", "reset", "two instances", "logging off")
+                    if name not in lacks}
         # and the C host's forward Euler sets a NaN state, which the FMU refuses
-        expected["C host"] = "SetContinuousStates returned "
+        expected["C host"] = ("warn", "SetContinuousStates returned ")
     assert list(failed) == [name + suffix for name in expected], report.format()
-    for name, words in expected.items():
-        assert words in failed[name + suffix], (name, failed[name + suffix])
+    for name, (status, words) in expected.items():
+        assert failed[name + suffix][0] == status, (name, failed[name + suffix])
+        assert words in failed[name + suffix][1], (name, failed[name + suffix])
+    assert report.passed == all(status == "warn" for status, _ in expected.values())
 
 
 @pytest.mark.parametrize("build", [fmu_kit.build_types3, fmu_kit.build_ramp1])
