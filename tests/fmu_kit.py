@@ -91,6 +91,57 @@ TICKER = {"": [], "shared": ["-DSHARED_STATE"], "chatty": ["-DLOG_WHEN_OFF"],
           "ends_unasked_stray": ["-DEND_AT=0.5", "-DNO_BOOLEAN_STATUS", "-DSTRAY_LOG"]}
 
 
+# FMUs that hold the check to the capability flags they declare: (source's builder, the
+# compile flags, the model description's (old text -> new text)); each fails or crashes on
+# what its flags rule out (the sources say how), so a check that keeps to them passes
+_TICKER_CS = '<CoSimulation modelIdentifier="TickerC" canHandleVariableCommunicationStepSize="true"'
+DECLARING = {
+    "ticker_once": ("ticker", ["-DONCE_PER_PROCESS"], [(
+        _TICKER_CS, _TICKER_CS + ' canBeInstantiatedOnlyOncePerProcess="true"')]),
+    "ticker_fixed_step": ("ticker", ["-DFIXED_STEP"], [(
+        _TICKER_CS, _TICKER_CS.replace('"true"', '"false"'))]),
+    "ticker_unpromised": ("ticker", ["-DUNPROMISED"], [(
+        _TICKER_CS, _TICKER_CS + ' canGetAndSetFMUstate="false" canSerializeFMUstate="false" '
+        'providesDirectionalDerivative="false" canInterpolateInputs="false" '
+        'maxOutputDerivativeOrder="0" canRunAsynchronuously="false"')]),
+    "ticker_needs_tool": ("ticker", [], [(_TICKER_CS, _TICKER_CS + ' needsExecutionTool="true"')]),
+    "ticker_own_memory": ("ticker", [], [(
+        _TICKER_CS, _TICKER_CS + ' canNotUseMemoryManagementFunctions="true"')]),
+    "types3_once": ("types3", ["-DONCE_PER_PROCESS"], []),   # + ONLY_ONCE["fmi3"]
+    "types3_no_serialization": ("types3", ["-DNO_SERIALIZATION"], [(
+        'canSerializeFMUState="true"', 'canSerializeFMUState="false"')]),
+    "ramp1_once": ("ramp1", ["-DONCE_PER_PROCESS"], []),     # + ONLY_ONCE["fmi1"]
+    "bounce3_once": ("bounce3", ["-DONCE_PER_PROCESS"], [(
+        'canGetAndSetFMUState="true"', 'canGetAndSetFMUState="true" '
+        'canBeInstantiatedOnlyOncePerProcess="true"')]),
+}
+
+
+def build_declaring(dest: Path, name: str) -> Path:
+    """``dest/<Model>_<name>.fmu``: the FMU of ``DECLARING[name]``, declaring its flag."""
+    source_of, flags, changes = DECLARING[name]
+    source = {"ticker": C_FMU / "ticker.c", "types3": C_FMU / "fmi3" / "types3.c",
+              "ramp1": C_FMU / "fmi1" / "ramp1.c", "bounce3": C_FMU / "me3" / "bounce3.c"}[
+        source_of]
+    xml = C_FMU / "ticker.xml" if source_of == "ticker" else source.with_name(
+        "modelDescription.xml")
+    text = xml.read_text()
+    if source_of in ("types3", "ramp1") and name.endswith("_once"):
+        changes = [ONLY_ONCE["fmi3" if source_of == "types3" else "fmi1"]]
+    for old, new in changes:
+        assert text.count(old) == 1, old
+        text = text.replace(old, new)
+    declared = dest / f"modelDescription_{name}.xml"
+    declared.write_text(text)
+    suffix = "_" + name.split("_", 1)[1]
+    if source_of == "ticker":
+        return compile_c_fmu(source, declared, "TickerC", dest, flags=flags, suffix=suffix)
+    identifier = {"types3": "Types3", "ramp1": "Ramp1", "bounce3": "Bounce3"}[source_of]
+    platform = "linux64" if source_of == "ramp1" else "x86_64-linux"
+    return _with_fmpy_headers(source, identifier, dest, platform, flags=flags, suffix=suffix,
+                              model_description=declared)
+
+
 def build_ticker(dest: Path, variant: str = "") -> Path:
     """``dest/TickerC[_variant].fmu`` from c_fmu/ticker.c and c_fmu/ticker.xml."""
     return compile_c_fmu(C_FMU / "ticker.c", C_FMU / "ticker.xml", "TickerC", dest,

@@ -6,8 +6,9 @@
  * FMU_HAS_INTEGER first (and its own fmi2Get/SetInteger), one that reports fmi2Terminated
  * FMU_HAS_BOOLEAN_STATUS (and its own fmi2GetBooleanStatus), one that reports its last
  * successful time FMU_HAS_REAL_STATUS (and its own fmi2GetRealStatus); likewise
- * FMU_HAS_BOOLEAN, FMU_HAS_STRING, FMU_HAS_FMU_STATE (get, set, free; no serialization) and
- * FMU_HAS_FREE_INSTANCE for an FMU with its own functions of those. */
+ * FMU_HAS_BOOLEAN, FMU_HAS_STRING, FMU_HAS_FMU_STATE (get, set, free), FMU_HAS_SERIALIZATION
+ * (the three of the serialized state), FMU_HAS_DERIVATIVES (directional, input and output
+ * derivatives) and FMU_HAS_FREE_INSTANCE for an FMU with its own functions of those. */
 EXPORT const char *fmi2GetTypesPlatform(void) { return "default"; }
 EXPORT const char *fmi2GetVersion(void) { return "2.0"; }
 EXPORT S fmi2SetDebugLogging(C c, int on, size_t n, const char *const cat[])
@@ -37,13 +38,17 @@ UNSUPPORTED(fmi2GetFMUstate, void **s)
 UNSUPPORTED(fmi2SetFMUstate, void *s)
 UNSUPPORTED(fmi2FreeFMUstate, void **s)
 #endif
+#ifndef FMU_HAS_SERIALIZATION
 UNSUPPORTED(fmi2SerializedFMUstateSize, void *s, size_t *n)
 UNSUPPORTED(fmi2SerializeFMUstate, void *s, char *b, size_t n)
 UNSUPPORTED(fmi2DeSerializeFMUstate, const char *b, size_t n, void **s)
+#endif
+#ifndef FMU_HAS_DERIVATIVES
 UNSUPPORTED(fmi2GetDirectionalDerivative, const VR *u, size_t nu, const VR *z, size_t nz,
             const double *dv, double *dz)
 UNSUPPORTED(fmi2SetRealInputDerivatives, const VR *vr, size_t n, const int *o, const double *v)
 UNSUPPORTED(fmi2GetRealOutputDerivatives, const VR *vr, size_t n, const int *o, double *v)
+#endif
 UNSUPPORTED(fmi2GetStatus, int k, int *v)
 #ifndef FMU_HAS_REAL_STATUS
 UNSUPPORTED(fmi2GetRealStatus, int k, double *v)

@@ -28,6 +28,17 @@
  *                           a discard whose reason the master cannot ask)
  *   -DSTRAY_LOG             with -DNO_BOOLEAN_STATUS: that message is logged with a NULL
  *                           componentEnvironment, so that a host's default logger prints it
+ * Variants that hold a host to the capability flags their model description declares (each
+ * fails or crashes on what its flags rule out; a host that keeps to the flags never sees it):
+ *   -DONCE_PER_PROCESS      a second fmi2Instantiate in the process returns NULL (logged), as
+ *                           canBeInstantiatedOnlyOncePerProcess="true" allows
+ *   -DFIXED_STEP            fmi2DoStep with another step size than the first returns
+ *                           fmi2Error, as canHandleVariableCommunicationStepSize="false" allows
+ *   -DUNPROMISED            the FMU state, serialization, directional, input and output
+ *                           derivative functions and fmi2CancelStep raise SIGSEGV (none of
+ *                           them is declared: canGetAndSetFMUstate, canSerializeFMUstate,
+ *                           providesDirectionalDerivative, canInterpolateInputs,
+ *                           maxOutputDerivativeOrder and canRunAsynchronuously stay false)
  * The FMI 2.0 types are declared here (same ABI as the standard's headers).
  */
 #include <signal.h>
@@ -86,7 +97,34 @@ static void defaults(State *s)
 #define FMU_HAS_INTEGER
 #define FMU_HAS_BOOLEAN_STATUS
 #define FMU_HAS_REAL_STATUS
+#ifdef UNPROMISED
+#define FMU_HAS_FMU_STATE
+#define FMU_HAS_SERIALIZATION
+#define FMU_HAS_DERIVATIVES
+#endif
 #include "fmi2_common.h"
+
+#ifdef UNPROMISED
+static int *volatile unpromised; /* NULL, unknown to the compiler */
+#define CRASHES(NAME, ...) \
+    EXPORT S NAME(C c, __VA_ARGS__) { (void)c; *unpromised = 1; return ERROR; }
+CRASHES(fmi2GetFMUstate, void **s)
+CRASHES(fmi2SetFMUstate, void *s)
+CRASHES(fmi2FreeFMUstate, void **s)
+CRASHES(fmi2SerializedFMUstateSize, void *s, size_t *n)
+CRASHES(fmi2SerializeFMUstate, void *s, char *b, size_t n)
+CRASHES(fmi2DeSerializeFMUstate, const char *b, size_t n, void **s)
+CRASHES(fmi2GetDirectionalDerivative, const VR *u, size_t nu, const VR *z, size_t nz,
+        const double *dv, double *dz)
+CRASHES(fmi2SetRealInputDerivatives, const VR *vr, size_t n, const int *o, const double *v)
+CRASHES(fmi2GetRealOutputDerivatives, const VR *vr, size_t n, const int *o, double *v)
+#endif
+#ifdef ONCE_PER_PROCESS
+static int instantiated; /* instances made in this process */
+#endif
+#ifdef FIXED_STEP
+static double first_step; /* the step size of the process's first fmi2DoStep */
+#endif
 
 EXPORT C fmi2Instantiate(const char *name, int type, const char *guid, const char *res,
                          const Callbacks *cb, int visible, int logging)
@@ -100,6 +138,13 @@ EXPORT C fmi2Instantiate(const char *name, int type, const char *guid, const cha
     if (!logging) {
         cb->logger(cb->environment, name, ERROR, "logStatusError",
                    "this FMU needs loggingOn=true");
+        return NULL;
+    }
+#endif
+#ifdef ONCE_PER_PROCESS
+    if (instantiated++) {
+        cb->logger(cb->environment, name, ERROR, "logStatusError",
+                   "canBeInstantiatedOnlyOncePerProcess: this process made an instance before");
         return NULL;
     }
 #endif
@@ -198,12 +243,25 @@ EXPORT S fmi2GetRealStatus(C c, int kind, double *value)
     *value = STATE((Model *)c)->t;
     return OK;
 }
+#ifdef UNPROMISED
+EXPORT S fmi2CancelStep(C c) { (void)c; *unpromised = 1; return ERROR; }
+#else
 EXPORT S fmi2CancelStep(C c) { (void)c; return ERROR; }
+#endif
 EXPORT S fmi2DoStep(C c, double t, double h, int no_prior)
 {
     Model *m = (Model *)c;
     State *s = STATE(m);
     (void)no_prior;
+#ifdef FIXED_STEP
+    if (first_step == 0)
+        first_step = h;
+    if (h != first_step) {
+        LOG(m, ERROR, "logStatusError", "canHandleVariableCommunicationStepSize=false: step "
+            "size %g, not %g", h, first_step);
+        return ERROR;
+    }
+#endif
 #ifdef STOP_AT
     if (t + h > STOP_AT + 1e-9) {
         s->terminated = 1;

@@ -23,6 +23,8 @@
  *   -DRESET_KEEPS_COUNT      fmiResetSlave leaves steps as it is
  *   -DSHARED_STATE           every instantiation returns the same one instance
  *   -DFAIL_WITHOUT_LOGGING   fmiInitializeSlave fails with loggingOn = false
+ *   -DONCE_PER_PROCESS       a second fmiInstantiateSlave in the process returns NULL
+ *                            (logged), as canBeInstantiatedOnlyOncePerProcess="true" allows
  *   -DABORT_AT_EXIT          a destructor raises SIGABRT (link with -Wl,-z,nodelete: at exit)
  */
 #include <math.h>
@@ -104,6 +106,16 @@ fmi1Component FN(fmiInstantiateSlave)(fmi1String instanceName, fmi1String fmuGUI
                              "wrong GUID %s (this FMU is " GUID ")", fmuGUID ? fmuGUID : "(null)");
         return NULL;
     }
+#ifdef ONCE_PER_PROCESS
+    static int instantiated; /* instances made in this process */
+    if (instantiated++) {
+        if (functions.logger)
+            functions.logger(NULL, instanceName, fmi1Error, "error",
+                             "canBeInstantiatedOnlyOncePerProcess: this process made an "
+                             "instance before");
+        return NULL;
+    }
+#endif
 #ifdef SHARED_STATE
     m = &the_one;
 #else

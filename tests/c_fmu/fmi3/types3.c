@@ -49,6 +49,10 @@
  *   -DSHARED_STATE           every instantiation returns the same one instance
  *   -DFAIL_WITHOUT_LOGGING   fmi3ExitInitializationMode fails with loggingOn = false
  *   -DABORT_AT_EXIT          a destructor raises SIGABRT (link with -Wl,-z,nodelete: at exit)
+ *   -DONCE_PER_PROCESS       a second instantiation in the process returns NULL (logged), as
+ *                            canBeInstantiatedOnlyOncePerProcess="true" allows
+ *   -DNO_SERIALIZATION       fmi3SerializedFMUStateSize raises SIGSEGV (for a model
+ *                            description with canSerializeFMUState="false")
  */
 #include <math.h>
 #include <signal.h>
@@ -429,6 +433,14 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String tok
         fail(&probe, "no intermediate variables (providesIntermediateUpdate=false)");
         return NULL;
     }
+#ifdef ONCE_PER_PROCESS
+    static int instantiated; /* instances made in this process */
+    if (instantiated++) {
+        fail(&probe, "canBeInstantiatedOnlyOncePerProcess: this process made an instance "
+             "before");
+        return NULL;
+    }
+#endif
 #ifdef SHARED_STATE
     m = &the_one;
 #else
@@ -609,6 +621,9 @@ fmi3Status fmi3FreeFMUState(fmi3Instance c, fmi3FMUState *state)
 fmi3Status fmi3SerializedFMUStateSize(fmi3Instance c, fmi3FMUState state, size_t *size)
 {
     (void)c; (void)state;
+#ifdef NO_SERIALIZATION
+    raise(SIGSEGV);   /* canSerializeFMUState="false": a host never calls this */
+#endif
     *size = sizeof(Serialized);
     return fmi3OK;
 }

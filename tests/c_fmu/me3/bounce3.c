@@ -103,7 +103,9 @@ typedef struct {
  *   -DRESET_KEEPS_COUNT      fmi3Reset leaves bounces as it is
  *   -DSHARED_STATE           every instantiation returns the same one instance
  *   -DFAIL_WITHOUT_LOGGING   fmi3ExitInitializationMode fails with loggingOn = false
- *   -DABORT_AT_EXIT          a destructor raises SIGABRT (link with -Wl,-z,nodelete: at exit) */
+ *   -DABORT_AT_EXIT          a destructor raises SIGABRT (link with -Wl,-z,nodelete: at exit)
+ *   -DONCE_PER_PROCESS       a second instantiation in the process returns NULL (logged), as
+ *                            canBeInstantiatedOnlyOncePerProcess="true" allows */
 #ifdef ABORT_AT_EXIT
 __attribute__((destructor)) static void crash(void) { raise(SIGABRT); }
 #endif
@@ -341,6 +343,14 @@ fmi3Instance fmi3InstantiateModelExchange(fmi3String instanceName,
              "is " TOKEN ")", token ? token : "(null)");
         return NULL;
     }
+#ifdef ONCE_PER_PROCESS
+    static int instantiated; /* instances made in this process */
+    if (instantiated++) {
+        FAIL(&probe, "canBeInstantiatedOnlyOncePerProcess: this process made an instance "
+             "before");
+        return NULL;
+    }
+#endif
 #ifdef SHARED_STATE
     ins = &the_one;
 #else
