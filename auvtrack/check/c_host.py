@@ -13,6 +13,8 @@ import subprocess
 import tempfile
 from pathlib import Path
 
+from auvtrack.check import child   # the host's process group is killed on a timeout
+
 SOURCE = Path(__file__).resolve().parent / "hosts" / "fmi2_host.c"
 # the host of each FMI version
 SOURCES = {"1.0": SOURCE.with_name("fmi1_host.c"), "2.0": SOURCE,
@@ -88,7 +90,9 @@ def run_host(exe: Path, fmu_dirs, options=(), timeout: float | None = None,
              env: dict | None = None) -> subprocess.CompletedProcess:
     """``exe [options] FMU_DIR...`` with an empty environment (or only ``env``), in a new
     empty folder. ``subprocess.TimeoutExpired`` when it does not end within ``timeout`` s."""
+    cmd = [str(exe), *map(str, options), *map(str, fmu_dirs)]
     with tempfile.TemporaryDirectory(prefix="auvtrack_host_cwd_") as cwd:
-        return subprocess.run([str(exe), *map(str, options), *map(str, fmu_dirs)],
-                              env=env or {}, cwd=cwd, capture_output=True, text=True,
-                              timeout=timeout)
+        stdout, stderr, code = child.run(cmd, timeout, env=env or {}, cwd=cwd)
+    if code is None:
+        raise subprocess.TimeoutExpired(cmd, timeout, stdout, stderr)
+    return subprocess.CompletedProcess(cmd, code, stdout, stderr)

@@ -29,8 +29,8 @@ def by_hand(path: Path, check: str, interface: str, steps: int, h: float | None,
                "--interface", interface, "--steps", steps, "--work", work]
         cmd += ["--step-size", repr(h)] if h else []
         stdout, stderr, code = child.run(cmd, timeout)
-    if code is None:
-        return None, f"no answer within {timeout:g} s"
+    if code is None:   # the same calls hang: that reproduces a hang (and fails anything)
+        return True, f"no answer within {timeout:g} s (the FMU hangs there too)"
     if code < 0:
         return True, (f"the FMU crashed the process ({child.signal_name(code)})"
                       f"{crash.where(stderr, version)}")

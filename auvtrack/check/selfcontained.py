@@ -25,7 +25,7 @@ import tempfile
 import zipfile
 from pathlib import Path
 
-from auvtrack.check import c_host
+from auvtrack.check import c_host, child
 from auvtrack.check.report import FAIL, PASS, SKIP, Result
 
 NAME = "self-contained"
@@ -128,11 +128,13 @@ def check_self_contained(path: Path, options: list[str], timeout: float,
             if plain.returncode != 0:
                 return Result(name, SKIP, "the FMU does not run in the C host even with "
                               "this machine's Pythons visible (check 'C host')")
-            proc = subprocess.run(
-                [*namespace, "/bin/sh", "-c", HIDE, "hide", *hidden, "--",
-                 strace, "-f", "-qq", "-e", "trace=open,openat,openat2,execve",
-                 "-e", "status=successful", "-o", str(log), *host],
-                env={}, cwd=work, capture_output=True, text=True, timeout=timeout)
+            cmd = [*namespace, "/bin/sh", "-c", HIDE, "hide", *hidden, "--",
+                   strace, "-f", "-qq", "-e", "trace=open,openat,openat2,execve",
+                   "-e", "status=successful", "-o", str(log), *host]
+            stdout, stderr, code = child.run(cmd, timeout, env={}, cwd=work)
+            if code is None:   # the process group (the host under strace) is killed
+                raise subprocess.TimeoutExpired(cmd, timeout)
+            proc = subprocess.CompletedProcess(cmd, code, stdout, stderr)
         except subprocess.TimeoutExpired:
             return Result(name, FAIL, f"no answer within {timeout:g} s (the FMU hangs?)")
         where = f"with {', '.join(hidden)} hidden"
