@@ -188,13 +188,14 @@ def emit(item: dict) -> None:
 
 
 def hold_library(unzipped: str, md, interface: str = "cs"):
-    """One handle of the FMU's binary, so it stays loaded from check to check (None when it
-    does not load: the checks say why)."""
+    """(one handle of the FMU's binary, so it stays loaded from check to check; None and
+    why when it does not load: then every check says so)."""
     binary = Path(unzipped, binary_of(md, interface))
     try:
-        return ctypes.CDLL(str(binary))
-    except OSError:
-        return None
+        return ctypes.CDLL(str(binary)), None
+    except OSError as e:
+        return None, ("the FMU's binary does not load here: "
+                      f"{str(e).replace(str(unzipped) + '/', '')}")
 
 
 def probe_for(unzipped: str, md, args, model=None) -> Probe:
@@ -203,6 +204,15 @@ def probe_for(unzipped: str, md, args, model=None) -> Probe:
         experiment = me_experiment(md)
         return Probe(unzipped, md, experiment.points, experiment.interval, "me", model)
     return Probe(unzipped, md, args.steps, args.step_size or default_step(md), model=model)
+
+
+def ruled_out_by_flags(probe: Probe, name: str) -> str | None:
+    """Why the check ``name`` does not run on this FMU whatever happens (its flags), if so."""
+    if name == "FMU state" and not probe.declares("canGetAndSetFMUstate"):
+        return probe.no_state()
+    if name == "two instances" and probe.only_once():
+        return probe.only_once()[1]
+    return None
 
 
 def model_of(fmu: str, unzipped: str, md, interface: str):
@@ -237,7 +247,7 @@ def main(argv=None) -> int:
             tempfile.TemporaryDirectory(prefix="auvtrack_probe_"))
         md = read_model_description(args.fmu, validate=False)  # validation: its own check
         unzipped = extract(args.fmu, unzipdir=folder)
-        library = hold_library(unzipped, md, args.interface)
+        library, unloadable = hold_library(unzipped, md, args.interface)
         model, refused = model_of(args.fmu, unzipped, md, args.interface)
         probe = probe_for(unzipped, md if model is None else model.description, args, model)
         probe.only_once_per_process = args.only_once
@@ -246,6 +256,12 @@ def main(argv=None) -> int:
                 continue
             if refused:
                 emit({"check": name, "status": "skip", "detail": refused, "steps": 0})
+                continue
+            if unloadable:   # unless the FMU's flags rule the check out anyway
+                ruled_out = ruled_out_by_flags(probe, name)
+                emit({"check": name, "status": "skip", "detail": ruled_out, "steps": 0}
+                     if ruled_out else {"check": name, "status": "fail",
+                                        "detail": unloadable, "kind": "load", "steps": 0})
                 continue
             kind = KINDS[name]
             try:

@@ -68,6 +68,8 @@ KINDS = {
     "contract": "the role's interface contract (fmus/contract.py, docs/interface.md)",
     "not confirmed": _NO_RULE + "a second, independent way of making the same calls did "
                      "not reproduce it",
+    "load": _NO_RULE + "an FMU may need libraries beside the C library (FMI 2.0 §2.3 "
+            "recommends shipping them in binaries/); this machine lacks one, so nothing ran",
     "internal": "not a finding about the FMU: auvtrack check's own error (please report it)",
     "no binary": _NO_RULE + "an FMU may ship binaries for any platforms; nothing runs "
                  "here without binaries/linux64 (FMI 3.0: x86_64-linux)",
