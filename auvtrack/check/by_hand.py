@@ -23,6 +23,7 @@ import argparse
 import faulthandler
 import json
 import math
+import os
 import sys
 from ctypes import c_double
 
@@ -32,6 +33,7 @@ from fmpy.fmi2 import FMU2Model, FMU2Slave
 from fmpy.fmi3 import FMU3Model, FMU3Slave
 
 from auvtrack.check.fmu_instance import default_step, differ, me_experiment
+from master.fmi.fmi1 import read_statuses
 
 CLASSES = {("1.0", "cs"): FMU1Slave, ("2.0", "cs"): FMU2Slave, ("3.0", "cs"): FMU3Slave,
            ("1.0", "me"): FMU1Model, ("2.0", "me"): FMU2Model, ("3.0", "me"): FMU3Model}
@@ -79,6 +81,11 @@ class ByHand:
                         and v.type in (GET3 if self.version == "3.0" else GET)
                         and _count(v) is not None]
         self.t, self.next_event, self.z = 0.0, math.inf, None
+        self.stopped = False   # the FMU asked to terminate
+        if self.version == "1.0" and interface == "cs":
+            # fmpy 0.3.32 declares fmi1DoStep & co. as returning a string: a status other
+            # than fmiOK would be read as a pointer (a crash); read them as int
+            read_statuses(self.fmu)
         self.fmu.instantiate(loggingOn=True)
         self.initialize()
 
@@ -126,7 +133,7 @@ class ByHand:
             self.fmu.setFMUstate(state)
         else:
             self.fmu.setFMUState(state)
-        self.t, self.next_event = t, next_event
+        self.t, self.next_event, self.stopped = t, next_event, False
         if self.interface == "me":
             self.z = self._indicators()
 
@@ -255,12 +262,16 @@ class ByHand:
 
 
 def run(inst: ByHand, h: float, n: int) -> list[dict]:
-    """Up to n steps: the values after each (fewer when the FMU asks to terminate)."""
+    """Up to n steps: the values after each (fewer when the FMU asks to terminate: then
+    ``inst.stopped``, and no further step until its state is set)."""
     rows = []
     for _ in range(n):
+        if inst.stopped:
+            break
         try:
             inst.step(h)
         except Stopped:
+            inst.stopped = True
             break
         rows.append(inst.values())
     return rows
@@ -273,9 +284,15 @@ def differs(first: list[dict], again: list[dict]) -> str | None:
 
 
 def state(open_, h: float, n: int) -> tuple[bool, str]:
-    """n steps, get the state, n steps, set it, n steps: identical; also serialized."""
+    """n steps, get the state, n steps, set it, n steps: identical; also serialized (Model
+    Exchange, as the check: the state of the middle, n/2 steps, then n/2 steps)."""
     inst = open_("by_hand")
+    n = n // 2 if inst.interface == "me" else n
     run(inst, h, n)
+    if inst.stopped:
+        inst.fmu.freeInstance()
+        return False, f"the FMU asked to terminate at t = {inst.t:g} s, before the state " \
+            "was to be got (the check skips that case)"
     t1, next_event, now = inst.t, inst.next_event, inst.values()
     saved = inst.get_state()
     first = run(inst, h, n)
@@ -285,9 +302,10 @@ def state(open_, h: float, n: int) -> tuple[bool, str]:
         states.append(("serialize/deserialize", inst.round_trip(saved)))
     for label, each in states:
         inst.set_state(each, t1, next_event)
-        if inst.interface == "me" and differ(list(now), [now], [inst.values()]):
-            return True, f"{label}: the values right after setting the state of t = {t1:g} s " \
-                f"differ from those of then"
+        diff = differ(list(now), [now], [inst.values()]) if inst.interface == "me" else []
+        if diff:
+            return True, f"{label}: right after setting the state of t = {t1:g} s, " \
+                f"{', '.join(diff)} differ from those of then"
         diff = differs(first, run(inst, h, n))
         if diff:
             return True, f"{label}: after restoring the state of t = {t1:g} s, {diff} differ"
@@ -299,9 +317,11 @@ def state(open_, h: float, n: int) -> tuple[bool, str]:
 
 
 def reset(open_, h: float, n: int) -> tuple[bool, str]:
+    """n steps, reset (and initialize), n steps: identical."""
     inst = open_("by_hand")
     first = run(inst, h, n)
     inst.reset()
+    inst.stopped = False
     diff = differs(first, run(inst, h, n))
     inst.end()
     if diff:
@@ -310,6 +330,7 @@ def reset(open_, h: float, n: int) -> tuple[bool, str]:
 
 
 def two_instances(open_, h: float, n: int) -> tuple[bool, str]:
+    """An instance alone, n steps; two stepped in turn: each identical to it."""
     alone = open_("alone")
     reference = run(alone, h, n)
     alone.end()
@@ -332,6 +353,23 @@ def two_instances(open_, h: float, n: int) -> tuple[bool, str]:
 CHECKS = {"FMU state": state, "reset": reset, "two instances": two_instances}
 
 
+def verdict(fmu: str, check: str, interface: str, steps: int, step_size: float | None,
+            work: str) -> tuple[bool, str]:
+    """(whether ``check`` fails the by-hand way, what it saw), the FMU extracted into
+    ``work`` (an empty folder the caller removes)."""
+    md = fmpy.read_model_description(fmu, validate=False)
+    unzipped = fmpy.extract(fmu, unzipdir=os.path.abspath(work))
+    if interface == "me":
+        experiment = me_experiment(md)
+        h, n = experiment.interval, min(ME_STEPS, experiment.points)
+    else:
+        h, n = step_size or default_step(md), steps
+    try:
+        return CHECKS[check](lambda name: ByHand(unzipped, md, interface, name), h, n)
+    except Exception as e:  # noqa: BLE001 - a failed call is a finding too
+        return True, f"{type(e).__name__}: {e}"
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python -m auvtrack.check.by_hand")
     parser.add_argument("fmu")
@@ -343,18 +381,8 @@ def main(argv=None) -> int:
                         "into, which the caller removes")
     args = parser.parse_args(argv)
     faulthandler.enable()
-    md = fmpy.read_model_description(args.fmu, validate=False)
-    unzipped = fmpy.extract(args.fmu, unzipdir=args.work)
-    if args.interface == "me":
-        experiment = me_experiment(md)
-        h, n = experiment.interval, min(ME_STEPS, experiment.points)
-    else:
-        h, n = args.step_size or default_step(md), args.steps
-    try:
-        failed, detail = CHECKS[args.check](
-            lambda name: ByHand(unzipped, md, args.interface, name), h, n)
-    except Exception as e:  # noqa: BLE001 - a failed call is a finding too
-        failed, detail = True, f"{type(e).__name__}: {e}"
+    failed, detail = verdict(args.fmu, args.check, args.interface, args.steps,
+                             args.step_size, args.work)
     print(MARK + json.dumps({"failed": failed, "detail": detail}), flush=True)
     return 0
 

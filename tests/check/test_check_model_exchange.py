@@ -98,8 +98,8 @@ BY_HAND = "; confirmed by fmpy's FMU2Model driven by hand in a fresh process: "
     # errors (FAIL), those of FMU state, reset and two instances confirmed by hand
     ("state_keeps_count", {"FMU state (ME)": "FAIL get/set: after setting the state of t = "
                                              "1.5 s, resets differ from those of then"
-                                             + BY_HAND + "get/set: the values right after "
-                                             "setting the state of t = "}),
+                                             + BY_HAND + "get/set: right after setting the "
+                                             "state of t = 0.596 s, resets differ"}),
     ("reset_keeps_count", {"reset (ME)": "FAIL the run after fmi2Reset differs in resets"
                                          + BY_HAND + "the run after reset differs in resets"}),
     ("shared", {"two instances (ME)": "FAIL 2 instances run in turn: instance1 differs from an "
