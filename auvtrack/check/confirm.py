@@ -20,14 +20,14 @@ from auvtrack.check.rules import severity_of
 CONFIRMED = tuple(CHECKS)   # the checks whose failures are confirmed
 
 
-def by_hand(path: Path, check: str, interface: str, steps: int, h: float | None,
-            timeout: float, version: str) -> tuple[bool | None, str]:
+def by_hand(path: Path, check: str, interface: str, steps: int, timeout: float,
+            version: str) -> tuple[bool | None, str]:
     """(True: the second way fails too, False: it does not, None: it could not tell; what it
-    saw)."""
+    saw): N steps of the default experiment's step size, as the check (co-simulation), or
+    its output points (Model Exchange)."""
     with tempfile.TemporaryDirectory(prefix="auvtrack_byhand_") as work:
         cmd = [sys.executable, "-m", "auvtrack.check.by_hand", path, "--check", check,
                "--interface", interface, "--steps", steps, "--work", work]
-        cmd += ["--step-size", repr(h)] if h else []
         stdout, stderr, code = child.run(cmd, timeout)
     if code is None:   # the same calls hang: that reproduces a hang (and fails anything)
         return True, f"no answer within {timeout:g} s (the FMU hangs there too)"
@@ -42,12 +42,12 @@ def by_hand(path: Path, check: str, interface: str, steps: int, h: float | None,
 
 
 def confirmed(result: Result, path: Path, check: str, interface: str, steps: int,
-              h: float | None, timeout: float, version: str) -> Result:
+              timeout: float, version: str) -> Result:
     """``result`` (a failure of ``check``, an error) with the verdict of the second way."""
     if result.status != FAIL or result.severity != ERROR or check not in CONFIRMED:
         return result
     how = f"fmpy's {class_name(version, interface)} driven by hand in a fresh process"
-    failed, saw = by_hand(path, check, interface, steps, h, timeout, version)
+    failed, saw = by_hand(path, check, interface, steps, timeout, version)
     if failed:
         return replace(result, detail=f"{result.detail}; confirmed by {how}: {saw}")
     severity, rule = severity_of("not confirmed", version)

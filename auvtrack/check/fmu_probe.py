@@ -31,6 +31,7 @@ import tempfile
 from pathlib import Path
 
 from fmpy import extract, freeLibrary, read_model_description
+from fmpy.fmi1 import FMICallException
 
 from master.errors import MasterError
 
@@ -269,7 +270,7 @@ def main(argv=None) -> int:
                 kind = said[0] if said else kind
             except ProbeFailure as e:
                 status, detail, kind = "fail", str(e), e.kind or kind
-            except InstantiateError as e:
+            except (InstantiateError, FMICallException) as e:   # a get that failed, too
                 status, detail = "fail", str(e)
             except Exception as e:  # noqa: BLE001 - reported, then the next check
                 status, detail, kind = "fail", f"{type(e).__name__}: {e}", "internal"

@@ -109,7 +109,7 @@ def run_probe(path: Path, steps: int, timeout: float, interface: str = "cs",
         results.append(_exit_result(code, stage, stderr, timeout, EXIT + suffix, version))
     if confirm:
         results = [confirmed(r, path, r.name[:len(r.name) - len(suffix)], interface, steps,
-                             None, timeout, version or "2.0") for r in results]
+                             timeout, version or "2.0") for r in results]
     return results, taken
 
 
