@@ -48,8 +48,11 @@ def test_no_check_runs_where_a_flag_rules_it_out(declaring, name, skipped):
     report = check_fmu(declaring(name))
     got = shown(report)
     assert report.passed, report.format()
-    assert {n: d for n, (s, d) in got.items() if s == "skip"} == {
-        n + (" (ME)" if name.startswith("bounce3") else ""): d for n, d in skipped.items()}
+    suffix = " (ME)" if name.startswith("bounce3") else ""
+    # self-contained may also be skipped for what this machine lacks (namespaces, strace)
+    assert {n: d for n, (s, d) in got.items() if s == "skip" and (
+        n != "self-contained" + suffix or "self-contained" in skipped)} == {
+        n + suffix: d for n, d in skipped.items()}
     assert {s for n, (s, _) in got.items() if n != "units"} <= {"pass", "skip"}, \
         report.format()
     if name == "types3_no_serialization":
