@@ -134,6 +134,9 @@ def test_a_broken_fmu_of_fmi_1_or_3_fails_exactly_its_check(built, fmu, variant)
         assert failed[name + suffix][0] == status, (name, failed[name + suffix])
         assert words in failed[name + suffix][1], (name, failed[name + suffix])
     assert report.passed == all(status == "warn" for status, _ in expected.values())
+    # every finding names its rule and severity
+    assert all(r.rule and r.severity in ("error", "warning") for r in report.results
+               if r.status == "fail"), report.format()
 
 
 @pytest.mark.parametrize("build", [fmu_kit.build_types3, fmu_kit.build_ramp1])
