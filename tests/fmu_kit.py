@@ -110,7 +110,16 @@ DECLARING = {
     "types3_once": ("types3", ["-DONCE_PER_PROCESS"], []),   # + ONLY_ONCE["fmi3"]
     "types3_no_serialization": ("types3", ["-DNO_SERIALIZATION"], [(
         'canSerializeFMUState="true"', 'canSerializeFMUState="false"')]),
+    "types3_fixed_step": ("types3", ["-DFIXED_STEP"], [(
+        '<CoSimulation modelIdentifier="Types3" canHandleVariableCommunicationStepSize="true"',
+        '<CoSimulation modelIdentifier="Types3" canHandleVariableCommunicationStepSize="false"')]),
+    "types3_no_state": ("types3", ["-DNO_FMU_STATE"], [(
+        'canGetAndSetFMUState="true" canSerializeFMUState="true"',
+        'canGetAndSetFMUState="false" canSerializeFMUState="false"')]),
     "ramp1_once": ("ramp1", ["-DONCE_PER_PROCESS"], []),     # + ONLY_ONCE["fmi1"]
+    "ramp1_fixed_step": ("ramp1", ["-DFIXED_STEP"], [(
+        'canHandleVariableCommunicationStepSize="true"',
+        'canHandleVariableCommunicationStepSize="false"')]),
     "bounce3_once": ("bounce3", ["-DONCE_PER_PROCESS"], [(
         'canGetAndSetFMUState="true"', 'canGetAndSetFMUState="true" '
         'canBeInstantiatedOnlyOncePerProcess="true"')]),

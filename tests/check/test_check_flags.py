@@ -33,6 +33,11 @@ def declaring(tmp_path_factory):
     ("bounce3_once", {"two instances": "canBeInstantiatedOnlyOncePerProcess is declared"}),
     # a step of another size fails: every run keeps one step size
     ("ticker_fixed_step", {"FMU state": "canGetAndSetFMUstate is not declared"}),
+    ("types3_fixed_step", {}),
+    ("ramp1_fixed_step", {"FMU state": "FMI 1.0 has no FMU state (fmiGetFMUstate is FMI "
+                                       "2.0's)"}),
+    # FMI 3.0 without canGetAndSetFMUState: fmi3GetFMUState crashes
+    ("types3_no_state", {"FMU state": "canGetAndSetFMUState is not declared"}),
     # the FMU state, serialization, derivative functions and fmi2CancelStep crash
     ("ticker_unpromised", {"FMU state": "canGetAndSetFMUstate is not declared"}),
     # serialization crashes: the FMU state is got and set, not serialized

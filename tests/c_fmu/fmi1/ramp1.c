@@ -25,6 +25,8 @@
  *   -DFAIL_WITHOUT_LOGGING   fmiInitializeSlave fails with loggingOn = false
  *   -DONCE_PER_PROCESS       a second fmiInstantiateSlave in the process returns NULL
  *                            (logged), as canBeInstantiatedOnlyOncePerProcess="true" allows
+ *   -DFIXED_STEP             fmiDoStep with another step size than the first returns
+ *                            fmiError (canHandleVariableCommunicationStepSize="false")
  *   -DABORT_AT_EXIT          a destructor raises SIGABRT (link with -Wl,-z,nodelete: at exit)
  */
 #include <math.h>
@@ -281,6 +283,16 @@ fmi1Status FN(fmiDoStep)(fmi1Component c, fmi1Real currentCommunicationPoint,
              "size > 0", t, h, m->time);
         return fmi1Error;
     }
+#ifdef FIXED_STEP
+    static double first_step; /* the step size of the process's first fmiDoStep */
+    if (first_step == 0)
+        first_step = h;
+    if (h != first_step) {
+        fail(m, "canHandleVariableCommunicationStepSize=false: step size %g, not %g", h,
+             first_step);
+        return fmi1Error;
+    }
+#endif
     m->x += (m->k + m->u) * h;
     m->time = t + h;
     m->steps += 1;

@@ -53,6 +53,9 @@
  *                            canBeInstantiatedOnlyOncePerProcess="true" allows
  *   -DNO_SERIALIZATION       fmi3SerializedFMUStateSize raises SIGSEGV (for a model
  *                            description with canSerializeFMUState="false")
+ *   -DNO_FMU_STATE           fmi3GetFMUState raises SIGSEGV (canGetAndSetFMUState="false")
+ *   -DFIXED_STEP             fmi3DoStep with another step size than the first returns
+ *                            fmi3Error (canHandleVariableCommunicationStepSize="false")
  */
 #include <math.h>
 #include <signal.h>
@@ -547,6 +550,16 @@ fmi3Status fmi3DoStep(fmi3Instance c, fmi3Float64 t, fmi3Float64 h,
              "size > 0", t, h, m->s.time);
         return fmi3Error;
     }
+#ifdef FIXED_STEP
+    static double first_step; /* the step size of the process's first fmi3DoStep */
+    if (first_step == 0)
+        first_step = h;
+    if (h != first_step) {
+        fail(m, "canHandleVariableCommunicationStepSize=false: step size %g, not %g", h,
+             first_step);
+        return fmi3Error;
+    }
+#endif
 #ifdef END_AT
     if (t + h >= END_AT - 1e-9) {
         h = END_AT - t;
@@ -587,6 +600,9 @@ fmi3Status fmi3Reset(fmi3Instance c)
 
 fmi3Status fmi3GetFMUState(fmi3Instance c, fmi3FMUState *state)
 {
+#ifdef NO_FMU_STATE
+    raise(SIGSEGV);   /* canGetAndSetFMUState="false": a host never calls this */
+#endif
     Values *copy = *state ? *state : malloc(sizeof *copy);
     if (!copy)
         return fmi3Error;
