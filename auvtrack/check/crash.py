@@ -11,7 +11,6 @@ _FRAME = re.compile(r'^\s+File "(?P<file>[^"]+)", line \d+ in (?P<function>\w+)'
 _FATAL = "Fatal Python error:"
 # fmpy's and the master's FMI classes: their method names are FMI's, bar the prefix
 _FMI_FILES = re.compile(r"/fmpy/(fmi1|fmi2|fmi3)\.py$|/master/fmi/\w+\.py$")
-_OWN = {"fmi1": "fmi", "fmi2": "fmi2", "fmi3": "fmi3"}
 PREFIX = {"1.0": "fmi", "2.0": "fmi2", "3.0": "fmi3"}
 
 

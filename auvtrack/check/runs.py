@@ -17,7 +17,7 @@ from auvtrack.check import c_host, child, crash
 from auvtrack.check.child import signal_name
 from auvtrack.check.confirm import confirmed
 from auvtrack.check.fmu_instance import STATUS, me_experiment
-from auvtrack.check.fmu_probe import CHECKS, KINDS
+from auvtrack.check.fmu_probe import CHECKS
 from auvtrack.check.other_versions import PREFIX
 from auvtrack.check.report import FAIL, PASS, SKIP, Result, finding
 from auvtrack.check.rules import severity_of
