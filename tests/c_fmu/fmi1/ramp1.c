@@ -23,6 +23,10 @@
  *   -DRESET_KEEPS_COUNT      fmiResetSlave leaves steps as it is
  *   -DSHARED_STATE           every instantiation returns the same one instance
  *   -DFAIL_WITHOUT_LOGGING   fmiInitializeSlave fails with loggingOn = false
+ *   -DONCE_PER_PROCESS       a second fmiInstantiateSlave in the process returns NULL
+ *                            (logged), as canBeInstantiatedOnlyOncePerProcess="true" allows
+ *   -DFIXED_STEP             fmiDoStep with another step size than the first returns
+ *                            fmiError (canHandleVariableCommunicationStepSize="false")
  *   -DABORT_AT_EXIT          a destructor raises SIGABRT (link with -Wl,-z,nodelete: at exit)
  */
 #include <math.h>
@@ -104,6 +108,16 @@ fmi1Component FN(fmiInstantiateSlave)(fmi1String instanceName, fmi1String fmuGUI
                              "wrong GUID %s (this FMU is " GUID ")", fmuGUID ? fmuGUID : "(null)");
         return NULL;
     }
+#ifdef ONCE_PER_PROCESS
+    static int instantiated; /* instances made in this process */
+    if (instantiated++) {
+        if (functions.logger)
+            functions.logger(NULL, instanceName, fmi1Error, "error",
+                             "canBeInstantiatedOnlyOncePerProcess: this process made an "
+                             "instance before");
+        return NULL;
+    }
+#endif
 #ifdef SHARED_STATE
     m = &the_one;
 #else
@@ -269,6 +283,16 @@ fmi1Status FN(fmiDoStep)(fmi1Component c, fmi1Real currentCommunicationPoint,
              "size > 0", t, h, m->time);
         return fmi1Error;
     }
+#ifdef FIXED_STEP
+    static double first_step; /* the step size of the process's first fmiDoStep */
+    if (first_step == 0)
+        first_step = h;
+    if (h != first_step) {
+        fail(m, "canHandleVariableCommunicationStepSize=false: step size %g, not %g", h,
+             first_step);
+        return fmi1Error;
+    }
+#endif
     m->x += (m->k + m->u) * h;
     m->time = t + h;
     m->steps += 1;

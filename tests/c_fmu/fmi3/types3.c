@@ -49,6 +49,13 @@
  *   -DSHARED_STATE           every instantiation returns the same one instance
  *   -DFAIL_WITHOUT_LOGGING   fmi3ExitInitializationMode fails with loggingOn = false
  *   -DABORT_AT_EXIT          a destructor raises SIGABRT (link with -Wl,-z,nodelete: at exit)
+ *   -DONCE_PER_PROCESS       a second instantiation in the process returns NULL (logged), as
+ *                            canBeInstantiatedOnlyOncePerProcess="true" allows
+ *   -DNO_SERIALIZATION       fmi3SerializedFMUStateSize raises SIGSEGV (for a model
+ *                            description with canSerializeFMUState="false")
+ *   -DNO_FMU_STATE           fmi3GetFMUState raises SIGSEGV (canGetAndSetFMUState="false")
+ *   -DFIXED_STEP             fmi3DoStep with another step size than the first returns
+ *                            fmi3Error (canHandleVariableCommunicationStepSize="false")
  */
 #include <math.h>
 #include <signal.h>
@@ -429,6 +436,14 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String tok
         fail(&probe, "no intermediate variables (providesIntermediateUpdate=false)");
         return NULL;
     }
+#ifdef ONCE_PER_PROCESS
+    static int instantiated; /* instances made in this process */
+    if (instantiated++) {
+        fail(&probe, "canBeInstantiatedOnlyOncePerProcess: this process made an instance "
+             "before");
+        return NULL;
+    }
+#endif
 #ifdef SHARED_STATE
     m = &the_one;
 #else
@@ -535,6 +550,16 @@ fmi3Status fmi3DoStep(fmi3Instance c, fmi3Float64 t, fmi3Float64 h,
              "size > 0", t, h, m->s.time);
         return fmi3Error;
     }
+#ifdef FIXED_STEP
+    static double first_step; /* the step size of the process's first fmi3DoStep */
+    if (first_step == 0)
+        first_step = h;
+    if (h != first_step) {
+        fail(m, "canHandleVariableCommunicationStepSize=false: step size %g, not %g", h,
+             first_step);
+        return fmi3Error;
+    }
+#endif
 #ifdef END_AT
     if (t + h >= END_AT - 1e-9) {
         h = END_AT - t;
@@ -575,6 +600,9 @@ fmi3Status fmi3Reset(fmi3Instance c)
 
 fmi3Status fmi3GetFMUState(fmi3Instance c, fmi3FMUState *state)
 {
+#ifdef NO_FMU_STATE
+    raise(SIGSEGV);   /* canGetAndSetFMUState="false": a host never calls this */
+#endif
     Values *copy = *state ? *state : malloc(sizeof *copy);
     if (!copy)
         return fmi3Error;
@@ -609,6 +637,9 @@ fmi3Status fmi3FreeFMUState(fmi3Instance c, fmi3FMUState *state)
 fmi3Status fmi3SerializedFMUStateSize(fmi3Instance c, fmi3FMUState state, size_t *size)
 {
     (void)c; (void)state;
+#ifdef NO_SERIALIZATION
+    raise(SIGSEGV);   /* canSerializeFMUState="false": a host never calls this */
+#endif
     *size = sizeof(Serialized);
     return fmi3OK;
 }
