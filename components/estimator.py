@@ -15,15 +15,15 @@ Measurement z = [range, bearing] from a sensor at (sx, sy) [m], heading spsi
     h(X) = [hypot(x - sx, y - sy), wrap(atan2(y - sy, x - sx) - spsi)]
     R = diag(sigma_range^2, sigma_bearing^2)
 
-For the UKF, filterpy's ``UnscentedKalmanFilter`` with ``MerweScaledSigmaPoints`` does
-the work; bearing residuals are wrapped to (-pi, pi] and the bearing mean of the
+For the UKF, filterpy's ``UnscentedKalmanFilter`` with ``MerweScaledSigmaPoints`` holds
+the filter; its predict and update are done by our methods of the same arithmetic in the
+same order (bit for bit, tested), without filterpy's bookkeeping copies; bearing residuals are wrapped to (-pi, pi] and the bearing mean of the
 sigma points is a circular mean (the central point plus the weighted mean of
 the wrapped deviations from it).  The filter is initialised from the first
 valid ping's polar fix, never from zeros.
 """
 
 import math
-from functools import partial
 from typing import NamedTuple
 
 import numpy as np
@@ -63,6 +63,21 @@ def range_bearing(state, sx, sy, spsi):
     dx = state.item(0) - sx  # Python floats: cheaper arithmetic than numpy scalars
     dy = state.item(1) - sy
     return (math.hypot(dx, dy), wrap_angle(math.atan2(dy, dx) - spsi))
+
+
+def range_bearing_rows(states, sx, sy, spsi):
+    """``range_bearing`` of every row of the (n, 4) array ``states``, as an (n, 2) array:
+    the same float operations on the rows as Python lists (one ``tolist``, no frame and
+    no numpy scalar per row), the bearings wrapped as ``wrap_angle`` wraps them."""
+    hypot, atan2 = math.hypot, math.atan2
+    rows = []
+    for x, y, *_ in states.tolist():
+        dx = x - sx
+        dy = y - sy
+        rows.append((hypot(dx, dy), atan2(dy, dx) - spsi))
+    out = np.array(rows)
+    wrap_angles(out[:, 1])
+    return out
 
 
 def measurement_residual(a, b):
@@ -150,8 +165,10 @@ class _MerwePoints(MerweScaledSigmaPoints):
 
 class _ConstantVelocityUKF(UnscentedKalmanFilter):
     """filterpy's UKF with its per-sigma-point loops done for all points at once: the
-    constant-velocity transition and the state/measurement cross-covariance.  Its
-    ``measurement_transform`` is the update's UT."""
+    constant-velocity transition, the measurement function and the state/measurement
+    cross-covariance.  Its ``measurement_transform`` is the update's UT; ``predict_cv``
+    and ``update_range_bearing`` are filterpy's ``predict`` and ``update`` without their
+    bookkeeping."""
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -176,6 +193,30 @@ class _ConstantVelocityUKF(UnscentedKalmanFilter):
             dz = sigmas_h - z
             wrap_angles(dz[:, 1])
         return ((sigmas_f - x).T * self.Wc) @ dz
+
+    def predict_cv(self, dt):
+        """filterpy's ``predict(dt, UT=state_transform)``, its arithmetic alone: the process
+        sigma points, their unscented transform plus Q into x and P, the sigma points of
+        the new (x, P) for the next update; without the copies into ``x_prior`` and
+        ``P_prior`` that nothing here reads."""
+        self.compute_process_sigmas(dt)
+        self.x, self.P = state_transform(self.sigmas_f, self.Wm, self.Wc, self.Q)
+        self.sigmas_f = self.points_fn.sigma_points(self.x, self.P)
+
+    def update_range_bearing(self, z, sx, sy, spsi):
+        """filterpy's ``update(z, UT=measurement_transform, hx=range_bearing from (sx, sy,
+        spsi))``, its arithmetic alone, in its order: the measurement sigma points, their
+        transform (z_p, S), S^-1, P_xz, K = P_xz S^-1, the wrapped residual y, x + K y and
+        P - K (S K^T); without the copies into ``z``, ``x_post`` and ``P_post`` and the
+        likelihood resets that nothing here reads."""
+        self.sigmas_h = sigmas_h = range_bearing_rows(self.sigmas_f, sx, sy, spsi)
+        zp, self.S, dz = _measurement_moments(sigmas_h, self.Wm, self.Wc, self.R)
+        self.SI = self.inv(self.S)
+        pxz = ((self.sigmas_f - self.x).T * self.Wc) @ dz  # cross_variance, same residuals
+        self.K = np.dot(pxz, self.SI)
+        self.y = self.residual_z(z, zp)
+        self.x = np.add(self.x, np.dot(self.K, self.y))
+        self.P = self.P - np.dot(self.K, np.dot(self.S, self.K.T))
 
 
 def white_acceleration_q(dt, accel_psd):
@@ -286,8 +327,8 @@ class PingFilter:
             return Estimate(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, False)
         x = self._filter.x.tolist()
         p = self._filter.P
-        return Estimate(x[0], x[1], x[2], x[3], math.sqrt(max(p[0, 0], 0.0)),
-                        math.sqrt(max(p[1, 1], 0.0)), True)
+        return Estimate(x[0], x[1], x[2], x[3], math.sqrt(max(p.item(0, 0), 0.0)),
+                        math.sqrt(max(p.item(1, 1), 0.0)), True)
 
     def get_state(self):
         """JSON-serialisable state: x, P, last processed count, initialised."""
@@ -347,12 +388,9 @@ class TargetEstimator(PingFilter):
             # filterpy's update uses the sigma points predict() left for
             # (x, P); rebuild them after an init, update or set_state.
             ukf.sigmas_f = self._points.sigma_points(ukf.x, ukf.P)
-        # h with the sensor pose bound: cheaper per sigma point than filterpy's **hx_args
-        # (a partial: no Python frame of its own, unlike a lambda)
-        ukf.update(z, UT=ukf.measurement_transform,
-                   hx=partial(range_bearing, sx=sx, sy=sy, spsi=spsi))
+        ukf.update_range_bearing(z, sx, sy, spsi)
         self._sigmas_fresh = False
 
     def _predict(self, dt):
-        self._filter.predict(dt=dt, UT=state_transform)
+        self._filter.predict_cv(dt)
         self._sigmas_fresh = True

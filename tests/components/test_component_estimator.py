@@ -7,7 +7,7 @@ import pytest
 from components.angles import wrap_angle
 from components.estimator import (_Q_CACHE_SIZE, Estimate, TargetEstimator,
                                   _inverse_z, _MerwePoints, measurement_mean,
-                                  measurement_residual, range_bearing,
+                                  measurement_residual, range_bearing, range_bearing_rows,
                                   state_transform, white_acceleration_q)
 from components.sonar import Sonar
 
@@ -303,3 +303,50 @@ def test_observe_rejects_non_finite_measurement(position, name):
 def test_rejects_bad_parameters(kwargs, message):
     with pytest.raises(ValueError, match=message):
         TargetEstimator(**kwargs)
+
+
+def _filterpys_steps(e):
+    """``e`` stepped by filterpy's own ``predict`` and ``update`` (with our hooks) instead of
+    the filter's ``predict_cv`` and ``update_range_bearing``."""
+    from functools import partial
+
+    from components.filterpy_deferred import UnscentedKalmanFilter
+    ukf = e._filter
+    ukf.predict_cv = lambda dt: UnscentedKalmanFilter.predict(ukf, dt=dt, UT=state_transform)
+    ukf.update_range_bearing = lambda z, sx, sy, spsi: UnscentedKalmanFilter.update(
+        ukf, z, UT=ukf.measurement_transform, hx=partial(range_bearing, sx=sx, sy=sy, spsi=spsi))
+    return e
+
+
+def test_predict_and_update_are_filterpys_bit_for_bit():
+    ours, theirs = TargetEstimator(), _filterpys_steps(TargetEstimator())
+    rng = np.random.default_rng(11)
+    wrapped = 0
+    for k in range(400):
+        t = 0.1 * k
+        # the target passes behind the sensor now and then: bearings straddle +-pi
+        tx, ty = 20.0 * math.cos(0.02 * t), 20.0 * math.sin(0.02 * t) + 3.0 * math.sin(t)
+        sx, sy = 0.05 * t, -0.02 * t
+        spsi = math.atan2(ty - sy, tx - sx) + (math.pi + 0.05 * math.sin(t) if k % 40 < 20
+                                               else 0.5)
+        rho = math.hypot(tx - sx, ty - sy) + 0.5 * rng.standard_normal()
+        brg = wrap_angle(math.atan2(ty - sy, tx - sx) - spsi + 0.02 * rng.standard_normal())
+        wrapped += abs(brg) > 3.0
+        for e in (ours, theirs):
+            e.observe(k + 1, k % 7 != 3, rho, brg, sx, sy, spsi)
+            e.predict(0.1 if k % 5 else 0.1 + 1e-12)
+        for a, b in ((ours._filter.x, theirs._filter.x), (ours._filter.P, theirs._filter.P),
+                     (ours._filter.sigmas_f, theirs._filter.sigmas_f)):
+            assert a.tobytes() == b.tobytes() and a.strides == b.strides, k
+        assert ours.estimate() == theirs.estimate()
+    assert wrapped > 10  # the wrapped bearings were exercised
+
+
+def test_range_bearing_rows_are_range_bearing_of_each_row():
+    rng = np.random.default_rng(12)
+    for _ in range(200):
+        states = rng.standard_normal((9, 4)) * 30.0
+        pose = (*(rng.standard_normal(2) * 30.0), rng.uniform(-4.0, 4.0))
+        expected = np.atleast_2d([range_bearing(s, *pose) for s in states])
+        got = range_bearing_rows(np.asfortranarray(states), *pose)
+        assert got.tobytes() == expected.tobytes() and got.strides == expected.strides
