@@ -230,26 +230,52 @@ class ComponentSlave(Fmi2Slave):
         self._sync_ready()
 
     def _direct_step(self, current_time: float, step_size: float) -> int:
-        """``do_step`` as our FMI binary calls it through the store (fmus/store.py): 0
-        when the step succeeded and logged nothing; otherwise 1, and the outcome waits for
-        the ``do_step`` call that the binary makes next, which delivers the status (the
-        log messages stay queued for it); 2 as 1, after a KeyboardInterrupt (Ctrl-C, or
-        a stop signal the host's handler turned into one) that interrupted the step: the binary then hands the interrupt back to the host's
-        Python code (a Python master), once per instance."""
-        code = 1
+        """``do_step`` as our FMI binary calls it through the store (fmus/store.py), on an
+        interval it has checked (finite, step size > 0), holding the Real outputs of before
+        (``fmi2_python.c``: ``direct_step``): 0 (``STEP_DONE``) when the step succeeded and
+        logged nothing, and the binary then checks the Real outputs (``_outputs_refused``);
+        otherwise the outcome waits for the ``do_step`` call that the binary makes next,
+        which delivers the status (the log messages stay queued for it): 1; 3 when the
+        component failed, and the binary first puts the outputs of before back; 2 as 1,
+        after a KeyboardInterrupt (Ctrl-C, or a stop signal the host's handler turned into
+        one) that interrupted the step: the binary then hands the interrupt back to the
+        host's Python code (a Python master), once per instance."""
         try:  # in Step mode without error (the store's ready): no outcome is pending
-            done = self._advance(current_time, step_size)
+            self.step(current_time, step_size)
         except KeyboardInterrupt:
             self._fail(f"doStep({current_time!r}, {step_size!r}) interrupted (KeyboardInterrupt)")
-            done, code = False, 1 if self._interrupted else 2
+            self._pending_step = False
+            code = 1 if self._interrupted else 2
             self._interrupted = True
+            return code
+        except Exception as e:  # noqa: BLE001 - no exception may reach pythonfmu
+            self._fail(_failure("doStep", e))
+            self._pending_step = False
+            return 3
         except BaseException as e:  # noqa: BLE001 - do_step catches the components' errors
             self._fail(f"doStep: {type(e).__name__}: {e}")
-            done = False
-        if done and not self.log_queue:
-            return 0
-        self._pending_step = done
-        return code
+            self._pending_step = False
+            return 1
+        self.time = current_time + step_size
+        if self.log_queue:
+            self._pending_step = True
+            return 1
+        return 0
+
+    def _outputs_refused(self, current_time: float, step_size: float, values) -> None:
+        """Our binary's report of a direct step that left a Real output not finite (``values``:
+        the Real outputs it left, in the contract's order); the binary has put the outputs
+        of before back. The step is refused: the FMU stays at ``current_time``."""
+        self.time = current_time
+        self._refuse_outputs(current_time, step_size, zip(self._real_outputs, values))
+        self._pending_step = False
+
+    def _refuse_outputs(self, current_time: float, step_size: float, outputs) -> None:
+        """Enter the error state for a step whose Real outputs (``outputs``: (name, value)
+        pairs) are not all finite."""
+        values = ", ".join(f"{n} = {v!r}" for n, v in outputs if not math.isfinite(v))
+        self._fail(f"doStep({current_time!r}, {step_size!r}): output {values} is not "
+                   "finite; the outputs keep their previous values")
 
     def do_step(self, current_time: float, step_size: float) -> bool:
         if self._pending_step is not None:  # the outcome of a direct step (above)
@@ -264,8 +290,8 @@ class ComponentSlave(Fmi2Slave):
     def _advance(self, current_time: float, step_size: float) -> bool:
         """``do_step`` once no outcome is pending and the FMU is not in an error state:
         check the interval, step (a component's exception as ``_guard`` reports it), check
-        the Real outputs; a refused step keeps the outputs of before. (``_direct_step``
-        calls it directly: one Python frame per step less than through ``_guard``.)"""
+        the Real outputs; a refused step keeps the outputs of before. (Our binary's direct
+        step does the same in ``_direct_step`` and in C.)"""
         if not (_isfinite(current_time) and 0.0 < step_size < math.inf):
             self._fail(f"doStep: communication step size must be > 0 and finite "
                        f"(got t = {current_time!r}, h = {step_size!r})")
@@ -279,11 +305,9 @@ class ComponentSlave(Fmi2Slave):
             real[outputs] = held
             return False
         if not all(map(_isfinite, real[outputs])):
-            bad = [n for n in self._real_outputs if not math.isfinite(getattr(self, n))]
-            values = ", ".join(f"{n} = {getattr(self, n)!r}" for n in bad)
-            self._real[outputs] = held
-            self._fail(f"doStep({current_time!r}, {step_size!r}): output {values} is not "
-                       "finite; the outputs keep their previous values")
+            left = real[outputs]
+            real[outputs] = held
+            self._refuse_outputs(current_time, step_size, zip(self._real_outputs, left))
             return False
         self.time = current_time + step_size
         return True

@@ -65,8 +65,14 @@ typedef struct {
     fmi2Real *real;
     fmi2Integer *integer;
     fmi2Boolean *boolean;
-    PyObject *step;                 /* step(t, h) -> 0 done, 1 call do_step, 2 as 1 + KeyboardInterrupt */
+    PyObject *step;                 /* step(t, h) -> STEP_DONE, STEP_PENDING, ... (below) */
 } AuvtrackStore;
+/* What the store's step returns: done (the binary then checks the Real outputs); the outcome
+ * waits for the slave's do_step; the same after a KeyboardInterrupt; the same after a failed
+ * step, whose Real outputs the binary first puts back as they were before it. */
+enum { STEP_DONE = 0, STEP_PENDING = 1, STEP_INTERRUPTED = 2, STEP_FAILED = 3 };
+/* At most this many Real outputs are held across a direct step (more: through do_step). */
+#define HELD_MAX 64
 enum { STORE_REAL = 1, STORE_INTEGER = 2, STORE_BOOLEAN = 3, STORE_TYPE = 3,
        STORE_SETTABLE = 4 };
 
@@ -1272,6 +1278,73 @@ static fmi2Status deserialize_fmu_state(fmi2Component c, const fmi2Byte data[], 
 
 /* ---- stepping ----------------------------------------------------------------------------- */
 
+/* The store's Real outputs: their first slot in *first, their count (the slots of Real
+ * variables that are not settable; fmus/store.py lays them out consecutively). */
+static size_t real_outputs(const AuvtrackStore *s, size_t *first)
+{
+    size_t lo = (size_t)-1, hi = 0;
+    for (unsigned int vr = 0; vr < s->n_vr; ++vr)
+        if (s->code[vr] == STORE_REAL) {
+            size_t slot = s->slot[vr];
+            lo = slot < lo ? slot : lo;
+            hi = slot + 1 > hi ? slot + 1 : hi;
+        }
+    *first = lo == (size_t)-1 ? 0 : lo;
+    return lo == (size_t)-1 ? 0 : hi - lo;
+}
+
+/* step(t, h) through the vectorcall protocol (no argument tuple); -1 with an exception. */
+static long call_step(PyObject *step, double t, double h)
+{
+    PyObject *args[2] = {PyFloat_FromDouble(t), PyFloat_FromDouble(h)};
+    PyObject *result = args[0] && args[1] ? PyObject_Vectorcall(step, args, 2, NULL) : NULL;
+    long code = result ? PyLong_AsLong(result) : -1;
+    Py_XDECREF(args[0]);
+    Py_XDECREF(args[1]);
+    Py_XDECREF(result);
+    return code;
+}
+
+/* The slave's direct step (GIL held) on an interval that is finite and > 0: the Real
+ * outputs are held before it and put back when it failed or left one not finite, which the
+ * slave's _outputs_refused(t, h, values) then reports; returns the step's code, -1 with an
+ * exception, HELD_MAX + 1: not taken (too many outputs to hold). */
+static long direct_step(const AuvtrackStore *s, Instance *in, double t, double h)
+{
+    fmi2Real held[HELD_MAX];
+    size_t first, n = real_outputs(s, &first);
+    fmi2Real *outputs = s->real + first;
+    long code;
+    if (n > HELD_MAX)
+        return HELD_MAX + 1;
+    memcpy(held, outputs, n * sizeof *held);
+    code = call_step(s->step, t, h);
+    if (code == STEP_DONE && !PyErr_Occurred()) {
+        size_t i = 0;
+        while (i < n && isfinite(outputs[i]))
+            ++i;
+        if (i == n)
+            return STEP_DONE;
+        PyObject *values = PyTuple_New((Py_ssize_t)n);
+        for (i = 0; values && i < n; ++i) {
+            PyObject *value = PyFloat_FromDouble(outputs[i]);
+            if (!value) {
+                Py_CLEAR(values);
+                break;
+            }
+            PyTuple_SET_ITEM(values, (Py_ssize_t)i, value);
+        }
+        memcpy(outputs, held, n * sizeof *held);
+        if (values)
+            CALL_METHOD(in, "_outputs_refused", "ddO", t, h, values);
+        Py_XDECREF(values);
+        return PyErr_Occurred() ? -1 : STEP_PENDING;
+    }
+    if (code == STEP_FAILED)
+        memcpy(outputs, held, n * sizeof *held);
+    return code;
+}
+
 static fmi2Status do_step(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_prior)
 {
     Instance *in = instance_of(c);
@@ -1280,16 +1353,14 @@ static fmi2Status do_step(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean n
     fmi2Status status = fmi2OK;
     (void)no_prior;
     BEGIN(in, "fmi2DoStep");
-    if (s && s->step) { /* the slave's direct step: 0 done and nothing to report */
-        long code;
-        result = PyObject_CallFunction(s->step, "dd", t, h);
-        code = result ? PyLong_AsLong(result) : -1;
-        Py_XDECREF(result);
-        if (code == 0 && !PyErr_Occurred()) {
+    /* the slave's direct step; an interval it refuses goes to do_step, which reports it */
+    if (s && s->step && isfinite(t) && h > 0.0 && h < INFINITY) {
+        long code = direct_step(s, in, t, h);
+        if (code == STEP_DONE && !PyErr_Occurred()) {
             PyGILState_Release(gil);
             return fmi2OK;
         }
-        if (code == 2)
+        if (code == STEP_INTERRUPTED)
             in->interrupted = 1;
         if (PyErr_Occurred())
             return finish(in, gil, fmi2Error, "fmi2DoStep");

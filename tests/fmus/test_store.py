@@ -140,18 +140,50 @@ def test_do_step_calls_the_slave_directly(unzipped):
     inst = started(unzipped, model, name)
     slave = slave_of(name)
     callers = []
-    advance, do_step = slave._advance, slave.do_step
+    step, do_step = slave.step, slave.do_step
 
     def noted(t, h):
         callers.append(sys._getframe(1).f_code.co_name)
-        return advance(t, h)
+        return step(t, h)
 
     def through_pythonfmu(t, h):
         callers.append("do_step")
         return do_step(t, h)
-    slave._advance, slave.do_step = noted, through_pythonfmu
+    slave.step, slave.do_step = noted, through_pythonfmu
     assert inst.call("doStep", 0.0, 0.1).status == OK
     assert callers == ["_direct_step"]                 # not through pythonfmu's do_step
+    assert slave.time == pytest.approx(0.1)
+
+
+def _real_outputs(model):
+    return [v.name for v in ROLES[model_role(model)].outputs if v.type == REAL]
+
+
+@pytest.mark.parametrize("how", ["raises", "not finite"])
+def test_a_refused_direct_step_keeps_the_outputs_of_before(unzipped, how):
+    # the binary holds the Real outputs across the direct step and puts them back
+    model = "Vehicle"
+    name = f"store-refused-{how}"
+    inst = started(unzipped, model, name)
+    slave = slave_of(name)
+    reals = _real_outputs(model)
+    assert inst.call("doStep", 0.0, 0.1).status == OK
+    before = inst.get(reals)
+    step = slave.step
+
+    def bad_step(t, h):
+        step(t, h)                                     # publishes new outputs, then:
+        if how == "raises":
+            raise ValueError("the component failed")
+        slave._real[slave._real_out.start + 1] = math.nan
+    slave.step = bad_step
+    call = inst.call("doStep", 0.1, 0.1)
+    assert call.status == ERROR
+    assert ("the component failed" if how == "raises"
+            else f"output {reals[1]} = nan is not finite") in str(call)
+    assert slave.time == pytest.approx(0.1)            # the step is refused
+    assert slave._values.store.ready == 0              # the error state
+    assert inst.get(reals) == before
 
 
 def test_a_direct_step_that_logs_is_finished_by_pythonfmu_once(unzipped):
