@@ -232,6 +232,7 @@ def worker_bare(spec: dict) -> dict:
     s_ns, h_ns, n_steps = experiment.start_ns, experiment.step_ns, experiment.steps
     began = time.perf_counter()
     start_wall = time.time()
+    cpu = time.process_time()
     for k in range(n_steps):
         t = (s_ns + k * h_ns) / 1e9
         h = (s_ns + (k + 1) * h_ns) / 1e9 - t
@@ -244,6 +245,7 @@ def worker_bare(spec: dict) -> dict:
         for put, c, vrs, n, buf in sets:
             put(c, vrs, n, buf)
     loop = time.perf_counter() - began
+    cpu = time.process_time() - cpu
     final = {}
     for g in ex.wiring.reads:
         buf, _ = where[g.first]
@@ -258,7 +260,8 @@ def worker_bare(spec: dict) -> dict:
     ex.close()
     shutil.rmtree(work, ignore_errors=True)
     del names
-    return {"loop": loop, "start_wall": start_wall, "peak_mb": _peak_mb(), "final": by_name}
+    return {"loop": loop, "start_wall": start_wall, "loop_cpu": cpu, "peak_mb": _peak_mb(),
+            "final": by_name}
 
 
 def worker_components(spec: dict) -> dict:
@@ -289,6 +292,7 @@ def worker_components(spec: dict) -> dict:
     cmd = controller.command(est.x, est.y, est.initialized, o.x, o.y, o.psi, o.r)
     began = time.perf_counter()
     start_wall = time.time()
+    cpu = time.process_time()
     for k in range(n_steps):  # Jacobi: every component from the values of t_k
         t = (s_ns + k * h_ns) / 1e9
         t1 = (s_ns + (k + 1) * h_ns) / 1e9
@@ -304,9 +308,11 @@ def worker_components(spec: dict) -> dict:
         cmd = controller.update(h, est.x, est.y, est.initialized, o.x, o.y, o.psi, o.r)
         tgt, o, ping, est = new_tgt, new_o, new_ping, new_est
     loop = time.perf_counter() - began
+    cpu = time.process_time() - cpu
     final = {"Vehicle.x": repr(o.x), "Vehicle.y": repr(o.y), "Estimator.x": repr(est.x),
              "Controller.F": repr(cmd.force)}
-    return {"loop": loop, "start_wall": start_wall, "peak_mb": _peak_mb(), "final": final}
+    return {"loop": loop, "start_wall": start_wall, "loop_cpu": cpu, "peak_mb": _peak_mb(),
+            "final": final}
 
 
 def worker_libcosim(spec: dict) -> dict:
@@ -504,6 +510,14 @@ def paper_section(ssp: Path, work: Path, repeats: int, stop: float,
           f"a0/c {ratio('a0', 'c')}  d/a {ratio('d', 'a')}  e/a {ratio('e', 'a')}")
     print(f"  serial: as/b {ratio('as', 'b')}  a0s/b {ratio('a0s', 'b')}  as/a {ratio('as', 'a')}  "
           f"a0s/a0 {ratio('a0s', 'a0')}  d/as {ratio('d', 'as')}")
+    # in CPU time of the loop (every FMU in the master's process for a0s, as, b and c): what
+    # other processes on the machine move least; per round, the two runs of the round
+    for x, y in (("a0s", "c"), ("as", "c"), ("a0s", "b")):
+        both = [(rx["loop_cpu"], ry["loop_cpu"]) for rx, ry in zip(runs.get(x, []), runs.get(y, []))
+                if "error" not in rx and "error" not in ry]
+        if both:
+            med[f"{x}/{y} cpu"] = statistics.median(a / b for a, b in both)
+            print(f"  loop CPU time {x}/{y} per round {fmt([a / b for a, b in both])}")
     if baseline:
         print("ours / baseline (medians): " + "  ".join(
             f"{n} {ratio(n, n + chr(39))}" for n in FMU_BOUND))
@@ -540,7 +554,10 @@ def paper_section(ssp: Path, work: Path, repeats: int, stop: float,
                    ("paper lap a <= 1.44 s", (med.get("a") or 0) * lap or None, 1.0, 1.44, "max"),
                    ("paper lap a0 <= 1.44 s", (med.get("a0") or 0) * lap or None, 1.0, 1.44,
                     "max"),
-                   ("start-up a < 1.5 s", startup, 1.0, 1.5, "max")])
+                   ("start-up a < 1.5 s", startup, 1.0, 1.5, "max"),
+                   ("a0s/c <= 1.15 (loop wall time)", med.get("a0s"), med.get("c"), 1.15, "max"),
+                   ("a0s/c <= 1.15 (loop CPU time, per round)", med.get("a0s/c cpu"), 1.0, 1.15,
+                    "max")])
     finals = {n: next((r.get("final") for r in rs if "error" not in r), None)
               for n, rs in runs.items()}
     for n in (n for n in runs if n[0] in "abc" and not n.endswith("'")):
