@@ -98,10 +98,7 @@ class Sonar:
         self._draw_noise()
 
     def _draw_noise(self):
-        # two scalar draws: the values (and generator state) of standard_normal(2), as
-        # Python floats, without an array
-        normal = self._rng.standard_normal
-        self._noise = (normal(), normal())
+        self._noise = tuple(self._rng.standard_normal(2).tolist())
 
     @property
     def held(self):

@@ -68,25 +68,6 @@ class VehicleOutputs(NamedTuple):
     v_r: float
 
 
-def _right_hand_side(k, cx, cy):
-    """The right-hand side rates(psi, u_r, v_r, r, F, T) -> (x', y', psi', u_r', v_r', r')
-    for the coefficient ratios ``k`` of eqs. (4)-(6) and the inertial current (cx, cy)
-    [m/s], bound once (x and y do not enter it)."""
-    a1, a2, a3, a4, b1, b2, b3, c1, c2, c3, c4 = k
-    cos, sin = math.cos, math.sin
-
-    def rates(psi, u_r, v_r, r, force, torque):
-        cos_psi = cos(psi)
-        sin_psi = sin(psi)
-        return (cx + u_r * cos_psi - v_r * sin_psi,
-                cy + u_r * sin_psi + v_r * cos_psi,
-                r,
-                a1 * v_r * r - a2 * u_r - a3 * u_r * abs(u_r) + a4 * force,
-                -b1 * u_r * r - b2 * v_r - b3 * v_r * abs(v_r),
-                c1 * u_r * v_r - c2 * r - c3 * r * abs(r) + c4 * torque)
-    return rates
-
-
 def substep_count(h, max_step):
     """Number n = ceil(h / max_step) of equal substeps, so h / n <= max_step.
 
@@ -126,12 +107,12 @@ class Vehicle:
             validation.real("psi0", psi0), validation.real("u_r0", u_r0),
             validation.real("v_r0", v_r0), validation.real("r0", r0))
         self.internal_step = validation.positive("internal_step", internal_step)
-        # The coefficient ratios of eqs. (4)-(6), and the inertial current [m/s].
+        # Inertial current [m/s] and the coefficient ratios of eqs. (4)-(6).
+        self.set_current(self.current_speed, self.current_direction)
         self._k = (c.m22 / c.m11, c.X_u / c.m11, c.X_uu / c.m11, 1.0 / c.m11,
                    c.m11 / c.m22, c.Y_v / c.m22, c.Y_vv / c.m22,
                    (c.m11 - c.m22) / c.m33, c.N_r / c.m33, c.N_rr / c.m33,
                    1.0 / c.m33)
-        self.set_current(self.current_speed, self.current_direction)
         self.reset()
 
     def set_current(self, speed, direction):
@@ -141,7 +122,6 @@ class Vehicle:
         self.current_direction = validation.real("current_direction", direction)
         self._cx = self.current_speed * math.cos(self.current_direction)
         self._cy = self.current_speed * math.sin(self.current_direction)
-        self._rates = _right_hand_side(self._k, self._cx, self._cy)
 
     def reset(self):
         """Return to the initial conditions."""
@@ -151,6 +131,18 @@ class Vehicle:
         """Time derivative of ``state`` (x, y, psi, u_r, v_r, r) under F, T."""
         _, _, psi, u_r, v_r, r = state
         return self._rates(psi, u_r, v_r, r, force, torque)
+
+    def _rates(self, psi, u_r, v_r, r, force, torque):
+        # The right-hand side; x and y do not enter it.
+        a1, a2, a3, a4, b1, b2, b3, c1, c2, c3, c4 = self._k
+        cos_psi = math.cos(psi)
+        sin_psi = math.sin(psi)
+        return (self._cx + u_r * cos_psi - v_r * sin_psi,
+                self._cy + u_r * sin_psi + v_r * cos_psi,
+                r,
+                a1 * v_r * r - a2 * u_r - a3 * u_r * abs(u_r) + a4 * force,
+                -b1 * u_r * r - b2 * v_r - b3 * v_r * abs(v_r),
+                c1 * u_r * v_r - c2 * r - c3 * r * abs(r) + c4 * torque)
 
     def step(self, h, force, torque):
         """Advance the state by ``h`` [s] > 0 with F [N], T [N m] held."""

@@ -1,7 +1,6 @@
 import json
 import math
 
-import numpy as np
 import pytest
 
 from components.angles import wrap_angle
@@ -164,13 +163,3 @@ def test_state_round_trip():
 def test_rejects_bad_parameters(kwargs, message):
     with pytest.raises(ValueError, match=message):
         Sonar(**kwargs)
-
-
-def test_noise_draws_are_those_of_standard_normal_pairs():
-    sonar = Sonar(seed=5)
-    reference = np.random.Generator(np.random.PCG64(5))
-    for _ in range(2000):
-        assert sonar._noise == tuple(reference.standard_normal(2).tolist())
-        sonar._draw_noise()
-    reference.standard_normal(2)  # the sonar's pending draw
-    assert sonar._rng.bit_generator.state == reference.bit_generator.state
