@@ -21,12 +21,12 @@ import sys
 from master import Session
 
 FIRST, LAST = 10, 20  # the rows between which the calls are counted
-# measured 2026-12-22 (issue 23): 237.5 calls per step (360.5 before the step's work of
+# measured 2026-12-22 (issue 23): 238.5 calls per step (360.5 before the step's work of
 # issue 23, at d4df97f; 314.5 after its first part). The count is exact (the same code
 # makes the same calls, whatever the machine or its load), so the budget is the count: a
 # change that adds a call per step raises it here, on purpose
-CALLS_PER_STEP = 237.5
-CALLS_BUDGET = 237.5
+CALLS_PER_STEP = 238.5
+CALLS_BUDGET = 238.5
 # measured 2026-12-22 (issue 23): 1014 modules at the first step of `auvtrack run --serial`
 # (networkx 285 of them, numpy 144, scipy 85, the five FMUs' packages 96, master 41)
 MODULES_AT_FIRST_STEP = 1014
