@@ -41,8 +41,8 @@ class Stranger(Fmi2Slave):
 def older_build(tmp_path_factory):
     """The Target FMU of a different build: the component's x is off by 1000 m (its runtime
     from the per-user runtime cache, as ``auvtrack build`` takes it: the same inputs give
-    the same runtime)."""
-    from auvtrack.build import runtime_cache
+    the same runtime; its C binaries from the per-user binary cache likewise)."""
+    from auvtrack.build import binary_cache, runtime_cache
     work = tmp_path_factory.mktemp("older")
     for package in ("components", "fmus"):
         shutil.copytree(ROOT / package, work / "src" / package,
@@ -53,7 +53,8 @@ def older_build(tmp_path_factory):
     target.write_text(text.replace("return TargetState(self.center_x + self.radius * s,",
                                    "return TargetState(self.center_x + 1000.0 + self.radius * s,"))
     proc = subprocess.run([sys.executable, "-m", "fmus.build", str(work / "out"),
-                           "--runtime-cache", str(runtime_cache())],
+                           "--runtime-cache", str(runtime_cache()),
+                           "--binary-cache", str(binary_cache())],
                           cwd=work / "src", capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
     return work / "out" / "Target.fmu"
