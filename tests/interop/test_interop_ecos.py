@@ -2,6 +2,7 @@
 process that ends normally, and agrees with our master (docs/interop.md)."""
 from __future__ import annotations
 
+import os
 import shutil
 import subprocess
 
@@ -30,10 +31,14 @@ SSD_NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
 
 
 def run_ecos(ssp, folder, **options) -> subprocess.CompletedProcess:
-    """``ecos simulate`` in ``folder``, in a process of its own; it must end normally."""
+    """``ecos simulate`` in ``folder``, in a process of its own; it must end normally. Its
+    TMPDIR is ``folder/tmp``: Ecos 0.7 leaves the .ssp it extracted there
+    (``ecos_ssp_<uuid>``) after every run, a successful one too."""
     folder.mkdir(parents=True, exist_ok=True)
+    (folder / "tmp").mkdir(exist_ok=True)
     proc = subprocess.run(ecos.command(ssp, **options), cwd=folder, capture_output=True,
-                          text=True, timeout=600)
+                          text=True, timeout=600,
+                          env={**os.environ, "TMPDIR": str(folder / "tmp")})
     assert proc.returncode == 0, (f"ecos exit status {proc.returncode}: "
                                   f"{(proc.stderr or proc.stdout)[-2000:]}")
     return proc
@@ -89,7 +94,8 @@ def test_result_file_and_usage_errors(paper_ssp, tmp_path):
     assert ecos.result_file(tmp_path, paper_ssp) == tmp_path / "paper.csv"
     argv = ecos.command(paper_ssp, stop_time=1, step_size=0.1, parameter_set="a") + [
         "--parameterSet", "b"]
-    proc = subprocess.run(argv, cwd=tmp_path, capture_output=True, text=True, timeout=60)
+    proc = subprocess.run(argv, cwd=tmp_path, capture_output=True, text=True, timeout=60,
+                          env={**os.environ, "TMPDIR": str(tmp_path)})
     assert proc.returncode == 114 and "--parameterSet" in proc.stderr
     with pytest.raises(ValueError, match="not a Component.variable"):
         ecos.write_csv_config(tmp_path / "bad.xml", ["Vehicle"])
