@@ -68,22 +68,31 @@ def other_pythons() -> dict[str, str]:
     return found
 
 
-def venv_with(tmp_path_factory, python: str, version: str, packages: tuple[str, ...]) -> dict:
-    """A fresh venv of ``python`` (Python ``version``) with only ``packages`` pip-installed,
-    made once per test run for all workers: ``{"python": path}`` or ``{"error": line}``."""
+def venv_with(tmp_path_factory, python: str, version: str, packages: tuple[str, ...],
+              imports: tuple[str, ...] = ()) -> dict:
+    """A fresh venv of ``python`` (Python ``version``) with only ``packages`` installed,
+    made once per test run for all workers: ``{"python": path}`` or ``{"error": line}``.
+    The venv has no pip of its own (this Python's pip installs into it, ``pip --python``);
+    its modules are not all compiled at install: ``imports`` are imported once with
+    bytecode writing on, so that the tests' processes (``PYTHONDONTWRITEBYTECODE`` may be
+    set) find the .pyc of what they import."""
     folder = shared_folder(tmp_path_factory, f"venv{version}-{'-'.join(packages)}")
 
     def make(dest: Path) -> dict:
-        proc = subprocess.run([python, "-m", "venv", str(dest / "venv")], capture_output=True,
-                              text=True)
+        proc = subprocess.run([python, "-m", "venv", "--without-pip", str(dest / "venv")],
+                              capture_output=True, text=True)
         if proc.returncode != 0:
             return {"error": f"python{version} -m venv failed: {proc.stderr.strip()[-300:]}"}
         exe = str(dest / "venv" / "bin" / "python")
-        proc = subprocess.run([exe, "-m", "pip", "install", "--quiet", *packages],
+        proc = subprocess.run([sys.executable, "-m", "pip", "--python", exe, "install",
+                               "--quiet", "--no-compile", *packages],
                               capture_output=True, text=True, timeout=600)
         if proc.returncode != 0:
             return {"error": f"pip install {' '.join(packages)} failed under Python {version}: "
                              f"{proc.stderr.strip().splitlines()[-1:]}"}
+        env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+        subprocess.run([exe, "-c", "".join(f"import {m}\n" for m in imports)], env=env,
+                       capture_output=True, check=True, timeout=300)
         return {"python": exe}
     return once(folder, make)
 

@@ -126,7 +126,8 @@ OTHERS = dict(sorted(other_pythons().items(),
 
 def fmpy_python(tmp_path_factory, version: str) -> str:
     """The python of a fresh venv of ``version`` with only fmpy (and what it depends on)."""
-    made = venv_with(tmp_path_factory, OTHERS[version], version, ("fmpy",))
+    made = venv_with(tmp_path_factory, OTHERS[version], version, ("fmpy",),
+                     imports=("fmpy", "fmpy.simulation", "numpy"))
     if "error" in made:
         pytest.skip(made["error"])
     return made["python"]

@@ -178,7 +178,8 @@ def test_libcosim_under_another_python_runs_our_ssp_with_our_numbers(paper_ssp, 
     ours."""
     if version == "none":
         pytest.skip(f"no Python other than {MINE} on this machine")
-    made = venv_with(tmp_path_factory, LIBCOSIM_PYTHONS[version], version, ("libcosimpy",))
+    made = venv_with(tmp_path_factory, LIBCOSIM_PYTHONS[version], version, ("libcosimpy",),
+                     imports=("libcosimpy.CosimExecution", "libcosimpy.CosimObserver"))
     if "error" in made:
         pytest.skip(made["error"])
     names = [*LENGTHS, *ANGLES]
