@@ -7,14 +7,22 @@ wait (``auvtrack.build`` takes turns with a lock and skips an up-to-date build;
 ``shared.once`` does the same for the tests' own FMUs)."""
 from __future__ import annotations
 
+import fnmatch
+import os
 import signal
+import subprocess
+import sys
+import tempfile
 import threading
+import time
+from pathlib import Path
 import warnings
 
 import pytest
 
 from auvtrack.build import build
-from shared import shared_folder
+import shared
+from shared import once, shared_folder
 
 
 @pytest.fixture(autouse=True)
@@ -38,7 +46,9 @@ def default_ctrl_c():
 def fmu_extractions(tmp_path_factory):
     """The FMUs the tests run are extracted into one folder of the test run's
     (``master.extracted``), shared by its workers and the processes they start, never
-    into the user's cache."""
+    into the user's cache; and the tests' own extractions (``shared.unzip``) into one
+    of this worker's."""
+    shared.UNZIP_ROOT = tmp_path_factory.mktemp("unzipped")
     with pytest.MonkeyPatch.context() as patch:
         patch.setenv("AUVTRACK_FMU_CACHE", str(shared_folder(tmp_path_factory, "extracted")))
         yield
@@ -71,12 +81,63 @@ def paper_ssp(build_dir):
     return build_dir / "paper.ssp"
 
 
+@pytest.fixture(scope="session")
+def paper_lap(paper_ssp, tmp_path_factory) -> tuple[Path, str]:
+    """(output folder, stdout) of `auvtrack run paper.ssp --no-progress`: the whole default
+    paper lap (1440 s at 0.1 s, seed 1) with its report, run once per test run for the
+    tests that check the claims or compare other tools' lap with ours."""
+    folder = shared_folder(tmp_path_factory, "paper_lap")
+
+    def make(dest: Path) -> dict:
+        proc = subprocess.run([sys.executable, "-m", "auvtrack.cli", "run", str(paper_ssp),
+                               "--out", str(dest / "out"), "--no-progress"],
+                              capture_output=True, text=True)
+        return {"returncode": proc.returncode, "stdout": proc.stdout, "stderr": proc.stderr}
+    made = once(folder, make)
+    assert made["returncode"] == 0, made["stderr"][-3000:]
+    return folder / "out", made["stdout"]
+
+
 def pytest_addoption(parser):
     parser.addoption("--quick", action="store_true",
                      help="the developers' inner loop (make test-quick): leave out the tests "
                           "marked slow, and take the paper FMUs from the per-user build cache")
     parser.addoption("--build-dir", help="the build folder of the paper FMUs (built there if "
                      "it is not up to date; default: one new folder per test run)")
+    parser.addoption("--timeline", metavar="FILE",
+                     help="append one JSON line per test (worker, test, start, end; seconds "
+                          "since the epoch) to FILE: where the workers waited")
+    parser.addoption("--leak-check", action="store_true",
+                     help="fail the run if it leaves anything in the temporary folder ($TMPDIR) "
+                          "but pytest's own base folders (make test gives it a private one)")
+
+
+# what third-party tools leave in the temporary folder after their own runs, each
+# named with its tool; nothing of ours may be left there
+THEIR_LEFTOVERS = {
+    "dask-scratch-space": "Dask's worker scratch space (its default local_directory), kept "
+                          "for later clusters",
+}
+
+
+def pytest_sessionstart(session):
+    if session.config.getoption("--leak-check") and not os.environ.get("PYTEST_XDIST_WORKER"):
+        session.config._tmp_before = set(os.listdir(tempfile.gettempdir()))
+
+
+def pytest_sessionfinish(session, exitstatus):
+    before = getattr(session.config, "_tmp_before", None)
+    if before is None:
+        return
+    left = sorted(name for name in set(os.listdir(tempfile.gettempdir())) - before
+                  if not name.startswith("pytest-of-")
+                  and not any(fnmatch.fnmatch(name, p) for p in THEIR_LEFTOVERS))
+    if left:
+        report = session.config.pluginmanager.get_plugin("terminalreporter")
+        report.ensure_newline()
+        report.write_line(f"the tests left {len(left)} file(s) or folder(s) in {tempfile.gettempdir()}: "
+                          + ", ".join(left[:20]) + (" ..." if len(left) > 20 else ""), red=True)
+        session.exitstatus = pytest.ExitCode.TESTS_FAILED
 
 
 def pytest_collection_modifyitems(config, items):
@@ -104,3 +165,30 @@ def group_by_module_fixtures(items) -> None:
         defs = info.name2fixturedefs.values() if info else ()
         if any(d[-1].scope == "module" for d in defs if d):
             item.add_marker(pytest.mark.xdist_group(item.module.__name__))
+
+
+_STARTED: dict[str, float] = {}
+
+
+def pytest_runtest_logstart(nodeid, location):
+    _STARTED[nodeid] = time.time()
+
+
+def pytest_runtest_logfinish(nodeid, location):
+    import json
+    config = _CONFIG.get("config")
+    path = config.getoption("--timeline") if config is not None else None
+    # under pytest-xdist the workers write it (the controller sees their tests too)
+    controller = not hasattr(config, "workerinput") and bool(getattr(config.option, "numprocesses", 0))
+    if path and not controller and nodeid in _STARTED:
+        with open(path, "a") as f:
+            f.write(json.dumps({"worker": os.environ.get("PYTEST_XDIST_WORKER", "main"),
+                                "test": nodeid, "start": _STARTED.pop(nodeid),
+                                "end": time.time()}) + "\n")
+
+
+_CONFIG: dict = {}
+
+
+def pytest_configure(config):
+    _CONFIG["config"] = config

@@ -1,6 +1,8 @@
 """What the workers of one test run share (pytest-xdist runs each worker as a session of
 its own): a folder (``shared_folder``), a build made in it by one of them (``once``), and
-fresh venvs of this machine's other Pythons (``other_pythons``, ``venv_with``)."""
+fresh venvs of this machine's other Pythons (``other_pythons``, ``venv_with``); and
+``unzip``, an FMU extracted where pytest cleans up (fmpy's own default, a new folder in
+the system's temporary folder, is never removed)."""
 from __future__ import annotations
 
 import fcntl
@@ -9,6 +11,7 @@ import os
 import shutil
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 MINE = f"{sys.version_info.major}.{sys.version_info.minor}"
@@ -21,6 +24,21 @@ def shared_folder(tmp_path_factory, name: str) -> Path:
     if os.environ.get("PYTEST_XDIST_WORKER"):
         base = base.parent
     return base / name
+
+
+UNZIP_ROOT: Path | None = None      # set by conftest: a folder in this worker's basetemp
+
+
+def unzip_folder(prefix: str = "fmu.") -> str:
+    """A new empty folder under ``UNZIP_ROOT`` (pytest removes old base temporary folders)."""
+    return tempfile.mkdtemp(prefix=prefix, dir=UNZIP_ROOT)
+
+
+def unzip(fmu) -> str:
+    """The FMU extracted into a new folder of its own (``unzip_folder``); returns the
+    folder, as ``fmpy.extract`` does."""
+    import fmpy
+    return fmpy.extract(str(fmu), unzipdir=unzip_folder(Path(fmu).stem + "."))
 
 
 def once(folder: Path, make) -> dict:
@@ -50,22 +68,31 @@ def other_pythons() -> dict[str, str]:
     return found
 
 
-def venv_with(tmp_path_factory, python: str, version: str, packages: tuple[str, ...]) -> dict:
-    """A fresh venv of ``python`` (Python ``version``) with only ``packages`` pip-installed,
-    made once per test run for all workers: ``{"python": path}`` or ``{"error": line}``."""
+def venv_with(tmp_path_factory, python: str, version: str, packages: tuple[str, ...],
+              imports: tuple[str, ...] = ()) -> dict:
+    """A fresh venv of ``python`` (Python ``version``) with only ``packages`` installed,
+    made once per test run for all workers: ``{"python": path}`` or ``{"error": line}``.
+    The venv has no pip of its own (this Python's pip installs into it, ``pip --python``);
+    its modules are not all compiled at install: ``imports`` are imported once with
+    bytecode writing on, so that the tests' processes (``PYTHONDONTWRITEBYTECODE`` may be
+    set) find the .pyc of what they import."""
     folder = shared_folder(tmp_path_factory, f"venv{version}-{'-'.join(packages)}")
 
     def make(dest: Path) -> dict:
-        proc = subprocess.run([python, "-m", "venv", str(dest / "venv")], capture_output=True,
-                              text=True)
+        proc = subprocess.run([python, "-m", "venv", "--without-pip", str(dest / "venv")],
+                              capture_output=True, text=True)
         if proc.returncode != 0:
             return {"error": f"python{version} -m venv failed: {proc.stderr.strip()[-300:]}"}
         exe = str(dest / "venv" / "bin" / "python")
-        proc = subprocess.run([exe, "-m", "pip", "install", "--quiet", *packages],
+        proc = subprocess.run([sys.executable, "-m", "pip", "--python", exe, "install",
+                               "--quiet", "--no-compile", *packages],
                               capture_output=True, text=True, timeout=600)
         if proc.returncode != 0:
             return {"error": f"pip install {' '.join(packages)} failed under Python {version}: "
                              f"{proc.stderr.strip().splitlines()[-1:]}"}
+        env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+        subprocess.run([exe, "-c", "".join(f"import {m}\n" for m in imports)], env=env,
+                       capture_output=True, check=True, timeout=300)
         return {"python": exe}
     return once(folder, make)
 

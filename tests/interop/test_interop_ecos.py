@@ -2,6 +2,7 @@
 process that ends normally, and agrees with our master (docs/interop.md)."""
 from __future__ import annotations
 
+import os
 import shutil
 import subprocess
 
@@ -9,7 +10,6 @@ import numpy as np
 import pytest
 from lxml import etree
 
-from interop_kit import ROOT, auvtrack
 from auvtrack.claims import load_columns
 from auvtrack.engines import ecos
 
@@ -31,34 +31,31 @@ SSD_NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
 
 
 def run_ecos(ssp, folder, **options) -> subprocess.CompletedProcess:
-    """``ecos simulate`` in ``folder``, in a process of its own; it must end normally."""
+    """``ecos simulate`` in ``folder``, in a process of its own; it must end normally. Its
+    TMPDIR is ``folder/tmp``: Ecos 0.7 leaves the .ssp it extracted there
+    (``ecos_ssp_<uuid>``) after every run, a successful one too."""
     folder.mkdir(parents=True, exist_ok=True)
+    (folder / "tmp").mkdir(exist_ok=True)
     proc = subprocess.run(ecos.command(ssp, **options), cwd=folder, capture_output=True,
-                          text=True, timeout=600)
+                          text=True, timeout=600,
+                          env={**os.environ, "TMPDIR": str(folder / "tmp")})
     assert proc.returncode == 0, (f"ecos exit status {proc.returncode}: "
                                   f"{(proc.stderr or proc.stdout)[-2000:]}")
     return proc
 
 
 @pytest.mark.slow
-def test_paper_run_agrees_with_our_master(paper_ssp, tmp_path):
+def test_paper_run_agrees_with_our_master(paper_ssp, paper_lap, tmp_path):
     """The whole paper run (1440 s, 14400 steps of 0.1 s) in Ecos, beside ours; the vehicle
     and target trajectories agree within 1e-6 m (and rad) on every one of the 14401 rows.
     (Slow: 5.5 s on an idle machine, 40 s while other jobs held both cores.)"""
     folder = tmp_path / "ecos"
     folder.mkdir()
     config = ecos.write_csv_config(folder / "log.xml", TRAJECTORIES)
-    ours = subprocess.Popen(auvtrack("run", paper_ssp, "--out", tmp_path / "ours",
-                                     "--no-progress", "--no-report"),
-                            cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
-        run_ecos(paper_ssp, folder, stop_time=1440, step_size=0.1,
-                 parameter_set="initial_conditions", csv_config=config, log_level="warn")
-    finally:
-        out, err = ours.communicate(timeout=600)
-    assert ours.returncode == 0, err[-2000:]
+    run_ecos(paper_ssp, folder, stop_time=1440, step_size=0.1,
+             parameter_set="initial_conditions", csv_config=config, log_level="warn")
     theirs = ecos.read_results(ecos.result_file(folder, paper_ssp))
-    mine = load_columns(tmp_path / "ours" / "results.csv")
+    mine = load_columns(paper_lap[0] / "results.csv")
     assert len(theirs["time"]) == len(mine["time"]) == 14401
     assert np.max(np.abs(theirs["time"] - mine["time"])) < 1e-9
     assert (theirs["Vehicle.x"][0], theirs["Vehicle.y"][0]) == (270.0, 310.0)
@@ -97,7 +94,8 @@ def test_result_file_and_usage_errors(paper_ssp, tmp_path):
     assert ecos.result_file(tmp_path, paper_ssp) == tmp_path / "paper.csv"
     argv = ecos.command(paper_ssp, stop_time=1, step_size=0.1, parameter_set="a") + [
         "--parameterSet", "b"]
-    proc = subprocess.run(argv, cwd=tmp_path, capture_output=True, text=True, timeout=60)
+    proc = subprocess.run(argv, cwd=tmp_path, capture_output=True, text=True, timeout=60,
+                          env={**os.environ, "TMPDIR": str(tmp_path)})
     assert proc.returncode == 114 and "--parameterSet" in proc.stderr
     with pytest.raises(ValueError, match="not a Component.variable"):
         ecos.write_csv_config(tmp_path / "bad.xml", ["Vehicle"])

@@ -3,6 +3,7 @@ process) and agrees with our master, row by row (docs/interop.md)."""
 from __future__ import annotations
 
 import json
+import os
 import signal
 import subprocess
 import zipfile
@@ -54,16 +55,15 @@ def test_short_run_matches_our_master_exactly(paper_ssp, tmp_path):
 
 
 @pytest.mark.slow
-def test_full_paper_run_agrees_with_our_master(paper_ssp, tmp_path):
+def test_full_paper_run_agrees_with_our_master(paper_ssp, paper_lap, tmp_path):
     """The whole paper run (1440 s, 14400 steps): every column of every shared row, bit for
     bit (the issue asks for 1e-9 m and 1e-9 rad). Both masters keep time in whole
     nanoseconds and pass doStep t_{k+1} - t_k; with a float clock (start + k h, step h) the
     UKF amplified the last-bit step differences to 3.4e-7 m (docs/interop.md)."""
-    lc, ours = tmp_path / "lc", tmp_path / "ours"
+    lc, ours = tmp_path / "lc", paper_lap[0]
     procs = run_all(
         auvtrack("run", paper_ssp, "--engine", "libcosim", "--out", lc, "--no-progress",
-                 "--no-report", "--strict"),
-        auvtrack("run", paper_ssp, "--out", ours, "--no-progress", "--no-report"))
+                 "--no-report", "--strict"))
     exact = differences(ours / "results.csv", lc / "results.csv", input_columns(paper_ssp))
     print("max |ours - libcosim|:", json.dumps(exact))
     assert len(exact) == 57
@@ -144,11 +144,14 @@ def test_an_fmu_that_crashes_libcosims_process_is_one_line(tmp_path):
     with zipfile.ZipFile(ssp, "w") as zf:
         zf.writestr("SystemStructure.ssd", SSD)
         zf.write(fmu, "resources/CircleC_crash.fmu")
-    out = tmp_path / "out"
+    out, scratch = tmp_path / "out", tmp_path / "tmp"
+    scratch.mkdir()
     proc = subprocess.run(auvtrack("run", ssp, "--engine", "libcosim", "--out", out),
-                          capture_output=True, text=True, cwd=ROOT)
+                          capture_output=True, text=True, cwd=ROOT,
+                          env={**os.environ, "TMPDIR": str(scratch)})
     assert "libcosim crashed its process (SIGSEGV)" in one_line_error(proc)
     assert not list(out.glob("results*")) and not list(out.glob(".results-*"))
+    assert list(scratch.iterdir()) == []     # libcosim's extracted FMUs removed too
 
 
 def test_step_that_is_not_whole_nanoseconds(paper_ssp, tmp_path):
@@ -175,7 +178,8 @@ def test_libcosim_under_another_python_runs_our_ssp_with_our_numbers(paper_ssp, 
     ours."""
     if version == "none":
         pytest.skip(f"no Python other than {MINE} on this machine")
-    made = venv_with(tmp_path_factory, LIBCOSIM_PYTHONS[version], version, ("libcosimpy",))
+    made = venv_with(tmp_path_factory, LIBCOSIM_PYTHONS[version], version, ("libcosimpy",),
+                     imports=("libcosimpy.CosimExecution", "libcosimpy.CosimObserver"))
     if "error" in made:
         pytest.skip(made["error"])
     names = [*LENGTHS, *ANGLES]
