@@ -33,25 +33,25 @@ def run(command, **kw) -> subprocess.CompletedProcess:
 @pytest.fixture(scope="module")
 def pipx_installed(tmp_path_factory) -> dict:
     """The README's `pipx install /path/to/auvtrack` (pipx builds the checkout's wheel and
-    installs it into a fresh virtual environment of its own): {"venv", "bin", "cache"}, the
-    cache a per-user cache folder the module's tests share (the installed package builds
-    its FMUs there once)."""
+    installs it into a fresh virtual environment of its own): {"venv", "bin", "cache",
+    "wheel"}, the cache a per-user cache folder the module's tests share (the installed
+    package builds its FMUs there once), the wheel the checkout's, built as pipx's pip
+    builds it, beside the install (for a look at the file itself)."""
     base = tmp_path_factory.mktemp("pipx")
-    env = dict(os.environ, PIPX_HOME=str(base / "home"), PIPX_BIN_DIR=str(base / "bin"))
-    run([sys.executable, "-m", "pipx", "install", "--python", sys.executable,
-         "--pip-args=" + " ".join(NO_BYTECODE), str(ROOT)], env=env)
+    wheel_build = subprocess.Popen([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q",
+                                    "-w", str(base / "dist"), str(ROOT)],
+                                   stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        env = dict(os.environ, PIPX_HOME=str(base / "home"), PIPX_BIN_DIR=str(base / "bin"))
+        run([sys.executable, "-m", "pipx", "install", "--python", sys.executable,
+             "--pip-args=" + " ".join(NO_BYTECODE), str(ROOT)], env=env)
+    finally:
+        out, err = wheel_build.communicate(timeout=1200)
+    assert wheel_build.returncode == 0, err[-3000:]
+    [wheel] = (base / "dist").glob("auvtrack-*.whl")
     (base / "cache").mkdir()
     return {"venv": base / "home" / "venvs" / "auvtrack", "bin": base / "bin",
-            "cache": base / "cache"}
-
-
-@pytest.fixture(scope="module")
-def wheel(tmp_path_factory) -> Path:
-    """The project's wheel, built from the checkout as pipx's pip builds it."""
-    dist = tmp_path_factory.mktemp("dist")
-    run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(dist), str(ROOT)])
-    [built] = dist.glob("auvtrack-*.whl")
-    return built
+            "cache": base / "cache", "wheel": wheel}
 
 
 PREBUILT = {"fmi2_entry.so", "auvtrack_python.so", "auvtrack_fmu_worker", "digest",
@@ -59,7 +59,8 @@ PREBUILT = {"fmi2_entry.so", "auvtrack_python.so", "auvtrack_fmu_worker", "diges
 
 
 @pytest.mark.slow
-def test_the_wheel_is_a_platform_wheel_with_the_binary(wheel, pipx_installed):
+def test_the_wheel_is_a_platform_wheel_with_the_binary(pipx_installed):
+    wheel = pipx_installed["wheel"]
     tag = f"cp{sys.version_info.major}{sys.version_info.minor}"
     assert f"-{tag}-{tag}-linux_" in wheel.name
     with zipfile.ZipFile(wheel) as archive:
