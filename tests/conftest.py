@@ -81,21 +81,33 @@ def paper_ssp(build_dir):
     return build_dir / "paper.ssp"
 
 
-@pytest.fixture(scope="session")
-def paper_lap(paper_ssp, tmp_path_factory) -> tuple[Path, str]:
-    """(output folder, stdout) of `auvtrack run paper.ssp --no-progress`: the whole default
-    paper lap (1440 s at 0.1 s, seed 1) with its report, run once per test run for the
-    tests that check the claims or compare other tools' lap with ours."""
-    folder = shared_folder(tmp_path_factory, "paper_lap")
+def whole_lap(paper_ssp, tmp_path_factory, name: str, *options: str) -> tuple[Path, str]:
+    """(output folder, stdout) of `auvtrack run paper.ssp --no-progress OPTIONS`, run once
+    per test run (in the folder ``name`` the workers share)."""
+    folder = shared_folder(tmp_path_factory, name)
 
     def make(dest: Path) -> dict:
         proc = subprocess.run([sys.executable, "-m", "auvtrack.cli", "run", str(paper_ssp),
-                               "--out", str(dest / "out"), "--no-progress"],
+                               "--out", str(dest / "out"), "--no-progress", *options],
                               capture_output=True, text=True)
         return {"returncode": proc.returncode, "stdout": proc.stdout, "stderr": proc.stderr}
     made = once(folder, make)
     assert made["returncode"] == 0, made["stderr"][-3000:]
     return folder / "out", made["stdout"]
+
+
+@pytest.fixture(scope="session")
+def paper_lap(paper_ssp, tmp_path_factory) -> tuple[Path, str]:
+    """The whole default paper lap (1440 s at 0.1 s, seed 1, Jacobi) with its report, for
+    the tests that check the claims or compare another tool's or variant's lap with it."""
+    return whole_lap(paper_ssp, tmp_path_factory, "paper_lap")
+
+
+@pytest.fixture(scope="session")
+def paper_lap_gauss_seidel(paper_ssp, tmp_path_factory) -> tuple[Path, str]:
+    """The same lap under Gauss-Seidel (``--algorithm gauss-seidel --no-report``)."""
+    return whole_lap(paper_ssp, tmp_path_factory, "paper_lap_gauss_seidel",
+                     "--algorithm", "gauss-seidel", "--no-report")
 
 
 def pytest_addoption(parser):

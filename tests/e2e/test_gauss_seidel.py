@@ -20,11 +20,8 @@ def auvtrack(*args):
 
 
 @pytest.mark.slow
-def test_gauss_seidel_meets_the_paper_claims(paper_ssp, tmp_path):
-    out = tmp_path / "gs"
-    proc = auvtrack("run", paper_ssp, "--algorithm", "gauss-seidel", "--out", out,
-                    "--no-progress", "--no-report")
-    assert proc.returncode == 0, proc.stderr
+def test_gauss_seidel_meets_the_paper_claims(paper_lap_gauss_seidel):
+    out = paper_lap_gauss_seidel[0]     # `auvtrack run --algorithm gauss-seidel` (conftest)
     columns = load_columns(out / "results.csv")
     assert len(columns["time"]) == 14401
     run = json.loads((out / "run.json").read_text())

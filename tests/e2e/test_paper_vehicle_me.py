@@ -49,8 +49,14 @@ def test_vehicle_me_in_the_paper_loop_agrees_with_the_cs_vehicle(build_dir, tmp_
 
 
 @pytest.mark.parametrize("algorithm", ["jacobi", "gauss-seidel"])
-def test_vehicle_me_meets_the_paper_claims(build_dir, tmp_path, algorithm):
-    me, columns, cs = runs(build_dir, tmp_path, algorithm=algorithm)
+def test_vehicle_me_meets_the_paper_claims(build_dir, tmp_path, request, algorithm):
+    """The whole lap with VehicleME, beside the CS Vehicle's whole lap of the same
+    algorithm (conftest's paper_lap, paper_lap_gauss_seidel: run once per test run)."""
+    me = master.simulate(me_variant(build_dir, tmp_path / "paper_me"), tmp_path / "me",
+                         parallel=(), warn=lambda w: None, algorithm=algorithm)
+    columns = load_columns(me.results_path)
+    lap = "paper_lap" if algorithm == "jacobi" else "paper_lap_gauss_seidel"
+    cs = load_columns(request.getfixturevalue(lap)[0] / "results.csv")
     assert len(columns["time"]) == 14401
     summary = claims.evaluate(columns, claims.Limits.from_parameters(me.parameters))
     failed = [c for c in summary.claims if c.passed is not True]
