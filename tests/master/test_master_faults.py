@@ -323,13 +323,33 @@ def cli_run(system, tmp_path, faults: str, *options, where: str = "--parallel"
     return proc, out, hanging
 
 
+def stuck_state(pid: int) -> str:
+    """What a process that does not end is doing: its signal masks (blocked, pending,
+    ignored, caught) and each thread's name, state and kernel wait channel."""
+    try:
+        status = dict(line.split(":\t", 1) for line in
+                      Path(f"/proc/{pid}/status").read_text().splitlines() if ":\t" in line)
+        threads = []
+        for task in sorted(Path(f"/proc/{pid}/task").iterdir()):
+            name = (task / "comm").read_text().strip()
+            state = (task / "stat").read_text().rsplit(")", 1)[1].split()[0]
+            threads.append(f"{task.name} {name} {state} {(task / 'wchan').read_text()}")
+    except OSError as e:
+        return f"its state could not be read ({e})"
+    masks = " ".join(f"{k}={status.get(k, '?').strip()}"
+                     for k in ("SigBlk", "SigPnd", "ShdPnd", "SigIgn", "SigCgt"))
+    return f"{masks}; threads: " + "; ".join(threads)
+
+
 def ended(proc, tmp_path, timeout: float = 30, clean: bool = True) -> tuple[int, str, str]:
     try:
         code = proc.wait(timeout)
     except subprocess.TimeoutExpired:
+        state = stuck_state(proc.pid)
         proc.kill()
         proc.wait()
-        raise AssertionError("the master did not end") from None
+        raise AssertionError(f"the master did not end within {timeout:g} s; {state}; its "
+                             f"stderr: {(tmp_path / 'stderr').read_text()[-1500:]!r}") from None
     left = remaining_workers(str(tmp_path / "child_tmp"))
     for pid in left.values():  # not to leave them behind when this fails
         os.kill(pid, signal.SIGKILL)
