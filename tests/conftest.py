@@ -180,27 +180,26 @@ def group_by_module_fixtures(items) -> None:
 
 
 _STARTED: dict[str, float] = {}
+_TIMELINE: dict[str, str | None] = {}
+
+
+def pytest_configure(config):
+    # under pytest-xdist the workers write the timeline (the controller sees their tests too)
+    controller = not hasattr(config, "workerinput") and bool(
+        getattr(config.option, "numprocesses", None))
+    _TIMELINE["path"] = None if controller else config.getoption("--timeline")
 
 
 def pytest_runtest_logstart(nodeid, location):
-    _STARTED[nodeid] = time.time()
+    if _TIMELINE.get("path"):
+        _STARTED[nodeid] = time.time()
 
 
 def pytest_runtest_logfinish(nodeid, location):
     import json
-    config = _CONFIG.get("config")
-    path = config.getoption("--timeline") if config is not None else None
-    # under pytest-xdist the workers write it (the controller sees their tests too)
-    controller = not hasattr(config, "workerinput") and bool(getattr(config.option, "numprocesses", 0))
-    if path and not controller and nodeid in _STARTED:
+    path = _TIMELINE.get("path")
+    if path and nodeid in _STARTED:
         with open(path, "a") as f:
             f.write(json.dumps({"worker": os.environ.get("PYTEST_XDIST_WORKER", "main"),
                                 "test": nodeid, "start": _STARTED.pop(nodeid),
                                 "end": time.time()}) + "\n")
-
-
-_CONFIG: dict = {}
-
-
-def pytest_configure(config):
-    _CONFIG["config"] = config
