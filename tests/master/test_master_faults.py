@@ -304,17 +304,21 @@ def test_hang_in_the_masters_process_holds_simulate_alone(system, tmp_path, priv
 
 # --- the command line: signals, whatever a worker's FMU does; --fmu-timeout --------------------
 
-def cli_run(system, tmp_path, faults: str, *options, where: str = "--parallel"
-            ) -> tuple[subprocess.Popen, Path, Path]:
+def cli_run(system, tmp_path, faults: str, *options, where: str = "--parallel",
+            tracebacks: bool = False) -> tuple[subprocess.Popen, Path, Path]:
     """``auvtrack run`` of the system with F in a worker (``where``; "--serial": in the
     master's process), in a temporary folder of its own (so that its workers and leftovers
-    are told apart): (process, output folder, hang marker)."""
+    are told apart): (process, output folder, hang marker). ``tracebacks``: the master
+    prints every thread's Python stack on SIGABRT (``ended`` sends one to a master that
+    does not end)."""
     child_tmp = tmp_path / "child_tmp"
     child_tmp.mkdir()
     hanging, out = tmp_path / "hanging", tmp_path / "out"
     env = dict(os.environ, TMPDIR=str(child_tmp), FAULTY_FMU=faults,
                FAULTY_FMU_HANGING=str(hanging),
                PYTHONPATH=os.pathsep.join(p for p in (str(ROOT), os.environ.get("PYTHONPATH")) if p))
+    if tracebacks:
+        env["PYTHONFAULTHANDLER"] = "1"
     # output to files, not pipes: a worker left behind would hold a pipe open
     stdout, stderr = open(tmp_path / "stdout", "w+"), open(tmp_path / "stderr", "w+")
     proc = subprocess.Popen([sys.executable, "-m", "auvtrack.cli", "run", str(system), "--out",
@@ -346,10 +350,14 @@ def ended(proc, tmp_path, timeout: float = 30, clean: bool = True) -> tuple[int,
         code = proc.wait(timeout)
     except subprocess.TimeoutExpired:
         state = stuck_state(proc.pid)
-        proc.kill()
-        proc.wait()
+        proc.send_signal(signal.SIGABRT)  # with PYTHONFAULTHANDLER: its threads' stacks
+        try:
+            proc.wait(5)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
         raise AssertionError(f"the master did not end within {timeout:g} s; {state}; its "
-                             f"stderr: {(tmp_path / 'stderr').read_text()[-1500:]!r}") from None
+                             f"stderr: {(tmp_path / 'stderr').read_text()[-4000:]!r}") from None
     left = remaining_workers(str(tmp_path / "child_tmp"))
     for pid in left.values():  # not to leave them behind when this fails
         os.kill(pid, signal.SIGKILL)
@@ -366,7 +374,7 @@ def ended(proc, tmp_path, timeout: float = 30, clean: bool = True) -> tuple[int,
     ("fmi2GetString", 0.2, signal.SIGTERM), ("fmi2Terminate", 0.5, signal.SIGTERM),
     ("fmi2FreeInstance", 0.5, signal.SIGTERM)])
 def test_a_signal_ends_the_master_and_a_hung_worker(system, tmp_path, function, kept, stop):
-    proc, out, hanging = cli_run(system, tmp_path, spec(function, "hang"))
+    proc, out, hanging = cli_run(system, tmp_path, spec(function, "hang"), tracebacks=True)
     deadline = time.monotonic() + 30
     while not hanging.exists() and proc.poll() is None and time.monotonic() < deadline:
         time.sleep(0.02)
