@@ -26,6 +26,7 @@ from typing import Callable
 
 from auvtrack.engines import EngineError
 from master import SimulationResult
+from master.workers import children
 from master.output.describe import describe_ssp
 from master.output.recorder import FORMATS
 
@@ -78,14 +79,14 @@ def simulate_libcosim(ssp_path: str | Path, out_dir: str | Path, *,
                     done = k
                 else:
                     reports.append(line.rstrip("\n"))
-            code = proc.wait()
+            code = children.wait(proc)
         except KeyboardInterrupt:
             _stop(proc)
             raise
         finally:
             if bar is not None:
                 bar.close()
-            if proc.poll() is None:
+            if children.running(proc):
                 _stop(proc)
         log.seek(0)
         log_text = log.read()
@@ -142,11 +143,8 @@ def _stop(proc: subprocess.Popen) -> None:
     stop = interrupt.received()
     if stop != signal.SIGINT:    # SIGTERM or SIGHUP may have come to this process alone
         proc.send_signal(stop)   # (the worker ignores a second one)
-    try:
-        proc.wait(timeout=10)        # it got the same Ctrl-C and keeps its rows
-    except subprocess.TimeoutExpired:
-        proc.kill()
-        proc.wait()
+    if children.wait(proc, 10) is None:   # it got the same Ctrl-C and keeps its rows
+        children.kill(proc)
 
 
 def _result(code: int, reports: list[str], log_text: str) -> SimulationResult:

@@ -66,6 +66,7 @@ from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave, fmi2True
 
 from master.errors import MasterError
+from master.workers import children
 from master.fmi.callbacks import callbacks_for
 from master.fmi.fmicall import (CTYPE, WARNING, WIDE as WIDE_TYPES, buffer_of, exchange_call,
                                 raw_function, value_references)
@@ -385,7 +386,7 @@ class RemoteFmu:
             self.sink.add(instance, status, message)
 
     def _alive(self) -> bool:
-        return self._local is not None or self._process.poll() is None
+        return self._local is not None or children.running(self._process)
 
     def _call(self) -> tuple[str, str]:
         """(the FMI function the worker was in, when) from its control words: a step's
@@ -405,10 +406,7 @@ class RemoteFmu:
 
     def _gone(self) -> MasterError:
         """The error of a worker that ended (crashed, was killed) inside an FMU call."""
-        try:
-            code = self._process.wait(1.0)
-        except subprocess.TimeoutExpired:
-            code = None
+        code = children.wait(self._process, 1.0)
         how = f"exit code {code}" if code is not None and code >= 0 else (
             f"signal {-code}: {_signal_name(-code)}" if code is not None else "no exit code")
         function, when = self._call()
@@ -449,8 +447,7 @@ class RemoteFmu:
         if others is None or others <= BUSY_CORES:
             return False
         self._loading, self._closed, self.fallback, self._watch = False, True, False, None
-        self._process.kill()
-        self._process.wait()
+        children.kill(self._process)
         self._conn.close()
         _LOG.info("component '%s' runs in the master's process: other processes kept %.1f "
                   "cores busy", self.name, others)
@@ -682,12 +679,10 @@ class RemoteFmu:
                 self._conn.send(("exit", ()))
                 self._shared.control[0] = REQUEST
                 self._shared.go.release()
-                process.wait(2.0)
+                children.wait(process, 2.0)
             except Exception:  # noqa: BLE001
                 pass
-        if self._alive():
-            process.kill()
-            process.wait()
+        children.kill(process)
         self._conn.close()
 
     def kill(self) -> None:
@@ -697,9 +692,7 @@ class RemoteFmu:
         self._closed = True
         if self._local is not None:
             return
-        if self._process.poll() is None:
-            self._process.kill()
-            self._process.wait()
+        children.kill(self._process)
         self._conn.close()
 
 

@@ -1,0 +1,80 @@
+"""Child processes watched, waited for and stopped without ``subprocess.Popen``'s lock.
+
+``Popen.poll`` and ``Popen.wait`` take a lock (``_waitpid_lock``) and release it in a
+``finally``. A KeyboardInterrupt that a signal handler raises between the acquisition and
+that ``try`` (CPython runs the handlers after each call returns) leaves the lock held, and
+every later blocking ``Popen.wait`` then waits for it for ever. Measured here: a loop that
+polled a child, 200 SIGTERMs raising KeyboardInterrupt, the lock left held 27 times. A
+master that polls its workers while it waits for them, and whose stop signals raise
+KeyboardInterrupt (``auvtrack.interrupt``), then hung in its clean-up, once in a few full
+test runs.
+
+These look with ``os.waitid(..., WNOWAIT)``, which takes no lock and reaps nothing; then
+``Popen.poll`` (which does not block on the lock) reaps the child when it can, so its
+``returncode`` is set as usual. Where ``os.waitid`` is missing, ``Popen``'s own calls.
+"""
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import time
+
+_WAITID = getattr(os, "waitid", None)
+
+
+def _peek(process: subprocess.Popen, block: bool):
+    """The child's wait status without reaping it: ``os.waitid``'s result (None: still
+    running); False when it was reaped already."""
+    flags = os.WEXITED | os.WNOWAIT | (0 if block else os.WNOHANG)
+    try:
+        return _WAITID(os.P_PID, process.pid, flags)
+    except ChildProcessError:
+        return False
+
+
+def running(process: subprocess.Popen) -> bool:
+    """Whether ``process`` has not ended yet (one that ended but was not reaped has ended)."""
+    if process.returncode is not None:
+        return False
+    if _WAITID is None:
+        return process.poll() is None
+    return _peek(process, block=False) is None
+
+
+def wait(process: subprocess.Popen, timeout: float | None = None) -> int | None:
+    """Wait at most ``timeout`` s (None: until it ends) for ``process`` to end; its
+    ``returncode`` (negative: the signal that ended it), None when it still runs or its
+    status is lost."""
+    if _WAITID is None:
+        try:
+            return process.wait(timeout)
+        except subprocess.TimeoutExpired:
+            return None
+    deadline = None if timeout is None else time.monotonic() + timeout
+    delay = 0.001
+    while process.returncode is None:
+        status = _peek(process, block=deadline is None)
+        if status is False:
+            break
+        if status is not None:
+            process.poll()  # reaps it (unless the lock is held: then the status stays known)
+            if process.returncode is None:
+                return (-status.si_status if status.si_code in (os.CLD_KILLED, os.CLD_DUMPED)
+                        else status.si_status)
+            break
+        if time.monotonic() >= deadline:
+            return None
+        time.sleep(delay)
+        delay = min(2 * delay, 0.05)
+    return process.returncode
+
+
+def kill(process: subprocess.Popen) -> None:
+    """End ``process`` now (SIGKILL) and wait for it; nothing if it ended already."""
+    if running(process):
+        try:
+            os.kill(process.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+    wait(process)
