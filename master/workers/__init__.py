@@ -1,6 +1,6 @@
 """FMU instances in worker processes (``remote``: the master's proxy, the worker's
 server, their shared memory) and the judgement whether a worker pays for itself
-(``handover``).
+(``handover``), and the lock-free watch of child processes (``children``).
 
 May use ``master.fmi`` and ``master.errors``, never the run (``master.run``): a worker
 holds one FMU and knows nothing of the system around it.
