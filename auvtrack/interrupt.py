@@ -22,7 +22,6 @@ from __future__ import annotations
 import contextlib
 import os
 import signal
-import sys
 import threading
 import time
 
@@ -31,6 +30,7 @@ QUIET = (signal.SIGINT, *STOP_SIGNALS)  # what child processes ignore: their par
 
 _received: int | None = None
 _noted: int | None = None  # a signal that came inside ``deferred``
+_handled = 0  # how many times the main thread ran a handler of ours (``unstuck`` watches it)
 
 
 def install() -> dict:
@@ -57,7 +57,8 @@ def restore(previous: dict) -> None:
 
 
 def _stop(signum, frame) -> None:
-    global _received
+    global _received, _handled
+    _handled += 1
     if _received is None:
         _received = signum
     ignore()
@@ -72,7 +73,8 @@ def ignore() -> None:
 
 
 def _note(signum, frame) -> None:
-    global _noted
+    global _noted, _handled
+    _handled += 1
     if _noted is None:
         _noted = signum
 
@@ -147,10 +149,13 @@ def unstuck(what: str):
     naming ``what`` (e.g. "an FMU call in this process"). Python acts on a signal only
     between the bytecodes of its main thread, so a C call that never returns there (an FMU
     that hangs in the master's process) would otherwise hold the signal for ever. A
-    thread reads the signals from Python's wake-up file descriptor and watches whether the
-    main thread's Python frame moves; the process then ends without its clean-up (worker
-    processes end with it; temporary files stay). Nothing is done outside the main thread,
-    or when a wake-up descriptor is already in use (e.g. an asyncio loop)."""
+    thread reads the signals from Python's wake-up file descriptor and waits for the main
+    thread to run our handler (``_stop`` or ``_note``); if it has not within the grace, the
+    process ends without its clean-up (temporary files stay). Not whether the main
+    thread's frame moves: a loop of Python that waits (a poll every 50 ms) shows the same
+    frame at the same instruction from one turn to the next, and was taken for stuck.
+    Nothing is done outside the main thread, or when a wake-up descriptor is already in
+    use (e.g. an asyncio loop)."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
@@ -167,12 +172,8 @@ def unstuck(what: str):
         os.close(write)
         yield
         return
-    main = threading.main_thread().ident
     done = threading.Event()
-
-    def position():
-        frame = sys._current_frames().get(main)
-        return None if frame is None else (id(frame), frame.f_lasti)
+    handled = _handled  # handlers run before this block
 
     def watch() -> None:
         while True:
@@ -184,11 +185,11 @@ def unstuck(what: str):
                 return
             if number[0] not in QUIET:
                 continue
-            before, deadline = position(), time.monotonic() + GRACE_S
-            while not done.is_set() and time.monotonic() < deadline and position() == before:
+            deadline = time.monotonic() + GRACE_S
+            while not done.is_set() and time.monotonic() < deadline and _handled == handled:
                 time.sleep(0.02)
-            if done.is_set() or position() != before:
-                continue  # the main thread runs: it acts on the signal itself
+            if done.is_set() or _handled != handled:
+                continue  # the main thread ran our handler: it acts on the signal itself
             name = signal.Signals(number[0]).name
             os.write(2, f"auvtrack: interrupted by {name}; {what} did not return within "
                         f"{GRACE_S:g} s, so this process ends without its clean-up\n".encode())

@@ -308,7 +308,11 @@ class RemoteFmu:
                 from master.workers.handover import Watch
 
                 self._watch = Watch(lambda: self._shared.busy.value)
-            self._send("load", (self._fmu,))
+            try:
+                self._send("load", (self._fmu,))
+            except BaseException:  # as in _request: its answer would be read as another's
+                self._broken = True
+                raise
             self._loading = True
 
     # --- requests over the socket pair ---------------------------------------------------------
@@ -322,8 +326,6 @@ class RemoteFmu:
     def _send(self, method: str, args: tuple) -> None:
         if self._broken:
             raise MasterError(f"component '{self.name}': its worker process no longer answers")
-        if self._in_flight:
-            self.join()
         self._fresh = False
         self._method, self._group = method, (args[0] if method == "get" else None)
         self._shared.control[2] = _STAGE_REQUEST  # until the worker says which call it is in
@@ -368,8 +370,17 @@ class RemoteFmu:
                 self._replay.append((method, args))
                 self._replay.append(("exitInitializationMode", ()))
                 self._replay, self._made = None, self._replay
-        self._send(method, args)
-        return self._answer(self._receive(method))
+        if self._in_flight and not self._broken:
+            self.join()  # a posted step ends first (its failure is the step's, not ours)
+        try:
+            self._send(method, args)
+            reply = self._receive(method)
+        except BaseException:
+            # an interrupt (or a failure) anywhere from sending to the answer read leaves
+            # the connection out of step: no later request may wait for an answer
+            self._broken = True
+            raise
+        return self._answer(reply)
 
     def _answer(self, reply):
         kind, payload, logs = reply

@@ -112,3 +112,32 @@ def test_a_second_run_into_the_same_folder_is_refused(paper_ssp, tmp_path):
     _, err = again.communicate(timeout=120)
     assert again.returncode == 0, err
     assert times(out / "results.csv")[-1] == 10.0
+
+
+_HANDLED_THEN_WAITING = """
+import os, sys, time
+from auvtrack import interrupt
+interrupt.install()
+with interrupt.unstuck("a call"):
+    print("ready", flush=True)
+    try:
+        time.sleep(60)
+    except KeyboardInterrupt:
+        print("handled", flush=True)
+        time.sleep(interrupt.GRACE_S + 1.5)  # a clean-up that waits, as for a slow worker
+print("done", flush=True)
+"""
+
+
+@pytest.mark.slow
+def test_unstuck_leaves_a_main_thread_that_handled_the_signal():
+    """``interrupt.unstuck`` ends the process only when the main thread has not run the
+    signal's handler within the grace. A main thread that handled it and then waits in one
+    call (its frame at one instruction, as a Python loop that polls can also show) is not
+    stuck: it was taken for stuck before, and ended without its clean-up."""
+    proc = subprocess.Popen([sys.executable, "-c", _HANDLED_THEN_WAITING], cwd=ROOT,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    assert proc.stdout.readline() == "ready\n"
+    proc.send_signal(signal.SIGTERM)
+    out, err = proc.communicate(timeout=60)
+    assert (proc.returncode, out, err) == (0, "handled\ndone\n", "")

@@ -361,7 +361,8 @@ def ended(proc, tmp_path, timeout: float = 30, clean: bool = True) -> tuple[int,
     left = remaining_workers(str(tmp_path / "child_tmp"))
     for pid in left.values():  # not to leave them behind when this fails
         os.kill(pid, signal.SIGKILL)
-    assert left == {}, "a worker outlived its master"
+    assert left == {}, (f"a worker outlived its master (exit status {code}, stderr "
+                        f"{(tmp_path / 'stderr').read_text()[-2000:]!r})")
     assert not clean or not list((tmp_path / "child_tmp").iterdir()), "temporary files left"
     return code, (tmp_path / "stdout").read_text(), (tmp_path / "stderr").read_text()
 
