@@ -40,6 +40,7 @@ from master.fmi.model import FmuModel
 from master.run.execution import FMI2_ENDED, Execution, SimulationEnded, StepDiscarded
 from master.run.experiment import Experiment
 from master.run.initialization import initialize
+from master.run.ordering import Graph
 from master.run.wiring import write_groups
 
 
@@ -270,13 +271,11 @@ def step_order(count: int, edges: list[tuple[int, int]]) -> list[int]:
     """Components 0..count-1 in topological order of the data flow ``edges``
     (source, target); the members of a cycle in ascending (SSD) order, ties by
     SSD order."""
-    import networkx as nx  # 0.2 s to import: only once a run gets this far
-    g = nx.DiGraph()
-    g.add_nodes_from(range(count))
-    g.add_edges_from((a, b) for a, b in edges if a != b)
-    dag = nx.condensation(g)
-    parts = nx.lexicographical_topological_sort(dag, key=lambda c: min(dag.nodes[c]["members"]))
-    return [i for part in parts for i in sorted(dag.nodes[part]["members"])]
+    g = Graph(range(count))
+    for a, b in edges:
+        if a != b:
+            g.add_edge(a, b)
+    return [i for part in g.parts() for i in part]
 
 
 ALGORITHMS = {"jacobi": Jacobi, "gauss-seidel": GaussSeidel}

@@ -15,15 +15,12 @@ names the loop when it does not converge.
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
 
 from master.errors import MasterError
 from master.fmi.model import FmuModel
 from master.run.execution import Execution, _convert
+from master.run.ordering import Graph
 from master.run.wiring import Input, Wiring, access_type
-
-if TYPE_CHECKING:
-    import networkx as nx
 
 
 def _close(a, b) -> bool:
@@ -32,11 +29,10 @@ def _close(a, b) -> bool:
     return isinstance(a, float) and isinstance(b, float) and math.isclose(a, b, rel_tol=1e-10, abs_tol=1e-300)
 
 
-def dependency_graph(wiring: Wiring, models: list[FmuModel]) -> nx.DiGraph:
+def dependency_graph(wiring: Wiring, models: list[FmuModel]) -> Graph:
     """Nodes ``("in", slot)`` (connected inputs) and ``("out", slot)`` (outputs that
     feed one), edges from what a value needs to the value."""
-    import networkx as nx  # 0.2 s to import: only once a run gets this far
-    g = nx.DiGraph()
+    g = Graph()
     by_component: dict[int, list[Input]] = {}
     for inp in wiring.inputs:
         g.add_edge(("out", inp.source_slot), ("in", inp.slot))
@@ -88,14 +84,9 @@ def initialize(execution: Execution, models: list[FmuModel], max_iterations: int
     """Enter initialization mode, settle the connected values in dependency order,
     exit initialization mode and exchange once more."""
     execution.enter_initialization()
-    import networkx as nx
     graph = dependency_graph(execution.wiring, models)
-    order = {n: i for i, n in enumerate(graph.nodes)}
-    dag = nx.condensation(graph)
     plan = _Plan(execution)
-    for part in nx.lexicographical_topological_sort(
-            dag, key=lambda c: min(order[n] for n in dag.nodes[c]["members"])):
-        members = sorted(dag.nodes[part]["members"], key=order.get)
+    for members in graph.parts():
         if len(members) == 1 and not graph.has_edge(members[0], members[0]):
             plan.evaluate(members)
         else:
@@ -142,8 +133,7 @@ class _Plan:
             if all(_close(a, b) for a, b in zip(before, after)):
                 return
             before = after
-        import networkx as nx
-        cycle = nx.find_cycle(graph.subgraph(members))
+        cycle = graph.find_cycle(members)
         loop = " -> ".join([_label(u, self.ex, models) for u, _ in cycle]
                            + [_label(cycle[0][0], self.ex, models)])
         raise MasterError(f"initialization: the algebraic loop {loop} did not converge in "
