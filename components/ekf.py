@@ -7,10 +7,17 @@ filterpy's ``ExtendedKalmanFilter`` with the linearised range/bearing measuremen
          [-dy/rho^2,   dx/rho^2,  0, 0]],   (dx, dy) = (x - sx, y - sy), rho = hypot(dx, dy)
 
 and the constant-velocity transition F(dt); bearing residuals wrapped to (-pi, pi].
+
+filterpy's EKF update inverts S with ``scipy.linalg.inv``, whose bits differ from
+``numpy.linalg.inv``'s in the last place for 9654 of the 14398 S of a paper lap, so this
+module imports ``scipy.linalg`` (0.26 s; the UKF needs no scipy): with the EKF, not at its
+first update (``components.filterpy_deferred`` defers filterpy's own import of it), since a
+self-contained FMU carries what its instance imports before it sees a ping.
 """
 import math
 
 import numpy as np
+import scipy.linalg  # noqa: F401  (filterpy's EKF.update calls scipy.linalg.inv)
 
 from components.estimator import (_DIM_X, PingFilter, measurement_residual,
                                   range_bearing)

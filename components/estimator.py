@@ -27,7 +27,6 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from scipy.linalg import lapack
 
 from components import validation
 from components.angles import wrap_angle, wrap_angles
@@ -123,25 +122,13 @@ def _measurement_moments(sigmas, wm, wc, noise_cov):
     return mean, (res.T * wc) @ res + noise_cov, res
 
 
-_EYE_Z = np.eye(2)
-_EYE_Z.flags.writeable = False
-
-
-def _inverse_z(s):
-    """S^-1 of the 2 x 2 innovation covariance (the UKF's ``inv``): LAPACK dgesv on (S, I),
-    as numpy.linalg.inv computes it, bit for bit and C-ordered like its result, without its
-    ~2.5 us of argument checks per call."""
-    _, _, inverse, info = lapack.dgesv(s, _EYE_Z)
-    if info:
-        raise np.linalg.LinAlgError("Singular matrix")
-    return np.ascontiguousarray(inverse)
-
-
 class _MerwePoints(MerweScaledSigmaPoints):
     """filterpy's scaled sigma points, all 2n + 1 built at once: x, x + U_k, x - U_k with
-    U^T U = (n + lambda) P.  U is the transposed lower Cholesky factor from LAPACK's
-    dpotrf, called directly: the factor numpy.linalg.cholesky computes, bit for bit, without
-    its ~2.5 us of argument checks per call."""
+    U^T U = (n + lambda) P.  U is the transposed lower Cholesky factor of
+    ``numpy.linalg.cholesky`` (LAPACK dpotrf on the lower triangle): the factor the
+    Estimator took from scipy's LAPACK before, bit for bit on every factor of the paper lap
+    (docs/performance.md), without importing scipy.  filterpy's default square root,
+    ``scipy.linalg.cholesky``, is never called."""
 
     def __init__(self, n, alpha, beta, kappa):
         super().__init__(n, alpha, beta, kappa)
@@ -149,10 +136,7 @@ class _MerwePoints(MerweScaledSigmaPoints):
         self._scale = self.n + lambda_
 
     def sigma_points(self, x, P):
-        lower, info = lapack.dpotrf(self._scale * P, lower=1, clean=1)
-        if info:
-            raise np.linalg.LinAlgError("Matrix is not positive definite")
-        upper = lower.T
+        upper = np.linalg.cholesky(self._scale * P).T
         n = self.n
         # Column-major, as np.vstack made it from the transposed factor: the BLAS products
         # downstream (np.dot, @) sum in an order that depends on the layout.
@@ -375,8 +359,7 @@ class TargetEstimator(PingFilter):
             dim_x=_DIM_X, dim_z=2, dt=1.0, hx=range_bearing,
             fx=constant_velocity, points=self._points,
             z_mean_fn=measurement_mean, residual_z=measurement_residual)
-        self._filter.R = self.R
-        self._filter.inv = _inverse_z
+        self._filter.R = self.R  # its S^-1 is filterpy's default, numpy.linalg.inv
         self.reset()
 
     def _restored(self):

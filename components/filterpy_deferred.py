@@ -7,12 +7,24 @@ it only when a caller reads ``log_likelihood`` / ``likelihood``, which our estim
 do. Measured on this machine: ``import filterpy.kalman`` 1.1 s, of which 0.7 s is those
 two subpackages; the self-contained Estimator FMU carried 31 MB of scipy for them.
 
-While filterpy is first imported here, those two subpackages are stand-in modules: a name
-taken from one of them during that import is a deferred reference that imports the real
-subpackage at its first call or attribute access. Outside that import (another thread, or
-any later ``import filterpy.stats`` / ``filterpy.stats.x``) the stand-in gives way to the
-real subpackage, so filterpy behaves as it always does, only later. Where filterpy was
-already imported (a host that uses it), nothing is deferred.
+The rest of filterpy imports ``scipy.linalg`` at the top of its modules (0.26 s more, with
+the parts of numpy scipy pulls in): ``from scipy.linalg import cholesky`` (``UKF``,
+``sigma_points``, ``CubatureKalmanFilter``, ``square_root`` with ``qr`` and ``pinv``),
+``inv`` (``fixed_lag_smoother``), ``expm`` and ``block_diag`` (``common``), and
+``import scipy.linalg as linalg`` (``EKF``, ``fading_memory``, ``hinfinity``). The UKF path
+of ``components.estimator`` calls none of them (its sigma points, inverse and process
+noise are its own, with numpy); filterpy's EKF calls ``linalg.inv`` in its update.
+
+While filterpy is first imported here, those modules are stand-in modules: a name taken
+from one of them during that import is a deferred reference that imports the real module
+at its first call or attribute access, and a stand-in module held by a filterpy module
+(``linalg``) imports the real one at its first attribute access. So the UKF estimator
+never imports scipy (``components.ekf`` imports the ``scipy.linalg`` its update needs). The
+stand-ins are in ``sys.modules`` only during that import: outside it (another thread
+during it, any later ``import scipy`` or ``import filterpy.stats`` anywhere) the real module
+is imported and used, so filterpy and scipy behave as they always do, only later. Where
+filterpy was already imported (a host that uses it), nothing is deferred; where scipy was,
+it is not deferred.
 """
 
 import importlib
@@ -22,6 +34,8 @@ import types
 
 # filterpy's subpackages that the Kalman filters import but do not call on their path
 DEFERRED_SUBPACKAGES = ("filterpy.stats", "filterpy.discrete_bayes")
+# what filterpy's modules import of scipy (deferred unless scipy was imported before)
+DEFERRED_SCIPY = ("scipy", "scipy.linalg")
 
 _importing = threading.local()
 
@@ -50,8 +64,8 @@ class _DeferredName:
 
 
 class _StandIn(types.ModuleType):
-    """A subpackage not imported yet: deferred names during our import of filterpy,
-    the real subpackage (imported now, in its place in ``sys.modules``) otherwise."""
+    """A module not imported yet: deferred names during our import of filterpy, the real
+    module (imported now, in its place in ``sys.modules``) otherwise."""
 
     def __getattr__(self, name):
         if getattr(_importing, "active", False):
@@ -65,24 +79,35 @@ class _StandIn(types.ModuleType):
         return getattr(real, name)
 
 
+def _placed() -> list[str]:
+    """The modules to stand in: those above not imported yet (scipy's only if no part of
+    scipy is)."""
+    names = [name for name in DEFERRED_SUBPACKAGES if name not in sys.modules]
+    if "scipy" not in sys.modules:
+        names += DEFERRED_SCIPY
+    return names
+
+
 def _import_filterpy_deferred():
-    """Import filterpy.kalman and filterpy.common, the subpackages above standing in."""
+    """Import filterpy.kalman and filterpy.common, the modules above standing in."""
     if "filterpy" in sys.modules:
         return
-    placed = [name for name in DEFERRED_SUBPACKAGES if name not in sys.modules]
+    placed = _placed()
     _importing.active = True
     try:
         for name in placed:
             sys.modules[name] = _StandIn(name)
+        for name in placed:  # `import scipy.linalg as linalg` takes it from its parent
+            parent, _, child = name.rpartition(".")
+            if parent in placed:
+                setattr(sys.modules[parent], child, sys.modules[name])
         importlib.import_module("filterpy.kalman")
         importlib.import_module("filterpy.common")
-    except BaseException:
+    finally:
+        _importing.active = False
         for name in placed:
             if isinstance(sys.modules.get(name), _StandIn):
                 del sys.modules[name]
-        raise
-    finally:
-        _importing.active = False
 
 
 _import_filterpy_deferred()
@@ -92,4 +117,4 @@ from filterpy.kalman import (ExtendedKalmanFilter, MerweScaledSigmaPoints,  # no
                              UnscentedKalmanFilter)
 
 __all__ = ["ExtendedKalmanFilter", "MerweScaledSigmaPoints", "Q_continuous_white_noise",
-           "UnscentedKalmanFilter", "DEFERRED_SUBPACKAGES"]
+           "UnscentedKalmanFilter", "DEFERRED_SCIPY", "DEFERRED_SUBPACKAGES"]

@@ -6,7 +6,7 @@ import pytest
 
 from components.angles import wrap_angle
 from components.estimator import (_Q_CACHE_SIZE, Estimate, TargetEstimator,
-                                  _inverse_z, _MerwePoints, measurement_mean,
+                                  _MerwePoints, measurement_mean,
                                   measurement_residual, range_bearing, range_bearing_rows,
                                   state_transform, white_acceleration_q)
 from components.sonar import Sonar
@@ -120,17 +120,6 @@ def test_sigma_points_are_numpys_cholesky_and_vstack_bit_for_bit():
 def test_sigma_points_reject_a_covariance_that_is_not_positive_definite():
     with pytest.raises(np.linalg.LinAlgError, match="not positive definite"):
         _MerwePoints(4, 1e-3, 2.0, 0.0).sigma_points(np.zeros(4), -np.eye(4))
-
-
-def test_inverse_is_numpys_inv_bit_for_bit():
-    rng = np.random.default_rng(4)
-    for _ in range(500):
-        s = rng.standard_normal((2, 2)) * 10.0 ** rng.uniform(-4, 4, size=(2, 2))
-        expected = np.linalg.inv(s)
-        got = _inverse_z(s)
-        assert got.tobytes() == expected.tobytes() and got.strides == expected.strides
-    with pytest.raises(np.linalg.LinAlgError, match="Singular matrix"):
-        _inverse_z(np.ones((2, 2)))
 
 
 def test_cross_variance_reuses_the_transforms_residuals_only_for_its_own_points():

@@ -21,16 +21,20 @@ import sys
 from master import Session
 
 FIRST, LAST = 10, 20  # the rows between which the calls are counted
-# measured 2026-12-22 (issue 23): 238.5 calls per step (360.5 before the step's work of
-# issue 23, at d4df97f; 314.5 after its first part). The count is exact (the same code
-# makes the same calls, whatever the machine or its load), so the budget is the count: a
-# change that adds a call per step raises it here, on purpose
-CALLS_PER_STEP = 238.5
-CALLS_BUDGET = 238.5
-# measured 2026-12-22 (issue 23): 1014 modules at the first step of `auvtrack run --serial`
-# (networkx 285 of them, numpy 144, scipy 85, the five FMUs' packages 96, master 41)
-MODULES_AT_FIRST_STEP = 1014
-MODULES_BUDGET = 1050
+# measured 2026-12-22 (issue 23): 302.5 calls per step (360.5 before the step's work of
+# issue 23, at d4df97f; 314.5 after its first part; 238.5 after its part 4; +64 since the
+# UKF takes its two Cholesky factors and S^-1 per step from numpy.linalg, 22 calls each with
+# its argument checks and errstate, instead of 2 for scipy's LAPACK directly: no scipy). The
+# count is exact (the same code makes the same calls, whatever the machine or its load), so
+# the budget is the count: a change that adds a call per step raises it here, on purpose
+CALLS_PER_STEP = 302.5
+CALLS_BUDGET = 302.5
+# measured 2026-12-22 (issue 23): 575 modules at the first step of `auvtrack run --serial`
+# (the five FMUs' packages 101, numpy 97, master 42, filterpy 29; no networkx, no scipy:
+# 1014 before, networkx 285 and scipy 85 of them, with 47 numpy modules and 23 of the
+# standard library, unittest 9 of those, that only scipy imported)
+MODULES_AT_FIRST_STEP = 575
+MODULES_BUDGET = 600
 
 
 class _Window:
@@ -78,6 +82,7 @@ def step(self, k):
 algorithm.Jacobi.step = step
 code = main(sys.argv[1:])
 print("COUNT " + json.dumps(seen))
+print("LOADED " + json.dumps(sorted({m.split(".")[0] for m in sys.modules} & {"scipy", "networkx"})))
 sys.exit(code)
 """
 
@@ -89,5 +94,8 @@ def test_modules_imported_before_the_first_step_within_budget(paper_ssp, tmp_pat
     assert proc.returncode == 0, proc.stderr[-2000:]
     line = [ln for ln in proc.stdout.splitlines() if ln.startswith("COUNT ")]
     (n,) = json.loads(line[-1][6:])
+    # the paper run (an acyclic system, the UKF) needs neither, not even after its first step
+    loaded = [ln for ln in proc.stdout.splitlines() if ln.startswith("LOADED ")]
+    assert json.loads(loaded[-1][7:]) == []
     assert n <= MODULES_BUDGET, (f"{n} modules imported before the first step, budget "
                                  f"{MODULES_BUDGET} (measured {MODULES_AT_FIRST_STEP})")
