@@ -9,7 +9,7 @@ Modules, each doing one thing (SI units, radians):
 - ``sonar``: ``Sonar``, noisy range/bearing pings on a schedule.
 - ``estimator``: ``TargetEstimator``, filterpy UKF, eqs. (9)-(20); ``ekf``: an EKF
   for comparison.
-- ``filterpy_deferred``: filterpy's filters without the scipy subpackages they never
+- ``filterpy_deferred``: filterpy's filters without the scipy modules they never
   call (the only module that imports filterpy).
 - ``guidance``: ``pure_pursuit``.
 - ``controller``: ``PID`` and ``TrackingController`` (heading, surge, strategy).
