@@ -213,7 +213,8 @@ built it inside the host process. These were built with:
   `{env.get("libpython", "?")}` in a host that is not Python; a Python host must run
   Python {env.get("version", "?")} too (the FMUs then run in its interpreter);
 * the packages numpy ({_version("numpy")}) and filterpy ({_version("filterpy")}, which
-  imports scipy {_version("scipy")}; only the estimators): the FMUs add {site} to
+  requires scipy {_version("scipy")}; only the estimators, and only the EKF imports scipy):
+  the FMUs add {site} to
   `sys.path`, so the same virtual environment at the same path needs no setting;
   otherwise the host's Python must have them;
 * Linux x86-64 (`binaries/linux64`, our binary). `binaries/win64` holds pythonfmu
