@@ -119,8 +119,8 @@ import os, sys, time
 from auvtrack import interrupt
 interrupt.install()
 with interrupt.unstuck("a call"):
-    print("ready", flush=True)
     try:
+        print("ready", flush=True)
         time.sleep(60)
     except KeyboardInterrupt:
         print("handled", flush=True)
