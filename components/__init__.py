@@ -11,6 +11,8 @@ Modules, each doing one thing (SI units, radians):
   for comparison.
 - ``filterpy_deferred``: filterpy's filters without the scipy modules they never
   call (the only module that imports filterpy).
+- ``lapack``: ``cholesky_lower`` and ``inv``, numpy.linalg's bit for bit without its
+  per-call checks (the UKF's factors and S^-1).
 - ``guidance``: ``pure_pursuit``.
 - ``controller``: ``PID`` and ``TrackingController`` (heading, surge, strategy).
 

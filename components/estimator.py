@@ -28,7 +28,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from components import validation
+from components import lapack, validation
 from components.angles import wrap_angle, wrap_angles
 from components.filterpy_deferred import (MerweScaledSigmaPoints, Q_continuous_white_noise,
                                           UnscentedKalmanFilter)
@@ -125,8 +125,10 @@ def _measurement_moments(sigmas, wm, wc, noise_cov):
 class _MerwePoints(MerweScaledSigmaPoints):
     """filterpy's scaled sigma points, all 2n + 1 built at once: x, x + U_k, x - U_k with
     U^T U = (n + lambda) P.  U is the transposed lower Cholesky factor of
-    ``numpy.linalg.cholesky`` (LAPACK dpotrf on the lower triangle): the factor the
-    Estimator took from scipy's LAPACK before, bit for bit on every factor of the paper lap
+    ``numpy.linalg.cholesky`` (LAPACK dpotrf on the lower triangle), by numpy's own gufunc
+    without the public function's checks (``components.lapack.cholesky_lower``; a P that is
+    not positive definite raises numpy's ``LinAlgError``): the factor the Estimator took
+    from scipy's LAPACK before, bit for bit on every factor of the paper lap
     (docs/performance.md), without importing scipy.  filterpy's default square root,
     ``scipy.linalg.cholesky``, is never called."""
 
@@ -136,7 +138,7 @@ class _MerwePoints(MerweScaledSigmaPoints):
         self._scale = self.n + lambda_
 
     def sigma_points(self, x, P):
-        upper = np.linalg.cholesky(self._scale * P).T
+        upper = lapack.cholesky_lower(self._scale * P).T
         n = self.n
         # Column-major, as np.vstack made it from the transposed factor: the BLAS products
         # downstream (np.dot, @) sum in an order that depends on the layout.
@@ -359,7 +361,9 @@ class TargetEstimator(PingFilter):
             dim_x=_DIM_X, dim_z=2, dt=1.0, hx=range_bearing,
             fx=constant_velocity, points=self._points,
             z_mean_fn=measurement_mean, residual_z=measurement_residual)
-        self._filter.R = self.R  # its S^-1 is filterpy's default, numpy.linalg.inv
+        self._filter.R = self.R
+        # S^-1: filterpy's default numpy.linalg.inv, by numpy's gufunc without its checks
+        self._filter.inv = lapack.inv
         self.reset()
 
     def _restored(self):

@@ -1,5 +1,6 @@
 import json
 import math
+import warnings
 
 import numpy as np
 import pytest
@@ -120,6 +121,22 @@ def test_sigma_points_are_numpys_cholesky_and_vstack_bit_for_bit():
 def test_sigma_points_reject_a_covariance_that_is_not_positive_definite():
     with pytest.raises(np.linalg.LinAlgError, match="not positive definite"):
         _MerwePoints(4, 1e-3, 2.0, 0.0).sigma_points(np.zeros(4), -np.eye(4))
+
+
+@pytest.mark.parametrize("p", [-np.eye(4), np.diag([1.0, 1.0, 1.0, -1e-9])])
+def test_a_filter_gone_bad_raises_numpys_error_and_warns_nothing(p):
+    e = TargetEstimator()
+    e.observe(1, True, 20.0, 0.3, 0.0, 0.0, 0.0)
+    state = e.get_state()
+    state["P"] = p.tolist()
+    e.set_state(state)
+    with warnings.catch_warnings(record=True) as issued:
+        warnings.simplefilter("always")
+        with pytest.raises(np.linalg.LinAlgError, match="Matrix is not positive definite"):
+            e.predict(0.1)
+        with pytest.raises(np.linalg.LinAlgError, match="Matrix is not positive definite"):
+            e.observe(2, True, 20.0, 0.3, 0.0, 0.0, 0.0)  # the update's sigma points
+    assert [str(w.message) for w in issued] == []
 
 
 def test_cross_variance_reuses_the_transforms_residuals_only_for_its_own_points():

@@ -21,14 +21,16 @@ import sys
 from master import Session
 
 FIRST, LAST = 10, 20  # the rows between which the calls are counted
-# measured 2026-12-22 (issue 23): 302.5 calls per step (360.5 before the step's work of
-# issue 23, at d4df97f; 314.5 after its first part; 238.5 after its part 4; +64 since the
-# UKF takes its two Cholesky factors and S^-1 per step from numpy.linalg, 22 calls each with
-# its argument checks and errstate, instead of 2 for scipy's LAPACK directly: no scipy). The
-# count is exact (the same code makes the same calls, whatever the machine or its load), so
-# the budget is the count: a change that adds a call per step raises it here, on purpose
-CALLS_PER_STEP = 302.5
-CALLS_BUDGET = 302.5
+# measured 2026-12-22 (issue 23): 248.5 calls per step (360.5 before the step's work of
+# issue 23, at d4df97f; 314.5 after its first part; 238.5 after its part 4; 302.5 when the
+# UKF took its two Cholesky factors and S^-1 per step from numpy.linalg's public functions,
+# ~22 calls each with their argument checks and errstate, instead of scipy's LAPACK: no
+# scipy; now numpy's gufuncs behind them, components.lapack, 4 calls each: the wrapper, the
+# error state set and reset, the NaN check's item). The count is exact (the same code
+# makes the same calls, whatever the machine or its load), so the budget is the count: a
+# change that adds a call per step raises it here, on purpose
+CALLS_PER_STEP = 248.5
+CALLS_BUDGET = 248.5
 # measured 2026-12-22 (issue 23): 575 modules at the first step of `auvtrack run --serial`
 # (the five FMUs' packages 101, numpy 97, master 42, filterpy 29; no networkx, no scipy:
 # 1014 before, networkx 285 and scipy 85 of them, with 47 numpy modules and 23 of the
