@@ -99,6 +99,8 @@ def _agrees(chol_lo, inverse, state, quiet):
 
 
 def _build():
+    """(cholesky_lower, inv, FAST): the gufuncs' wrappers if they pass ``_agrees``, else the
+    public functions."""
     parts = _private_parts()
     try:
         if parts is not None and _agrees(*parts):
