@@ -31,11 +31,12 @@ FIRST, LAST = 10, 20  # the rows between which the calls are counted
 # change that adds a call per step raises it here, on purpose
 CALLS_PER_STEP = 248.5
 CALLS_BUDGET = 248.5
-# measured 2026-12-22 (issue 23): 575 modules at the first step of `auvtrack run --serial`
-# (the five FMUs' packages 101, numpy 97, master 42, filterpy 29; no networkx, no scipy:
-# 1014 before, networkx 285 and scipy 85 of them, with 47 numpy modules and 23 of the
-# standard library, unittest 9 of those, that only scipy imported)
-MODULES_AT_FIRST_STEP = 575
+# measured 2026-12-22 (issue 23): 577 modules at the first step of `auvtrack run --serial`
+# (numpy 97, master 43, filterpy 29, the five FMUs' packages ~100, each FMU's components
+# with components.lapack; no networkx, no scipy: 1014 before, networkx 285 and scipy 85 of
+# them, with 47 numpy modules and 23 of the standard library, unittest 9 of those, that
+# only scipy imported)
+MODULES_AT_FIRST_STEP = 577
 MODULES_BUDGET = 600
 
 
