@@ -15,7 +15,7 @@ from typing import Callable, Sequence
 from master.errors import Interrupted, MasterError, uninterrupted
 from master.fmi.me import solvers_for
 from master.fmi.model import ModelCache
-from master.output.recorder import Observer, Recorder
+from master.output.recorder import Observer, Recorder, import_sink_modules
 from master.output.results import read_results
 from master.run import events as _events
 from master.run.algorithm import make_algorithm
@@ -160,6 +160,8 @@ def simulate(ssp_path: str | Path, out_dir: str | Path | None = None, *,
         done = False
         try:
             stop = max(experiment.stop_time, experiment.end_time)
+            if remote:  # the workers load their FMUs meanwhile: instantiate waits for them
+                import_sink_modules(results_format)
             execution.instantiate(experiment.start_time, stop if fmu_stop_time == "given" else None)
             execution.set_start_values(start_values)
             target = Path(out_dir) if out_dir is not None else work / "results"

@@ -60,6 +60,7 @@ from __future__ import annotations
 
 import csv
 import errno
+import importlib
 import io
 import os
 import resource
@@ -87,6 +88,15 @@ _KINDS = {"Real": "real", "Integer": "int", "Enumeration": "int", "UInt64": "uin
 # per kind of number: how a row packs it (struct) and how the block reads it (numpy); an
 # FMI 3.0 UInt64 comes as the signed 64-bit int of its bits and is read back unsigned
 _CODES = {"real": ("d", "<f8"), "int": ("q", "<i8"), "uint": ("q", "<u8"), "bool": ("?", "?")}
+# the modules each format's sink writes with
+_SINK_MODULES = {"csv": ("pyarrow", "pyarrow.compute"), "parquet": ("pyarrow", "pyarrow.parquet")}
+
+
+def import_sink_modules(fmt: str) -> tuple:
+    """The modules the ``fmt`` sink writes with (pyarrow, ~0.1 s to import), imported: a
+    master that waits for worker processes to load their FMUs can do it meanwhile, ahead
+    of its ``Recorder``. Unknown formats import nothing (the Recorder rejects them)."""
+    return tuple(importlib.import_module(name) for name in _SINK_MODULES.get(fmt, ()))
 
 
 class Observer(Protocol):
@@ -337,9 +347,7 @@ class _CsvSink(_Block):
     (see the module doc), joined into lines and written as one buffer."""
 
     def __init__(self, file, columns: tuple[Column, ...], rows_per_group: int):
-        import pyarrow as pa
-        import pyarrow.compute as pc
-
+        pa, pc = import_sink_modules("csv")
         super().__init__(file, columns, min(rows_per_group, _CSV_BLOCK_ROWS))
         self._pa, self._pc = pa, pc
         self._width = len(columns) + 1
@@ -473,9 +481,7 @@ def _csv_fields(texts) -> list[str]:
 
 class _ParquetSink(_Block):
     def __init__(self, file, columns: tuple[Column, ...], rows_per_group: int):
-        import pyarrow as pa
-        import pyarrow.parquet as pq
-
+        pa, pq = import_sink_modules("parquet")
         super().__init__(file, columns, rows_per_group)
         types = {"Real": pa.float64(), "Integer": pa.int64(), "Enumeration": pa.int64(),
                  "UInt64": pa.uint64(), "Boolean": pa.bool_(), "String": pa.string(),
