@@ -208,12 +208,11 @@ class Jacobi(_FixedStep):
         ex = self.ex
         if self.uniform and m == 1:  # the common case, without bookkeeping
             t = self.exp.time(k)
-            h = self.exp.time(k + 1) - t
-            ex.step_all(t, h)
+            t1 = self.exp.time(k + 1)
             if self.workers and not self.rollback and k + 1 < self.exp.steps and self._quiet(k + 1):
-                t1 = self.exp.time(k + 1)
-                ex.exchange_and_post(t1, self.exp.time(k + 2) - t1)
+                ex.step_all_and_post(t, t1 - t, t1, self.exp.time(k + 2) - t1)
             else:
+                ex.step_all(t, t1 - t)
                 ex.read()
                 ex.write()
             return

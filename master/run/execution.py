@@ -105,18 +105,34 @@ class Execution:
             self._reads[g.index].append(op)
             self._all_reads.append(op)
         self._writes = self.compile_writes(self.wiring.writes)
-        # for exchange_and_post: the reads and writes the remote slaves' next step needs
+        # for step_all_and_post: what the remote slaves' next step needs, and what of it
+        # only the local slaves' outputs feed (read and converted while the remote slaves
+        # still step)
         def remote(group) -> bool:
             return self.slaves[group.index].remote
 
         writes = list(zip(self.wiring.writes, self._writes))
-        self._remote_writes = [op for g, op in writes if remote(g)]
         self._local_writes = [op for g, op in writes if not remote(g)]
+        remote_outputs = {slot for g in self.wiring.reads if remote(g)
+                          for slot in range(g.first, g.first + len(g.vrs))}
+        early = [op for g, op in writes if remote(g) and remote_outputs.isdisjoint(g.sources)]
+        # converted into buffers of their own (``write`` with no set), copied into the remote
+        # slaves' buffers and set after the join (``_set_staged``)
+        self._early_writes = [(_no_set, c, vrs, n, type(buf)(), *rest)
+                              for _put, c, vrs, n, buf, *rest in early]
+        self._staged_sets = [(put, c, vrs, n, buf, staged[4], slave, kind)
+                             for (put, c, vrs, n, buf, *_, slave, kind), staged
+                             in zip(early, self._early_writes)]
+        self._joined_writes = [op for g, op in writes
+                               if remote(g) and not remote_outputs.isdisjoint(g.sources)]
         feeds = {slot for g, _ in writes if remote(g) for slot in g.sources}
+        reads = list(zip(self.wiring.reads, self._all_reads))
         first = [remote(g) or any(g.first <= slot < g.first + len(g.vrs) for slot in feeds)
-                 for g in self.wiring.reads]
-        self._reads_before_post = [op for op, f in zip(self._all_reads, first) if f]
-        self._reads_after_post = [op for op, f in zip(self._all_reads, first) if not f]
+                 for g, _ in reads]
+        self._early_reads = [op for (g, op), f in zip(reads, first) if f and not remote(g)]
+        self._joined_reads = [op for (g, op), f in zip(reads, first) if remote(g)]
+        self._reads_after_post = [op for (_, op), f in zip(reads, first) if not f]
+        self._local_slaves = [s for s in self.slaves if not s.remote]
         self._do_steps = [(i, raw_function(s.fmu, "fmi2DoStep"), s.fmu.component)
                           for i, s in enumerate(self.slaves) if not s.remote]
         self._local_step = {i: (do_step, c) for i, do_step, c in self._do_steps}
@@ -225,6 +241,18 @@ class Execution:
         except FMICallException as e:
             raise slave.failure(f"fmi2Set{kind}", e.status, slave.when()) from None
 
+    def _set_staged(self) -> None:
+        """The remote slaves' inputs converted while they stepped (``_prepare``), copied
+        into their buffers and set, in order."""
+        try:
+            for put, c, vrs, n, buf, staged, slave, kind in self._staged_sets:
+                buf[:] = staged
+                status = put(c, vrs, n, buf)
+                if status > _WARNING:
+                    raise FMICallException(function=f"fmi2Set{kind}", status=status)
+        except FMICallException as e:
+            raise slave.failure(f"fmi2Set{kind}", e.status, slave.when()) from None
+
     def step(self, index: int, t: float, h: float) -> None:
         """``fmi2DoStep(t, h)`` on one FMU; a discard raises ``StepDiscarded``."""
         s = self.slaves[index]
@@ -248,37 +276,64 @@ class Execution:
                 post(t, h)
             self._posted = bool(self._posts)
 
-    def exchange_and_post(self, t: float, h: float) -> None:
-        """``read`` and ``write``, starting the remote slaves' step (t, h) as soon as their
-        own inputs are set (``post_remote``): first the reads of the remote slaves and of
-        the outputs that feed them, their sets, the start; then the other reads and sets."""
-        self.read(self._reads_before_post)
-        self.write(self._remote_writes)
-        self.post_remote(t, h)
-        self.read(self._reads_after_post)
-        self.write(self._local_writes)
-
-    def step_all(self, t: float, h: float) -> None:
+    def step_all(self, t: float, h: float, prepare: bool = False) -> None:
         """``step`` on every FMU: the remote ones start (unless ``post_remote`` started
-        them), the others step in order, then the remote ones are waited for."""
+        them), the others step in order, then the remote ones are waited for. ``prepare``:
+        meanwhile, the remote slaves' next inputs that only local outputs feed are read and
+        converted (``step_all_and_post``)."""
         if self._posted:
             self._posted = False
         else:
             for post in self._posts:
                 post(t, h)
-        self._step_rest(self._do_steps, self._joins, t, h)
+        self._step_rest(self._do_steps, self._joins, t, h, prepare)
 
-    def _step_rest(self, local, joins, t: float, h: float) -> None:
-        """Step the ``local`` slaves in order, then wait for the remote ones (``joins``)."""
+    def step_all_and_post(self, t: float, h: float, t1: float, h1: float) -> None:
+        """``step_all(t, h)``, then ``read`` and ``write``, the remote slaves' step (t1, h1)
+        started (``post_remote``) as soon as their inputs are set (t1 = t + h). The same FMI
+        calls with the same values, with less of the master's work between a remote
+        slave's step and its next: while the remote slaves still step, the local slaves'
+        outputs that feed them are got and converted (the values wait: a worker applies
+        its last sets as its step begins, so their buffers may still be in use); after the
+        join, the remote slaves' outputs are got, their inputs set, their next step
+        started, then the other reads and sets follow. A failure while they step waits for
+        them first: a failed step is reported before a failed get, as in a serial run."""
+        self.step_all(t, h, prepare=True)
+        self.read(self._joined_reads)
+        self._set_staged()
+        self.write(self._joined_writes)
+        self.post_remote(t1, h1)
+        self.read(self._reads_after_post)
+        self.write(self._local_writes)
+
+    def _step_rest(self, local, joins, t: float, h: float, prepare: bool = False) -> None:
+        """Step the ``local`` slaves in order, then wait for the remote ones (``joins``);
+        ``prepare``: see ``step_all``."""
         for index, do_step, c in local:
             status = do_step(c, t, h, fmi2True)
             if status > _WARNING:
                 self._step_failed(index, status, t, h)
+        if prepare:
+            self._prepare(joins, t, h)
         for index, join in joins:
             self._joined(index, *join(), t, h)
         end = t + h
         for s in self.slaves:
             s.time = end
+
+    def _prepare(self, joins, t: float, h: float) -> None:
+        """The local slaves (stepped to t + h) read for the remote ones, and the remote
+        slaves' inputs they feed converted into buffers of their own (``step_all_and_post``),
+        before ``joins``."""
+        for s in self._local_slaves:
+            s.time = t + h
+        try:
+            self.read(self._early_reads)
+            self.write(self._early_writes)
+        except MasterError:
+            for index, join in joins:  # a remote step's failure first, as in serial
+                self._joined(index, *join(), t, h)
+            raise
 
     def finish_step_all(self, index: int, t: float, h: float) -> None:
         """The rest of a ``step_all(t, h)`` in which component ``index``'s step was

@@ -428,3 +428,39 @@ def test_sigterm_ends_the_master_whose_own_fmu_hangs(system, tmp_path):
     assert stderr == ("auvtrack: interrupted by SIGTERM; an FMU call in this process did not "
                       "return within 5 s, so this process ends without its clean-up\n")
     assert not (out / "results.csv").exists()
+
+
+# --- a get of the master's process while a worker steps (Execution.step_all_and_post) -------
+
+@pytest.fixture(scope="module")
+def pair(tmp_path_factory) -> Path:
+    """L -> R -> L, two instances of the faulty FMU (Real, Integer, Boolean each way): R's
+    inputs are got from L while R steps in its worker."""
+    def make(dest: Path) -> dict:
+        fmu = fmu_kit.build_faulty(dest)
+        comps = [kit.component(name, "faulty", connectors=CONNECTORS[:6]) for name in "LR"]
+        links = [kit.connection(f"{a}.{t}_out", f"{b}.{t}_in") for a, b in ("LR", "RL")
+                 for t in "rib"]
+        ssd = kit.system_folder(dest / "sys", {"faulty": fmu}, kit.ssd(comps, links, stop="0.5"))
+        return {"ssd": str(ssd)}
+    return Path(once(shared_folder(tmp_path_factory, "faulty_pair"), make)["ssd"])
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("faults, message", [
+    ("L:fmi2GetReal:error@0.25",                   # L's get, R stepping: after R's join
+     "component 'L': fmi2GetReal failed (error) at t=0.3: injected error in fmi2GetReal at "
+     "t = 0.3 (results up to t=0.2 kept in OUT/results.incomplete.csv)"),
+    ("R:fmi2DoStep:error@0.15;L:fmi2GetReal:error@0.25",  # R's step failed meanwhile: first
+     "component 'R': fmi2DoStep failed (error) at t=0.2 (step size 0.1): injected error in "
+     "fmi2DoStep at t = 0.2 (results up to t=0.2 kept in OUT/results.incomplete.csv)")])
+def test_a_get_failing_while_a_worker_steps_reads_as_in_serial(pair, tmp_path, monkeypatch,
+                                                                faults, message,
+                                                                private_tempdir):
+    monkeypatch.setenv("FAULTY_FMU", faults)
+    for mode in ({"parallel": ()}, {"parallel": ["R"]}):
+        out = tmp_path / "out"
+        with pytest.raises(MasterError) as e:
+            simulate(pair, out, warn=lambda w: None, **mode)
+        assert str(e.value).replace(str(out), "OUT") == message, mode
+        assert remaining_workers(str(tmp_path)) == {}
