@@ -12,6 +12,7 @@ run on). The cases (the paper lap is 0..1440 s):
   default   auvtrack run SSP --no-report --no-progress --record Vehicle.x
   serial    the same with --serial (every FMU in the master's process)
   start-up  auvtrack run SSP --serial --stop-time 0.1 --no-report --no-progress
+  start-up-default  the same without --serial (the paper's Estimator in a worker process)
 
 ``--hosts`` adds two other hosts of this checkout's ``.ssp``, the paper lap each: OSP
 libcosim (``auvtrack run --engine libcosim``, libcosimpy) and Ecos (``ecos simulate
@@ -40,6 +41,7 @@ CASES = {
     "default": ["--record", "Vehicle.x"],
     "serial": ["--record", "Vehicle.x", "--serial"],
     "start-up": ["--serial", "--stop-time", "0.1"],
+    "start-up-default": ["--stop-time", "0.1"],
 }
 
 
@@ -129,14 +131,14 @@ def main() -> None:
           f"this checkout ({HERE}) over a baseline, another host over this checkout")
     for case in cases:
         wall, cpu = (statistics.median(x) for x in zip(*got[str(HERE), case]))
-        print(f"  {case:<9} {'this checkout':<40} {wall:7.2f} / {cpu:6.2f}")
+        print(f"  {case:<16} {'this checkout':<40} {wall:7.2f} / {cpu:6.2f}")
         for c in checkouts[1:]:
             w, u = (statistics.median(x) for x in zip(*got[str(c), case]))
-            print(f"  {case:<9} {str(c):<40} {w:7.2f} / {u:6.2f}   "
+            print(f"  {case:<16} {str(c):<40} {w:7.2f} / {u:6.2f}   "
                   f"this / it {wall / w:.3f} / {cpu / u:.3f}")
         for host in (["libcosim", "Ecos"] if args.hosts and case == "default" else []):
             w, u = (statistics.median(x) for x in zip(*got[host, case]))
-            print(f"  {case:<9} {host:<40} {w:7.2f} / {u:6.2f}   "
+            print(f"  {case:<16} {host:<40} {w:7.2f} / {u:6.2f}   "
                   f"it / this {w / wall:.3f} / {u / cpu:.3f}")
 
 
