@@ -51,6 +51,11 @@ class SimulationEnded(Exception):
         self.name, self.time, self.k, self.exchanged = name, time, k, exchanged
 
 
+def _staged_values(buffer):
+    """A write group's ``sources`` that gives the values in ``buffer`` (converted before)."""
+    return lambda _values: buffer[:]
+
+
 def _no_set(*_args) -> int:
     """In place of an fmi2Set call that must not be made (``Execution.settle``): fmi2OK."""
     return 0
@@ -116,13 +121,14 @@ class Execution:
         remote_outputs = {slot for g in self.wiring.reads if remote(g)
                           for slot in range(g.first, g.first + len(g.vrs))}
         early = [op for g, op in writes if remote(g) and remote_outputs.isdisjoint(g.sources)]
-        # converted into buffers of their own (``write`` with no set), copied into the remote
-        # slaves' buffers and set after the join (``_set_staged``)
+        # converted into buffers of their own (``write`` with no set), then written from
+        # those into the remote slaves' buffers and set after the join
         self._early_writes = [(_no_set, c, vrs, n, type(buf)(), *rest)
                               for _put, c, vrs, n, buf, *rest in early]
-        self._staged_sets = [(put, c, vrs, n, buf, staged[4], slave, kind)
-                             for (put, c, vrs, n, buf, *_, slave, kind), staged
-                             in zip(early, self._early_writes)]
+        self._staged_writes = [(put, c, vrs, n, buf, _staged_values(staged[4]), None, slots,
+                                slave, kind)
+                               for (put, c, vrs, n, buf, _, _, slots, slave, kind), staged
+                               in zip(early, self._early_writes)]
         self._joined_writes = [op for g, op in writes
                                if remote(g) and not remote_outputs.isdisjoint(g.sources)]
         feeds = {slot for g, _ in writes if remote(g) for slot in g.sources}
@@ -241,18 +247,6 @@ class Execution:
         except FMICallException as e:
             raise slave.failure(f"fmi2Set{kind}", e.status, slave.when()) from None
 
-    def _set_staged(self) -> None:
-        """The remote slaves' inputs converted while they stepped (``_prepare``), copied
-        into their buffers and set, in order."""
-        try:
-            for put, c, vrs, n, buf, staged, slave, kind in self._staged_sets:
-                buf[:] = staged
-                status = put(c, vrs, n, buf)
-                if status > _WARNING:
-                    raise FMICallException(function=f"fmi2Set{kind}", status=status)
-        except FMICallException as e:
-            raise slave.failure(f"fmi2Set{kind}", e.status, slave.when()) from None
-
     def step(self, index: int, t: float, h: float) -> None:
         """``fmi2DoStep(t, h)`` on one FMU; a discard raises ``StepDiscarded``."""
         s = self.slaves[index]
@@ -300,7 +294,7 @@ class Execution:
         them first: a failed step is reported before a failed get, as in a serial run."""
         self.step_all(t, h, prepare=True)
         self.read(self._joined_reads)
-        self._set_staged()
+        self.write(self._staged_writes)
         self.write(self._joined_writes)
         self.post_remote(t1, h1)
         self.read(self._reads_after_post)
