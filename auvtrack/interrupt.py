@@ -24,6 +24,7 @@ import os
 import signal
 import threading
 import time
+from typing import Callable
 
 STOP_SIGNALS = (signal.SIGTERM, signal.SIGHUP)
 QUIET = (signal.SIGINT, *STOP_SIGNALS)  # what child processes ignore: their parent stops them
@@ -143,7 +144,7 @@ GRACE_S = 5.0  # how long a signal may wait for the main thread before the proce
 
 
 @contextlib.contextmanager
-def unstuck(what: str):
+def unstuck(what: str, before_exit: Callable[[], object] | None = None):
     """While inside: a stop signal (SIGINT, SIGTERM, SIGHUP) that the main thread does not
     act on within ``GRACE_S`` ends the process anyway, with 128 + the signal and one line
     naming ``what`` (e.g. "an FMU call in this process"). Python acts on a signal only
@@ -151,7 +152,8 @@ def unstuck(what: str):
     that hangs in the master's process) would otherwise hold the signal for ever. A
     thread reads the signals from Python's wake-up file descriptor and waits for the main
     thread to run our handler (``_stop`` or ``_note``); if it has not within the grace, the
-    process ends without its clean-up (temporary files stay). Not whether the main
+    process ends without its clean-up: only ``before_exit()`` runs, in that thread (e.g. the
+    removal of the run's temporary folders; what it raises is ignored). Not whether the main
     thread's frame moves: a loop of Python that waits (a poll every 50 ms) shows the same
     frame at the same instruction from one turn to the next, and was taken for stuck.
     Nothing is done outside the main thread, or when a wake-up descriptor is already in
@@ -193,6 +195,11 @@ def unstuck(what: str):
             name = signal.Signals(number[0]).name
             os.write(2, f"auvtrack: interrupted by {name}; {what} did not return within "
                         f"{GRACE_S:g} s, so this process ends without its clean-up\n".encode())
+            if before_exit is not None:
+                try:
+                    before_exit()
+                except BaseException:  # noqa: BLE001 - the process ends all the same
+                    pass
             os._exit(128 + number[0])
 
     thread = threading.Thread(target=watch, name="auvtrack-unstuck", daemon=True)

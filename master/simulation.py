@@ -4,14 +4,13 @@ from __future__ import annotations
 
 import logging
 import math
-import shutil
-import tempfile
 import time as _time
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Sequence
 
+from master import scratch
 from master.errors import Interrupted, MasterError, uninterrupted
 from master.fmi.me import solvers_for
 from master.fmi.model import ModelCache
@@ -219,11 +218,11 @@ def simulate(ssp_path: str | Path, out_dir: str | Path | None = None, *,
 def _work_folder(outcome: dict):
     """The run's temporary folder (extracted SSP, FMUs, results of a run without an output
     folder), removed to the end though a KeyboardInterrupt comes meanwhile."""
-    tmp = tempfile.mkdtemp(prefix="master-")
+    tmp = scratch.make("master-")
     try:
         yield tmp
     finally:
-        _cleanup(lambda: shutil.rmtree(tmp, ignore_errors=True), outcome)
+        _cleanup(lambda: scratch.remove(tmp), outcome)
 
 
 def _cleanup(action, outcome: dict) -> None:

@@ -229,7 +229,9 @@ def _execute(args) -> int:
     if args.engine == "libcosim":
         result = _run_libcosim(args, ssp, parameters)
     else:
-        with interrupt.unstuck("an FMU call in this process"):
+        from master import scratch
+
+        with interrupt.unstuck("an FMU call in this process", before_exit=scratch.remove_all):
             result = _simulate(args, ssp, parameters, multiples)
     try:
         return _report(args, ssp, result)

@@ -416,7 +416,7 @@ def test_cli_worker_crash_is_one_line(system, tmp_path):
 @pytest.mark.slow
 def test_sigterm_ends_the_master_whose_own_fmu_hangs(system, tmp_path):
     # the FMU in the master's process: after its grace (5 s) the watcher ends the process
-    # without clean-up (the extracted SSP's temporary folder stays)
+    # without clean-up, but for the run's temporary folder (master.scratch)
     proc, out, hanging = cli_run(system, tmp_path, spec("fmi2DoStep", "hang"), where="--serial")
     deadline = time.monotonic() + 30
     while not hanging.exists() and proc.poll() is None and time.monotonic() < deadline:
@@ -428,6 +428,7 @@ def test_sigterm_ends_the_master_whose_own_fmu_hangs(system, tmp_path):
     assert stderr == ("auvtrack: interrupted by SIGTERM; an FMU call in this process did not "
                       "return within 5 s, so this process ends without its clean-up\n")
     assert not (out / "results.csv").exists()
+    assert [p.name for p in (tmp_path / "child_tmp").iterdir() if p.name.startswith("master-")] == []
 
 
 # --- a get of the master's process while a worker steps (Execution.step_all_and_post) -------
