@@ -46,7 +46,6 @@ signal) leaves the worker out of step: it is killed, never waited for again.
 from __future__ import annotations
 
 import ctypes
-import ctypes.util
 import mmap
 import os
 import pickle
@@ -93,7 +92,10 @@ _FMI_NAME = {"load": "fmi2Instantiate", "instantiated": "fmi2Instantiate",
 _KEPT_MESSAGES = 1000  # log messages a worker holds between two requests
 _SPIN = 200          # at most this many non-blocking tries before blocking (50-120 us)
 _SOON_S = 100e-6     # a blocking wait that ended sooner: spinning would have caught it
+_SPIN_S = 100e-6     # the C loop's (master.workers.native) longest spin before blocking
 _BUSY = 224          # c_double: seconds the worker spent in its steps (its clock)
+_LOOP = 232          # c_int32: the loop that made the worker's last step (_LOOPS)
+_LOOPS = {1: "C", 2: "Python"}
 _clock = time.perf_counter
 _POLL_S = 0.05       # blocking waits check that the other side is alive this often
 
@@ -125,8 +127,10 @@ def available() -> str | None:
 
 
 def _libc():
+    # the process's own symbols (the C library's, and libpthread's where glibc < 2.34 keeps
+    # the semaphores there): no ``ctypes.util.find_library``, which runs ``ldconfig -p``
     try:
-        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
+        libc = ctypes.CDLL(None, use_errno=True)
         for name in ("sem_init", "sem_post", "sem_trywait", "sem_timedwait"):
             getattr(libc, name).argtypes = [ctypes.c_void_p] + (
                 [ctypes.c_int, ctypes.c_uint] if name == "sem_init" else
@@ -158,6 +162,10 @@ class _Semaphore:
 
     def release(self) -> None:
         self._post(self._address)
+
+    def address(self) -> int:
+        """The ``sem_t``'s address (for ``master.workers.native``)."""
+        return self._address.value
 
     def wait(self, spin: bool, alive) -> bool:
         """Acquire: when ``spin``, first up to ``_SPIN`` non-blocking tries, as many as
@@ -199,6 +207,7 @@ class _Shared:
         self.control = (c_int32 * 4).from_buffer(memory, _CONTROL)
         self.pending = (c_int8 * _MAX_SETS).from_buffer(memory, _PENDING)
         self.busy = c_double.from_buffer(memory, _BUSY)
+        self.loop = c_int32.from_buffer(memory, _LOOP)
         self.begun = c_int32.from_buffer(memory, _BEGUN)
         self.go = _Semaphore(memory, _GO, create)
         self.done = _Semaphore(memory, _DONE, create)
@@ -395,6 +404,11 @@ class RemoteFmu:
     def _deliver(self, logs) -> None:
         for instance, status, message in logs:
             self.sink.add(instance, status, message)
+
+    def stepping(self) -> str | None:
+        """Which loop made the worker's last step: "C" (``master.workers.native``),
+        "Python", or None (no step yet, or the FMU moved into this process)."""
+        return None if self._local is not None else _LOOPS.get(self._shared.loop.value)
 
     def _alive(self) -> bool:
         return self._local is not None or children.running(self._process)
@@ -749,6 +763,8 @@ class _Worker:
         self.fmu = None
         self.instantiated: tuple | None = None
         self.types = CTYPE  # the buffers' ctypes (WIDE_TYPES for an adapter)
+        self._native = None  # master.workers.native's loop for the groups bound so far
+        self._native_groups = None
 
     def load(self, fmu: dict):
         """Load and instantiate the FMU (FMU2Slave's arguments, or an adapter's): True, or
@@ -790,6 +806,23 @@ class _Worker:
         groups = self.gets if direction == "Get" else self.sets
         groups.append(group)
         return len(groups) - 1
+
+    def native_steps(self, lib, spin: bool, parent: int):
+        """``master.workers.native``'s C loop over this FMU's steps (``lib``: its library),
+        for the groups bound so far; None: step in Python (no library, an adapter's
+        functions, fmpy's call logging)."""
+        if (lib is None or self.fmu is None or self.types is WIDE_TYPES
+                or self.instantiated is not None):
+            return None
+        groups = (len(self.sets), len(self.gets))
+        if self._native_groups != groups:
+            from master.workers import native
+
+            self._native_groups = groups
+            self._native = native.stepper(lib, self.shared, self.do_step, self.component,
+                                          self.sets, self.gets, spin=spin, parent=parent,
+                                          spin_s=_SPIN_S, soon_s=_SOON_S, poll_s=_POLL_S)
+        return self._native
 
     def apply_pending(self) -> tuple[int, int]:
         """Set the pending input groups: (worst status, group of a failure or -1)."""
@@ -926,14 +959,23 @@ def serve(spec: dict) -> None:
     def alive() -> bool:
         return os.getppid() == parent
 
+    # the C loop over the steps (compiled now if need be: before any request is timed)
+    from master.workers import native
+
+    lib = native.library()
     busy, clock = shared.busy, time.perf_counter
     while shared.go.wait(spin, alive):
         if control[0] == STEP:
-            began = clock()
-            worker.step()
-            busy.value += clock() - began
-            shared.done.release()
-            continue
+            steps = worker.native_steps(lib, spin, parent)
+            shared.loop.value = 2 if steps is None else 1
+            if steps is None:
+                began = clock()
+                worker.step()
+                busy.value += clock() - began
+                shared.done.release()
+                continue
+            if not steps():  # every step until a request comes
+                break
         try:
             method, args = conn.recv()
         except (EOFError, OSError):

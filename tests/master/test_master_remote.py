@@ -25,7 +25,7 @@ from master.ssp.flatten import flatten
 from master.ssp.package import open_source
 from master.ssp.ssd import load_ssd
 from master.ssp.xmlio import MASTER_ANNOTATION, MASTER_NS
-from master.workers import handover
+from master.workers import handover, native
 from master.workers.remote import available, usable_cores
 
 pytestmark = pytest.mark.skipif(available() is not None, reason=str(available()))
@@ -315,12 +315,21 @@ def test_unknown_parallel_component(fmus, tmp_path, marker):
     assert workers(marker) == {}
 
 
+@pytest.fixture(params=["C", "Python"])
+def loop(request, monkeypatch) -> str:
+    """The loop the workers step in (``master.workers.native``: C where it can)."""
+    if request.param == "Python":
+        monkeypatch.setenv(native.ENVIRONMENT, "python")
+    return request.param
+
+
 @pytest.mark.parametrize("kind, params, log", [
     ("integrator", [("discard_at", "Real", "0.25")], "integrator refuses the step at t=0.3"),
     ("integrator", [("fail_at", "Real", "0.15")], "integrator blew up at t=0.2"),
     ("c", [("max_step", "Real", "0.03")], "step size 0.1 exceeds max_step 0.03"),
 ])
-def test_fmu_failure_in_a_worker_reads_as_in_serial(fmus, tmp_path, marker, kind, params, log):
+def test_fmu_failure_in_a_worker_reads_as_in_serial(fmus, tmp_path, marker, loop, kind, params,
+                                                    log):
     connectors = [c for c in kit.CONNECTORS[kind] if c[0] in ("u", "x")]
     path = system(fmus, tmp_path / "sys",
                   CHAIN + [kit.component("I", kind, inline=params, connectors=connectors)],
@@ -375,7 +384,8 @@ def test_fmu_crashing_its_worker_stops_the_run(fmus, faulty, tmp_path, marker, p
         "a worker sets the inputs of a Jacobi step at the start of its next step, so a "
         "refused input stops the run one step later than in serial (t=0.3, not t=0.2)"))),
     "gauss-seidel"])
-def test_input_refused_in_a_worker_reads_as_in_serial(fmus, faulty, tmp_path, marker, algorithm):
+def test_input_refused_in_a_worker_reads_as_in_serial(fmus, faulty, tmp_path, marker, loop,
+                                                      algorithm):
     # K refuses u = I.x = 0.3 (after the step from t=0.2), in fmi2SetReal
     path = faulty_system(fmus, faulty, tmp_path / "sys", [("refuse_above", "Real", "0.25")])
     messages = failures(path, tmp_path, ["K"], algorithm=algorithm)
