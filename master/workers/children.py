@@ -11,16 +11,22 @@ test runs.
 
 These look with ``os.waitid(..., WNOWAIT)``, which takes no lock and reaps nothing; then
 ``Popen.poll`` (which does not block on the lock) reaps the child when it can, so its
-``returncode`` is set as usual. Where ``os.waitid`` is missing, ``Popen``'s own calls.
+``returncode`` is set as usual. Where ``os.waitid`` is missing, ``Popen``'s own calls. A
+wait with a time limit sleeps on the child's pidfd (``os.pidfd_open``, Linux 5.3), which
+wakes it as the child ends; without one it polls, every 1, 2, 4 ... 50 ms (a worker that
+ends 30 ms after it was asked to was seen up to 32 ms late).
 """
 from __future__ import annotations
 
 import os
+import select
 import signal
 import subprocess
 import time
+from contextlib import contextmanager
 
 _WAITID = getattr(os, "waitid", None)
+_PIDFD_OPEN = getattr(os, "pidfd_open", None)
 
 
 def _peek(process: subprocess.Popen, block: bool):
@@ -53,21 +59,43 @@ def wait(process: subprocess.Popen, timeout: float | None = None) -> int | None:
             return None
     deadline = None if timeout is None else time.monotonic() + timeout
     delay = 0.001
-    while process.returncode is None:
-        status = _peek(process, block=deadline is None)
-        if status is False:
-            break
-        if status is not None:
-            process.poll()  # reaps it (unless the lock is held: then the status stays known)
-            if process.returncode is None:
-                return (-status.si_status if status.si_code in (os.CLD_KILLED, os.CLD_DUMPED)
-                        else status.si_status)
-            break
-        if time.monotonic() >= deadline:
-            return None
-        time.sleep(delay)
-        delay = min(2 * delay, 0.05)
+    with _exit_watch(process) as ended:
+        while process.returncode is None:
+            status = _peek(process, block=deadline is None)
+            if status is False:
+                break
+            if status is not None:
+                process.poll()  # reaps it (unless the lock is held: then the status stays known)
+                if process.returncode is None:
+                    return (-status.si_status if status.si_code in (os.CLD_KILLED, os.CLD_DUMPED)
+                            else status.si_status)
+                break
+            left = deadline - time.monotonic()
+            if left <= 0:
+                return None
+            if ended is not None:  # wakes as the child ends
+                select.select([ended], [], [], left)
+            else:
+                time.sleep(delay)
+                delay = min(2 * delay, 0.05)
     return process.returncode
+
+
+@contextmanager
+def _exit_watch(process: subprocess.Popen):
+    """A file descriptor that becomes readable when ``process`` ends (Linux's pidfd; it
+    reaps nothing), or None where there is none (then ``wait`` polls)."""
+    fd = None
+    if _PIDFD_OPEN is not None and process.returncode is None:
+        try:
+            fd = _PIDFD_OPEN(process.pid)
+        except OSError:  # an old kernel, or the child reaped already (then waitid says so)
+            fd = None
+    try:
+        yield fd
+    finally:
+        if fd is not None:
+            os.close(fd)
 
 
 def kill(process: subprocess.Popen) -> None:

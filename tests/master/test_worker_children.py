@@ -67,3 +67,14 @@ def test_a_worker_stops_though_popens_lock_is_held(stop):
         process._waitpid_lock.release()
         process.kill()
         process.wait()
+
+
+def test_a_timed_wait_wakes_as_the_child_ends(monkeypatch):
+    if children._PIDFD_OPEN is None:
+        pytest.skip("no os.pidfd_open (Linux 5.3, Python 3.9)")
+    naps = []
+    monkeypatch.setattr(children.time, "sleep", naps.append)
+    proc = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(0.2)"])
+    assert children.wait(proc, 30.0) == 0
+    assert naps == []  # woken by the child's pidfd: no polling (1, 2, 4 ... 50 ms naps)
+    assert children.wait(subprocess.Popen([sys.executable, "-c", "pass"]), None) == 0
