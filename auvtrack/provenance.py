@@ -15,8 +15,22 @@ RUN_RECORD = "run.json"
 PACKAGES = ("auvtrack", "fmpy", "pythonfmu", "numpy", "filterpy", "matplotlib", "lxml")
 
 
+def _platform() -> str:
+    """``platform.platform()``'s text without its processor field (``uname -p``, which
+    ``platform`` runs as a subprocess on Linux: 5-10 ms at the end of every run): system,
+    release, machine and, on Linux, the C library, e.g. Linux-6.1.0-x86_64-with-glibc2.36."""
+    named = platform.uname()  # its processor is only looked up when read
+    system = named.system
+    parts = [system, named.release, named.machine]
+    if system == "Linux":
+        libc, version = platform.libc_ver()
+        if libc:
+            parts += ["with", libc + version]
+    return "-".join(parts)
+
+
 def versions() -> dict[str, str]:
-    found = {"python": platform.python_version(), "platform": platform.platform()}
+    found = {"python": platform.python_version(), "platform": _platform()}
     for name in PACKAGES:
         try:
             found[name] = metadata.version(name)

@@ -7,7 +7,8 @@ guards that do not drift with the machine.
   the components' arithmetic. The count is exact and repeatable (the same code makes the
   same calls whatever the load); it fails when a change adds Python work to the step.
 * The modules ``auvtrack run --serial`` has imported when its first macro step begins
-  (every FMU in its process, so their imports count too).
+  (every FMU in its process, so their imports count too), and the programs the whole
+  command starts (fmpy's ``ldconfig -p`` alone).
 
 A change that adds work on purpose raises the budget here, with the new measured count.
 """
@@ -73,7 +74,10 @@ def test_calls_per_macro_step_within_budget(paper_ssp):
 
 
 _COUNT_AT_FIRST_STEP = """
-import json, sys
+import json, os, sys
+started = []
+sys.addaudithook(lambda event, args: started.append(os.path.basename(args[0]))
+                 if event == "subprocess.Popen" else None)
 from master.run import algorithm
 from auvtrack.cli import main
 first = algorithm.Jacobi.step
@@ -86,6 +90,7 @@ algorithm.Jacobi.step = step
 code = main(sys.argv[1:])
 print("COUNT " + json.dumps(seen))
 print("LOADED " + json.dumps(sorted({m.split(".")[0] for m in sys.modules} & {"scipy", "networkx"})))
+print("STARTED " + json.dumps(started))
 sys.exit(code)
 """
 
@@ -100,5 +105,10 @@ def test_modules_imported_before_the_first_step_within_budget(paper_ssp, tmp_pat
     # the paper run (an acyclic system, the UKF) needs neither, not even after its first step
     loaded = [ln for ln in proc.stdout.splitlines() if ln.startswith("LOADED ")]
     assert json.loads(loaded[-1][7:]) == []
+    # the one program the whole command starts: fmpy's ``ctypes.util.find_library("c")``
+    # as fmpy is imported; ours no longer did (master.workers.remote's C library: a second
+    # ``ldconfig -p``; run.json's platform: ``uname -p``)
+    started = [ln for ln in proc.stdout.splitlines() if ln.startswith("STARTED ")]
+    assert json.loads(started[-1][8:]) == ["ldconfig"]
     assert n <= MODULES_BUDGET, (f"{n} modules imported before the first step, budget "
                                  f"{MODULES_BUDGET} (measured {MODULES_AT_FIRST_STEP})")
