@@ -13,8 +13,9 @@ talks to one worker (``serve``), which holds the real FMU2Slave:
   pickling: the master writes the connected inputs into the worker's buffers and marks
   them pending (``exchange``'s set function), posts ``(t, h)`` (``post``), steps its own
   FMUs, then waits (``join``). The worker sets the pending inputs, calls fmi2DoStep, gets
-  every bound output group into its buffers and signals back; the master reads the
-  outputs straight from those buffers. Both sides wait on POSIX process-shared
+  every bound output group into its buffers and signals back (from C where it can,
+  ``master.workers.native``: the same calls without the interpreter between them); the
+  master reads the outputs straight from those buffers. Both sides wait on POSIX process-shared
   semaphores in that memory (``sem_post``/``sem_trywait``/``sem_timedwait`` through
   ctypes; they also order the memory accesses), spinning first, for as long as spinning
   recently paid (``_Semaphore.wait``): a hand-over then costs well under a microsecond,
