@@ -11,8 +11,9 @@ step (requests).
 The library is compiled once per machine with the system C compiler (``$CC``, else ``cc``
 or ``gcc``) into ``<user cache>/auvtrack/native`` (``platformdirs``; named after the
 source's SHA-256 and the machine), and loaded by every later worker; two workers compiling
-at once each write their own file and rename it into place. Without a compiler, or when
-the compilation fails (its error is kept beside, and not tried again for this source), or
+at once each write their own file and rename it into place (one killed meanwhile leaves
+its ``.part`` file: a later compilation removes it once it is an hour old). Without a
+compiler, or when the compilation fails (its error is kept beside, and not tried again for this source), or
 with ``AUVTRACK_WORKER_STEPS=python``, workers step in Python: the same results.
 """
 from __future__ import annotations
@@ -24,12 +25,14 @@ import platform
 import shutil
 import subprocess
 import tempfile
+import time
 from ctypes import POINTER, Structure, c_double, c_int8, c_int32, c_size_t, c_void_p
 from pathlib import Path
 
 ENVIRONMENT = "AUVTRACK_WORKER_STEPS"  # "python": never the C loop
 SOURCE = Path(__file__).resolve().parent / "stepper.c"
 _COMPILE_S = 60.0
+_STALE_S = 3600.0  # a .part file this old belongs to no compilation still running
 
 
 class Group(Structure):
@@ -56,6 +59,18 @@ def _cache_folder() -> Path:
     return Path(platformdirs.user_cache_dir("auvtrack", appauthor=False)) / "native"
 
 
+def _remove_stale_parts(folder: Path) -> None:
+    """Remove what compilations that were killed (their worker with them) left half
+    written, once they are ``_STALE_S`` old."""
+    now = time.time()
+    for part in folder.glob("*.part"):
+        try:
+            if now - part.stat().st_mtime > _STALE_S:
+                part.unlink()
+        except OSError:
+            pass
+
+
 def _compile(dest: Path) -> None:
     """``SOURCE`` compiled into the shared library ``dest`` (renamed into place); its
     error kept in ``dest.failed`` when it cannot be."""
@@ -64,6 +79,7 @@ def _compile(dest: Path) -> None:
     if not cc:
         return
     dest.parent.mkdir(parents=True, exist_ok=True)
+    _remove_stale_parts(dest.parent)
     fd, part = tempfile.mkstemp(prefix=dest.name + ".", suffix=".part", dir=dest.parent)
     os.close(fd)
     try:

@@ -3,6 +3,8 @@ functions are C functions, the results byte for byte those of the Python loop an
 serial run, the Python loop when asked for or when the library cannot be compiled."""
 from __future__ import annotations
 
+import os
+import time
 from pathlib import Path
 
 import mastertest_kit as kit
@@ -82,12 +84,18 @@ def test_a_library_that_cannot_be_compiled_leaves_the_python_loop(fmus, tmp_path
                                                                   monkeypatch):
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
     monkeypatch.setenv("CC", "false")  # a compiler that always fails
+    folder = tmp_path / "cache" / "auvtrack" / "native"
+    folder.mkdir(parents=True)
+    stale, fresh = folder / "stepper-old.so.x.part", folder / "stepper-new.so.y.part"
+    for part, age in ((stale, 7200), (fresh, 60)):  # a compilation killed 2 h ago, a running one
+        part.write_bytes(b"half")
+        os.utime(part, (time.time() - age, time.time() - age))
     path = kit.system_folder(tmp_path / "sys", fmus, kit.ssd(COMPONENTS, LINKS))
     results, loops = run(path, tmp_path / "out", seen)
     assert loops == {"P": "Python", "I": "Python", "C": "Python"}
-    [failed] = (tmp_path / "cache" / "auvtrack" / "native").glob("stepper-*.failed")
+    [failed] = folder.glob("stepper-*.failed")
     assert "false exited with 1" in failed.read_text()
-    assert not list(failed.parent.glob("*.part"))  # nothing half-written left
+    assert list(folder.glob("*.part")) == [fresh]  # its own removed, and the stale one
     monkeypatch.delenv("CC")  # the failure is remembered for this source: not tried again
     assert native.library() is None
     assert results == simulate(path, tmp_path / "serial", parallel=()).results_path.read_bytes()
