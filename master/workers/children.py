@@ -65,10 +65,10 @@ def wait(process: subprocess.Popen, timeout: float | None = None) -> int | None:
             if status is False:
                 break
             if status is not None:
-                process.poll()  # reaps it (unless the lock is held: then the status stays known)
+                process.poll()  # reaps it (unless the lock is held: the status stays known)
                 if process.returncode is None:
-                    return (-status.si_status if status.si_code in (os.CLD_KILLED, os.CLD_DUMPED)
-                            else status.si_status)
+                    killed = status.si_code in (os.CLD_KILLED, os.CLD_DUMPED)
+                    return -status.si_status if killed else status.si_status
                 break
             left = deadline - time.monotonic()
             if left <= 0:

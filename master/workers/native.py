@@ -13,8 +13,9 @@ or ``gcc``) into ``<user cache>/auvtrack/native`` (``platformdirs``; named after
 source's SHA-256 and the machine), and loaded by every later worker; two workers compiling
 at once each write their own file and rename it into place (one killed meanwhile leaves
 its ``.part`` file: a later compilation removes it once it is an hour old). Without a
-compiler, or when the compilation fails (its error is kept beside, and not tried again for this source), or
-with ``AUVTRACK_WORKER_STEPS=python``, workers step in Python: the same results.
+compiler, or when the compilation fails (its error is kept beside the library's name, and
+it is not tried again for this source), or with ``AUVTRACK_WORKER_STEPS=python``, workers
+step in Python: the same results.
 """
 from __future__ import annotations
 
@@ -75,9 +76,9 @@ def _compile(dest: Path) -> None:
     """``SOURCE`` compiled into the shared library ``dest`` (renamed into place); its
     error kept in ``dest.failed`` when it cannot be."""
     cc = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
-    failed = dest.with_suffix(".failed")
     if not cc:
         return
+    failed = dest.with_suffix(".failed")
     dest.parent.mkdir(parents=True, exist_ok=True)
     _remove_stale_parts(dest.parent)
     fd, part = tempfile.mkstemp(prefix=dest.name + ".", suffix=".part", dir=dest.parent)
