@@ -256,6 +256,9 @@ def run_steps(execution: Execution, algo, experiment: Experiment, models: list, 
     stand), else None.
     """
     timed = timed or {}
+    columns = getattr(recorder, "columns", None)  # None: an observer that may read any slot
+    if columns is not None:
+        execution.watch(c.slot for c in columns)
     algo.initialize(execution, experiment, models)
     values = execution.values
     _at(execution, timed, 0)
@@ -279,6 +282,7 @@ def run_steps(execution: Execution, algo, experiment: Experiment, models: list, 
                     execution.read(extra_ops)
                 if start_next is not None:
                     start_next(k + 1)
+                execution.fill(watched=True)
                 recorder.observe(experiment.time(k + 1), values)
             elif start_next is not None:
                 start_next(k + 1)
@@ -289,11 +293,13 @@ def run_steps(execution: Execution, algo, experiment: Experiment, models: list, 
     except SimulationEnded as e:
         if e.exchanged:  # the values of the step's end, which every FMU reached: the last row
             execution.read(extra_ops)
+            execution.fill()
             recorder.observe(experiment.time(e.k), values)
             if bar is not None:
                 bar.update(1)
         return e
     finally:
+        execution.fill()  # values as the last exchange left them (a session's next run)
         if bar is not None:
             bar.close()
     return None
@@ -302,6 +308,7 @@ def run_steps(execution: Execution, algo, experiment: Experiment, models: list, 
 def _at(execution: Execution, timed: dict, k: int) -> None:
     """Apply the events of communication point k, then exchange once more."""
     if k in timed:
+        execution.fill()
         _events.apply(execution, timed[k])
         execution.read()
         execution.write()

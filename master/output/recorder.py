@@ -100,6 +100,9 @@ def import_sink_modules(fmt: str) -> tuple:
 
 
 class Observer(Protocol):
+    """Takes the rows of a run; one with ``columns`` reads only their slots of ``values``
+    (the others may be stale), one without may read any."""
+
     def observe(self, time: float, values: list) -> None: ...
 
 

@@ -3,8 +3,9 @@
 An algorithm has two operations: ``initialize`` (bring every FMU through
 initialization mode with consistent connected values, ``master.run.initialization``)
 and ``step(k)`` (advance all FMUs from communication point k to k + 1, leaving
-the exchanged values of k + 1 in ``execution.values``: every output as the FMU
-gave it, every connected input as its source's value converted). Observers
+the exchanged values of k + 1 in ``execution.values`` once ``execution.fill()`` ran:
+every output as the FMU gave it, every connected input as its source's value
+converted). Observers
 such as recorders are not its business.
 
 * ``Jacobi``: every FMU steps on the values exchanged at t_k, then all exchange.
@@ -212,9 +213,7 @@ class Jacobi(_FixedStep):
             if self.workers and not self.rollback and k + 1 < self.exp.steps and self._quiet(k + 1):
                 ex.step_all_and_post(t, t1 - t, t1, self.exp.time(k + 2) - t1)
             else:
-                ex.step_all(t, t1 - t)
-                ex.read()
-                ex.write()
+                ex.exchange(t, t1 - t)
             return
         due = self.schedule.due(k)
         for j in range(m):

@@ -21,6 +21,8 @@ from master.fmi.fmicall import WARNING as _WARNING
 from master.fmi.fmicall import raw_function, value_references, values_of
 from master.run.parameters import StartValue
 from master.run.slave import FmuLog, Slave
+from master.run import native_exchange
+from master.run.native_exchange import FAILED_GET, FAILED_STEP
 from master.run.wiring import Wiring, WriteGroup, access_type
 
 DISCARD = 2
@@ -81,6 +83,8 @@ class Execution:
         self._all_reads: list[tuple] = []
         self._writes: list[tuple] = []
         self._states: list = [None] * len(slaves)
+        self._native = None  # master.run.native_exchange's step (``instantiate``)
+        self._unfilled = False  # the slots lag behind its buffers (after ``exchange``)
 
     @classmethod
     def create(cls, names: list[str], models: list, wiring: Wiring,
@@ -145,6 +149,23 @@ class Execution:
         self._posts = [s.fmu.post for s in self.slaves if s.remote]
         self._posted = False  # the remote slaves' next step is already running
         self._joins = [(i, s.fmu.join) for i, s in enumerate(self.slaves) if s.remote]
+        self._native = self._native_exchange()
+
+    def _native_exchange(self):
+        """``master.run.native_exchange``'s step over this system, or None where it cannot
+        be used (see there)."""
+        if any(s.remote or s.model.adapted or s.solver is not None for s in self.slaves):
+            return None
+        lib = native_exchange.library()
+        if lib is None:
+            return None
+        return native_exchange.bind(lib, self._do_steps, self._all_reads, self._writes,
+                                    self.wiring.writes)
+
+    @property
+    def native(self) -> bool:
+        """Whether ``exchange`` steps in C (``master.run.native_exchange``)."""
+        return self._native is not None
 
     def compile_reads(self, groups) -> list[tuple]:
         """Bound get operations for ``groups`` (after ``instantiate``); slots past
@@ -211,6 +232,8 @@ class Execution:
 
     def read(self, ops=None) -> None:
         """Get connector values into their slots (one call per FMU and type)."""
+        if self._unfilled:
+            self.fill()
         values = self.values
         try:
             for get, c, vrs, n, buf, of, first, end, slave, kind in (self._all_reads if ops is None
@@ -228,6 +251,8 @@ class Execution:
 
     def write(self, ops=None) -> None:
         """Convert each link's source slot into its input slot and set the inputs."""
+        if self._unfilled:
+            self.fill()
         values = self.values
         try:
             for put, c, vrs, n, buf, sources, converts, slots, slave, kind in (
@@ -246,6 +271,44 @@ class Execution:
                     raise FMICallException(function=f"fmi2Set{kind}", status=status)
         except FMICallException as e:
             raise slave.failure(f"fmi2Set{kind}", e.status, slave.when()) from None
+
+    def exchange(self, t: float, h: float) -> None:
+        """``step_all(t, h)``, ``read()`` and ``write()``: in C where it can be (the slots
+        of ``values`` are then filled only by ``fill``), else in Python."""
+        native = self._native
+        if native is None:
+            self.step_all(t, h)
+            self.read()
+            self.write()
+            return
+        stage = native.function(native.steps, t, h)  # Exchange.step, without its frame
+        end = t + h
+        if stage == 0:
+            self._unfilled = True
+            for s in self.slaves:
+                s.time = end
+            return
+        at, status = native.failed()
+        if stage == FAILED_STEP:
+            self._step_failed(self._do_steps[at][0], status, t, h)
+        for s in self.slaves:
+            s.time = end
+        get, *_, slave, kind = (self._all_reads if stage == FAILED_GET else self._writes)[at]
+        verb = "Get" if stage == FAILED_GET else "Set"
+        raise slave.failure(f"fmi2{verb}{kind}", status, slave.when())
+
+    def fill(self, watched: bool = False) -> None:
+        """Bring the slots of ``values`` up to date after ``exchange`` stepped in C (a
+        no-op otherwise): before anything reads them; ``watched``: only the slots ``watch``
+        named (an observer's), the others stay to be filled."""
+        if self._unfilled:
+            self._unfilled = watched
+            self._native.fill(self.values, watched)
+
+    def watch(self, slots) -> None:
+        """The slots that ``fill(watched=True)`` must bring up to date (the recorded ones)."""
+        if self._native is not None:
+            self._native.watch(slots)
 
     def step(self, index: int, t: float, h: float) -> None:
         """``fmi2DoStep(t, h)`` on one FMU; a discard raises ``StepDiscarded``."""

@@ -27,11 +27,13 @@ FIRST, LAST = 10, 20  # the rows between which the calls are counted
 # UKF took its two Cholesky factors and S^-1 per step from numpy.linalg's public functions,
 # ~22 calls each with their argument checks and errstate, instead of scipy's LAPACK: no
 # scipy; now numpy's gufuncs behind them, components.lapack, 4 calls each: the wrapper, the
-# error state set and reset, the NaN check's item). The count is exact (the same code
+# error state set and reset, the NaN check's item); 238.5 with the serial exchange in C
+# (master.run.native_exchange: one call for the 5 doSteps, 9 gets and 7 sets, and only the
+# observed slots filled; this observer reads none). The count is exact (the same code
 # makes the same calls, whatever the machine or its load), so the budget is the count: a
 # change that adds a call per step raises it here, on purpose
-CALLS_PER_STEP = 248.5
-CALLS_BUDGET = 248.5
+CALLS_PER_STEP = 238.5
+CALLS_BUDGET = 238.5
 # measured 2026-12-22 (issue 23): 577 modules at the first step of `auvtrack run --serial`
 # (numpy 97, master 43, filterpy 29, the five FMUs' packages ~100, each FMU's components
 # with components.lapack; no networkx, no scipy: 1014 before, networkx 285 and scipy 85 of
@@ -43,6 +45,8 @@ MODULES_BUDGET = 600
 
 class _Window:
     """An observer that profiles the run from the row of step FIRST to that of LAST."""
+
+    columns = ()  # it reads no slot of the values (master.output.recorder.Observer)
 
     def __init__(self):
         self.profile, self.rows = cProfile.Profile(), 0

@@ -1,0 +1,106 @@
+"""C sources of the master compiled once per machine into the user's cache, and loaded.
+
+The master's hot loops that Python makes slow (a worker's macro steps,
+``master.workers.native``; the serial exchange, ``master.run.native_exchange``) have C
+twins that make the same FMI calls in the same order with the same values. Each source is
+compiled with the system C compiler (``$CC``, else ``cc`` or ``gcc``) into
+``<user cache>/auvtrack/native`` (``platformdirs``), named after the SHA-256 of the source
+and the compiler's flags and after the machine, and loaded by every later process. Two processes compiling at once each write
+their own file and rename it into place; one killed meanwhile leaves its ``.part`` file,
+which a later compilation removes once it is an hour old. Without a compiler, or when the
+compilation fails (its error is kept beside the library's name, ``.failed``, and it is
+not tried again for this source), ``library`` returns None and the caller uses its Python
+loop: the same results.
+"""
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import os
+import platform
+import shutil
+import subprocess
+import tempfile
+import time
+from pathlib import Path
+
+_COMPILE_S = 60.0
+_STALE_S = 3600.0  # a .part file this old belongs to no compilation still running
+# IEEE arithmetic exactly as written (no fused multiply-add): the C loops must give
+# Python's floats bit for bit
+_FLAGS = ("-shared", "-fPIC", "-O2", "-ffp-contract=off", "-fvisibility=hidden", "-pthread")
+
+
+def cache_folder() -> Path:
+    """Where the compiled libraries are kept."""
+    import platformdirs  # noqa: PLC0415 - only when a library is looked for
+    return Path(platformdirs.user_cache_dir("auvtrack", appauthor=False)) / "native"
+
+
+def _remove_stale_parts(folder: Path) -> None:
+    """Remove what compilations that were killed left half written, once ``_STALE_S`` old."""
+    now = time.time()
+    for part in folder.glob("*.part"):
+        try:
+            if now - part.stat().st_mtime > _STALE_S:
+                part.unlink()
+        except OSError:
+            pass
+
+
+def _compile(source: Path, dest: Path) -> None:
+    """``source`` compiled into the shared library ``dest`` (renamed into place); its
+    error kept in ``dest.failed`` when it cannot be."""
+    cc = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
+    if not cc:
+        return
+    failed = dest.with_suffix(".failed")
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    _remove_stale_parts(dest.parent)
+    fd, part = tempfile.mkstemp(prefix=dest.name + ".", suffix=".part", dir=dest.parent)
+    os.close(fd)
+    try:
+        proc = subprocess.run([cc, *_FLAGS, "-o", part, str(source)], capture_output=True,
+                              text=True, timeout=_COMPILE_S, stdin=subprocess.DEVNULL)
+        if proc.returncode != 0:
+            failed.write_text(proc.stderr or f"{cc} exited with {proc.returncode}")
+            return
+        os.replace(part, dest)
+    except (OSError, subprocess.SubprocessError) as e:
+        try:
+            failed.write_text(f"{type(e).__name__}: {e}")
+        except OSError:
+            pass
+    finally:
+        if os.path.exists(part):
+            os.unlink(part)
+
+
+def library(source: Path):
+    """``source`` as a loaded ``ctypes.CDLL`` (compiled first if needed), or None (see the
+    module docstring)."""
+    try:
+        digest = hashlib.sha256(source.read_bytes() + " ".join(_FLAGS).encode()).hexdigest()[:16]
+        dest = cache_folder() / f"{source.stem}-{digest}-{platform.machine()}.so"
+        if not dest.exists() and not dest.with_suffix(".failed").exists():
+            _compile(source, dest)
+        if not dest.exists():
+            return None
+        return ctypes.CDLL(str(dest))
+    except OSError:
+        return None
+
+
+def address(obj) -> int | None:
+    """The C address of a ctypes function, pointer value or buffer (None: not one)."""
+    if obj is None:
+        return None
+    if isinstance(obj, int):
+        return obj
+    if isinstance(obj, ctypes.c_void_p):
+        return obj.value
+    if isinstance(obj, ctypes._CFuncPtr):  # noqa: SLF001 - fmpy's bound C functions
+        return ctypes.cast(obj, ctypes.c_void_p).value
+    if isinstance(obj, ctypes.Array):
+        return ctypes.addressof(obj)
+    return None
