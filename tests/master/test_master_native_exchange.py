@@ -85,9 +85,10 @@ def test_the_serial_exchange_steps_in_c_with_the_python_paths_results(fmus, tmp_
 def test_an_observer_of_some_columns_gets_them_current(fmus, tmp_path, steps_in_c):
     path = system(fmus, tmp_path)
     every = simulate(path, tmp_path / "all", parallel=())
-    some = simulate(path, tmp_path / "some", parallel=(), record=["S.x", "P.io"])
+    observed = ["S.x", "P.io", "G.u", "C.b_in"]  # outputs, and inputs (one converted)
+    some = simulate(path, tmp_path / "some", parallel=(), record=observed)
     assert steps_in_c
-    for name in ("S.x", "P.io"):
+    for name in observed:
         assert kit.column(some.results_path, name) == kit.column(every.results_path, name)
 
 
