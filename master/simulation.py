@@ -257,8 +257,7 @@ def run_steps(execution: Execution, algo, experiment: Experiment, models: list, 
     """
     timed = timed or {}
     columns = getattr(recorder, "columns", None)  # None: an observer that may read any slot
-    if columns is not None:
-        execution.watch(c.slot for c in columns)
+    execution.watch(None if columns is None else [c.slot for c in columns])
     algo.initialize(execution, experiment, models)
     values = execution.values
     _at(execution, timed, 0)

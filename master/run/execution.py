@@ -19,10 +19,10 @@ from master.errors import MasterError
 from master.fmi.callbacks import absorbing
 from master.fmi.fmicall import WARNING as _WARNING
 from master.fmi.fmicall import raw_function, value_references, values_of
-from master.run.parameters import StartValue
-from master.run.slave import FmuLog, Slave
 from master.run import native_exchange
 from master.run.native_exchange import FAILED_GET, FAILED_STEP
+from master.run.parameters import StartValue
+from master.run.slave import FmuLog, Slave
 from master.run.wiring import Wiring, WriteGroup, access_type
 
 DISCARD = 2
@@ -281,7 +281,7 @@ class Execution:
             self.read()
             self.write()
             return
-        stage = native.function(native.steps, t, h)  # Exchange.step, without its frame
+        stage = native.function(native.steps, t, h)
         end = t + h
         if stage == 0:
             self._unfilled = True
@@ -293,7 +293,7 @@ class Execution:
             self._step_failed(self._do_steps[at][0], status, t, h)
         for s in self.slaves:
             s.time = end
-        get, *_, slave, kind = (self._all_reads if stage == FAILED_GET else self._writes)[at]
+        *_, slave, kind = (self._all_reads if stage == FAILED_GET else self._writes)[at]
         verb = "Get" if stage == FAILED_GET else "Set"
         raise slave.failure(f"fmi2{verb}{kind}", status, slave.when())
 
@@ -306,7 +306,8 @@ class Execution:
             self._native.fill(self.values, watched)
 
     def watch(self, slots) -> None:
-        """The slots that ``fill(watched=True)`` must bring up to date (the recorded ones)."""
+        """The slots that ``fill(watched=True)`` must bring up to date (the recorded ones;
+        None: all)."""
         if self._native is not None:
             self._native.watch(slots)
 

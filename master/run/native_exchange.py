@@ -92,24 +92,26 @@ def _bound(call: _Call, function, component, vrs, n, buffer, kind: str) -> bool:
 
 
 class Exchange:
-    """``exchange.c``'s step over bound operations (``bind``)."""
+    """``exchange.c``'s step over bound operations (``bind``): ``function(steps, t, h)``
+    makes macro step (t, h) and returns ``DONE`` or the stage of the call that failed
+    (``failed``)."""
 
     def __init__(self, lib, x: _Exchange, keep: list, fills: list):
         self.function, self.steps, self._keep = lib.exchange_step, x, keep
         self._fills = self._watched = fills
 
     def watch(self, slots) -> None:
-        """Let ``fill(watched=True)`` fill only the groups that hold one of ``slots``."""
+        """Let ``fill(watched=True)`` fill only the groups that hold one of ``slots`` (None:
+        every group)."""
+        if slots is None:
+            self._watched = self._fills
+            return
         wanted = set(slots)
         self._watched = [(at, of) for at, of in self._fills if not wanted.isdisjoint(
             range(at.start, at.stop) if type(at) is slice else at)]
 
-    def step(self, t: float, h: float) -> int:
-        """``function(steps, t, h)``: ``DONE``, or the failed call's stage (``failed``)."""
-        return self.function(self.steps, t, h)
-
     def failed(self) -> tuple[int, int]:
-        """After a failed ``step``: the index of the failed call among the steps, gets or
+        """After a failed step: the index of the failed call among the steps, gets or
         sets of its stage, and its status."""
         return self.steps.failed, self.steps.status
 
@@ -125,11 +127,11 @@ class Exchange:
 
 
 def bind(lib, do_steps: list, reads: list, writes: list, groups: list) -> Exchange | None:
-    """An ``Exchange`` over ``Execution``'s operations (the buffers and value references
-    are theirs, kept alive by them; ``do_steps``: (index, fmi2DoStep,
-    component) per FMU; ``reads``: the read operations; ``writes``: the write operations
-    of the ``groups`` (``WriteGroup``), in order), or None when one of them is not a C call
-    on a Real, Integer or Boolean buffer, or converts otherwise than by factor and offset."""
+    """An ``Exchange`` over ``Execution``'s operations, or None when one of them is not a C
+    call on a Real, Integer or Boolean buffer or converts otherwise than by factor and
+    offset. ``do_steps``: (index, fmi2DoStep, component) per FMU; ``reads``: the read
+    operations; ``writes``: the write operations of ``groups`` (``WriteGroup``), in order.
+    The C step uses their buffers and value references (and keeps them alive)."""
     keep: list = [do_steps, reads, writes]
     steps = (_Step * max(len(do_steps), 1))()
     for slot, (_index, do_step, component) in zip(steps, do_steps):

@@ -177,3 +177,32 @@ def test_a_discarded_step_is_retried_after_the_c_step(faulty, tmp_path, monkeypa
     assert r.retried_steps == 1 and r.rows == 6
     assert kit.column(r.results_path, "F.r_out") == [round(0.1 * k, 10) for k in range(6)]
     assert bool(steps_in_c) == (path == "C")
+
+
+def test_a_sessions_observer_without_columns_reads_every_slot_current(fmus, tmp_path, steps_in_c):
+    """A run whose observer reads one column, then one whose observer names none: it may
+    read any slot (master.output.recorder.Observer), so every slot is filled for it."""
+    from master import Session
+
+    class Rows:  # no ``columns``
+        def __init__(self, slots):
+            self.slots, self.rows = slots, []
+
+        def observe(self, time, values):
+            self.rows.append([values[s] for s in self.slots])
+
+    class OneColumn(Rows):
+        def __init__(self, column):
+            super().__init__([column.slot])
+            self.columns = (column,)
+
+    path = system(fmus, tmp_path)
+    with Session(path, record=["S.x", "G.u"]) as session:
+        first = session.run()
+        names = [c.name for c in session.columns]
+        session.run(observer=OneColumn(session.columns[0]))
+        rows = Rows([c.slot for c in session.columns])
+        session.run(observer=rows)
+    assert steps_in_c and sorted(names) == ["G.u", "S.x"]
+    for j, name in enumerate(names):
+        assert [r[j] for r in rows.rows] == list(first.columns[name])
