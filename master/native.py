@@ -2,15 +2,16 @@
 
 The master's hot loops that Python makes slow (a worker's macro steps,
 ``master.workers.native``; the serial exchange, ``master.run.native_exchange``) have C
-twins that make the same FMI calls in the same order with the same values. Each source is
-compiled with the system C compiler (``$CC``, else ``cc`` or ``gcc``) into
-``<user cache>/auvtrack/native`` (``platformdirs``), named after the SHA-256 of the source
-and the compiler's flags and after the machine, and loaded by every later process. Two processes compiling at once each write
-their own file and rename it into place; one killed meanwhile leaves its ``.part`` file,
-which a later compilation removes once it is an hour old. Without a compiler, or when the
-compilation fails (its error is kept beside the library's name, ``.failed``, and it is
-not tried again for this source), ``library`` returns None and the caller uses its Python
-loop: the same results.
+twins that make the same FMI calls in the same order with the same values. Each source
+is compiled with the system C compiler (``$CC``, a command line such as ``ccache gcc``,
+else ``cc`` or ``gcc``) into ``<user cache>/auvtrack/native`` (``platformdirs``), named
+after the SHA-256 of the source and the compiler's flags and after the machine, and
+loaded by every later process. Two processes compiling at once each write their own file
+and rename it into place; one killed meanwhile leaves its ``.part`` file, which a later
+compilation removes once it is an hour old. Without a compiler, or when the compilation
+fails (its error is kept beside the library's name, ``.failed``, and it is not tried
+again for this source), ``library`` returns None and the caller uses its Python loop: the
+same results.
 """
 from __future__ import annotations
 
@@ -18,6 +19,7 @@ import ctypes
 import hashlib
 import os
 import platform
+import shlex
 import shutil
 import subprocess
 import tempfile
@@ -51,7 +53,8 @@ def _remove_stale_parts(folder: Path) -> None:
 def _compile(source: Path, dest: Path) -> None:
     """``source`` compiled into the shared library ``dest`` (renamed into place); its
     error kept in ``dest.failed`` when it cannot be."""
-    cc = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
+    given = shlex.split(os.environ.get("CC", ""))  # e.g. "ccache gcc"
+    cc = given or [c for c in (shutil.which("cc") or shutil.which("gcc"),) if c]
     if not cc:
         return
     failed = dest.with_suffix(".failed")
@@ -60,10 +63,10 @@ def _compile(source: Path, dest: Path) -> None:
     fd, part = tempfile.mkstemp(prefix=dest.name + ".", suffix=".part", dir=dest.parent)
     os.close(fd)
     try:
-        proc = subprocess.run([cc, *_FLAGS, "-o", part, str(source)], capture_output=True,
+        proc = subprocess.run([*cc, *_FLAGS, "-o", part, str(source)], capture_output=True,
                               text=True, timeout=_COMPILE_S, stdin=subprocess.DEVNULL)
         if proc.returncode != 0:
-            failed.write_text(proc.stderr or f"{cc} exited with {proc.returncode}")
+            failed.write_text(proc.stderr or f"{' '.join(cc)} exited with {proc.returncode}")
             return
         os.replace(part, dest)
     except (OSError, subprocess.SubprocessError) as e:

@@ -206,3 +206,13 @@ def test_a_sessions_observer_without_columns_reads_every_slot_current(fmus, tmp_
     assert steps_in_c and sorted(names) == ["G.u", "S.x"]
     for j, name in enumerate(names):
         assert [r[j] for r in rows.rows] == list(first.columns[name])
+
+
+def test_cc_may_be_a_command_line(fmus, tmp_path, steps_in_c, monkeypatch):
+    """``$CC`` as build tools set it, e.g. ``ccache gcc``: a program and its arguments."""
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    monkeypatch.setenv("CC", "env LC_ALL=C cc")
+    monkeypatch.setattr(native_exchange, "_loaded", [])
+    simulate(system(fmus, tmp_path), tmp_path / "out", parallel=())
+    assert steps_in_c
+    assert list((tmp_path / "cache" / "auvtrack" / "native").glob("exchange-*.so"))
