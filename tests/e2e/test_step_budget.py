@@ -20,6 +20,7 @@ import subprocess
 import sys
 
 from master import Session
+from master.run import native_exchange
 
 FIRST, LAST = 10, 20  # the rows between which the calls are counted
 # measured 2026-12-22 (issue 23): 248.5 calls per step (360.5 before the step's work of
@@ -100,6 +101,9 @@ sys.exit(code)
 
 
 def test_modules_imported_before_the_first_step_within_budget(paper_ssp, tmp_path):
+    # the serial exchange's library compiled first (once per machine: on a machine's first
+    # run the command also starts the C compiler, master.native)
+    assert native_exchange.library() is not None
     proc = subprocess.run([sys.executable, "-c", _COUNT_AT_FIRST_STEP, "run", str(paper_ssp),
                            "--serial", "--stop-time", "0.1", "--no-report", "--no-progress",
                            "--out", str(tmp_path)], capture_output=True, text=True, timeout=300)
