@@ -281,7 +281,7 @@ class Execution:
             self.read()
             self.write()
             return
-        stage = native.function(native.steps, t, h)
+        stage = native.function(native.plan, t, h)
         end = t + h
         if stage == 0:
             self._unfilled = True

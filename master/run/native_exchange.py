@@ -92,12 +92,12 @@ def _bound(call: _Call, function, component, vrs, n, buffer, kind: str) -> bool:
 
 
 class Exchange:
-    """``exchange.c``'s step over bound operations (``bind``): ``function(steps, t, h)``
+    """``exchange.c``'s step over bound operations (``bind``): ``function(plan, t, h)``
     makes macro step (t, h) and returns ``DONE`` or the stage of the call that failed
     (``failed``)."""
 
     def __init__(self, lib, x: _Exchange, keep: list, fills: list):
-        self.function, self.steps, self._keep = lib.exchange_step, x, keep
+        self.function, self.plan, self._keep = lib.exchange_step, x, keep
         self._fills = self._watched = fills
 
     def watch(self, slots) -> None:
@@ -113,7 +113,7 @@ class Exchange:
     def failed(self) -> tuple[int, int]:
         """After a failed step: the index of the failed call among the steps, gets or
         sets of its stage, and its status."""
-        return self.steps.failed, self.steps.status
+        return self.plan.failed, self.plan.status
 
     def fill(self, values: list, watched: bool = False) -> None:
         """Every exchanged slot of ``values`` (``watched``: those of the groups ``watch``

@@ -44,9 +44,9 @@ def steps_in_c(monkeypatch) -> list:
         original(self, *args)
         function = self.function
 
-        def counted(steps, t, h):
+        def counted(plan, t, h):
             made.append(t)
-            return function(steps, t, h)
+            return function(plan, t, h)
         self.function = counted
     monkeypatch.setattr(native_exchange.Exchange, "__init__", init)
     return made
