@@ -278,13 +278,18 @@ def _submit(pending, system, digest, record, campaign, metric_names, store, work
             by_key[f.key] = spec
         bar = tqdm(total=total, initial=total - len(pending), unit="run", desc="sweep",
                    disable=None if progress else True, mininterval=0.5)
-        for f in as_completed(futures):
+        # the results come with the futures, fetched by the client's own thread: this
+        # thread then only waits on a condition, where a stop signal's exception may come
+        # at any moment (``Future.result()`` waits in distributed's ``sync``, which a
+        # KeyboardInterrupt at the wrong moment makes log a NameError from its cancel
+        # callback: distributed 2026.11, utils.sync's ``future`` not yet bound)
+        for f, result in as_completed(futures, with_results=True, raise_errors=False):
             spec = by_key[f.key]
-            try:
-                row = f.result()
-            except Exception as e:  # the worker died (KilledWorker), or lost the task
+            row = result
+            if f.status != "finished":  # the worker died (KilledWorker), or lost the task
+                error = result[1] if isinstance(result, tuple) else result
                 row = {"run_id": spec.run_id, "status": "failed", "wall_time_s": math.nan,
-                       "message": f"the worker failed: {type(e).__name__}: {e}"}
+                       "message": f"the worker failed: {type(error).__name__}: {error}"}
             store.add(row)
             ran += 1
             bar.update(1)

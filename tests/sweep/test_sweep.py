@@ -11,6 +11,7 @@ import tempfile
 import time
 from pathlib import Path
 
+import distributed
 import pyarrow.parquet as pq
 import pytest
 
@@ -178,10 +179,15 @@ def small(paper_ssp, tmp_path_factory):
     (stale / "dask-scratch-space").mkdir(parents=True)
     (stale / ".auvtrack-sweep").write_text(f"{dead_pid()}\n")
     (tmp / "auvtrack-sweep-unmarked").mkdir()
+    waits = []
     with pytest.MonkeyPatch.context() as patch:
         patch.setenv("TMPDIR", str(tmp))
         patch.setattr(tempfile, "tempdir", str(tmp))
+        patch.setattr(distributed.Future, "result", lambda self, *a, **k: waits.append(self))
         result = run_campaign(campaign, out, workers=2, progress=False, log=lambda *a: None)
+    # the results came with as_completed, not by Future.result (distributed's sync, where a
+    # stop signal at the wrong moment made distributed log a NameError, test_sweep_faults)
+    assert waits == []
     return campaign, out, result, tmp
 
 

@@ -1,6 +1,7 @@
 """`auvtrack sweep` stopped or hurt from outside: SIGTERM to its process group (as
 `timeout` sends it) keeps every finished run and a rerun does exactly the rest; a Dask
-worker process killed mid-sweep loses no run (issue 17)."""
+worker process killed mid-sweep loses no run (issue 17); a run that kills every worker it
+is given is recorded as failed, and the sweep goes on."""
 from __future__ import annotations
 
 import json
@@ -14,6 +15,8 @@ from pathlib import Path
 
 import pyarrow.parquet as pq
 import pytest
+
+import fmu_kit
 
 ROOT = Path(__file__).resolve().parents[2]
 RUNS = 40
@@ -103,3 +106,52 @@ def test_a_killed_worker_loses_no_run(paper_ssp, tmp_path):
     workers = {r["worker"] for r in done}
     assert len(workers) >= 2 and any(int(w.rsplit(":", 1)[1]) != pid for w in workers)
     assert list(tmp.iterdir()) == []
+
+
+FAULTY_SSD = """<?xml version="1.0" encoding="UTF-8"?>
+<ssd:SystemStructureDescription xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription"
+    xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon" version="1.0" name="faulty">
+  <ssd:System name="sys">
+    <ssd:Elements>
+      <ssd:Component name="F" source="faulty.fmu">
+        <ssd:Connectors>
+          <ssd:Connector name="i_in" kind="input"><ssc:Integer/></ssd:Connector>
+          <ssd:Connector name="r_out" kind="output"><ssc:Real/></ssd:Connector>
+        </ssd:Connectors>
+      </ssd:Component>
+    </ssd:Elements>
+  </ssd:System>
+  <ssd:DefaultExperiment startTime="0" stopTime="1"/>
+</ssd:SystemStructureDescription>
+"""
+
+
+@pytest.mark.slow
+def test_a_run_that_kills_every_worker_is_a_failed_run(tmp_path):
+    """Each run's FMU crashes (SIGSEGV) in its step at t=0.3 (faulty.c, ``FAULTY_FMU``,
+    which the workers inherit): it kills every worker Dask gives it, and with
+    distributed's allowed failures at 0 the first death is the last (KilledWorker). Each
+    run is recorded as failed with that reason; the sweep ends, exit status 1."""
+    folder = tmp_path / "sys"
+    folder.mkdir()
+    (folder / "faulty.fmu").write_bytes(fmu_kit.build_faulty(tmp_path).read_bytes())
+    (folder / "SystemStructure.ssd").write_text(FAULTY_SSD)
+    path, out = tmp_path / "c.toml", tmp_path / "out"
+    path.write_text(f"""
+[campaign]
+ssp = "{folder / 'SystemStructure.ssd'}"
+stop_time = 0.5
+step = 0.1
+metrics = ["final:F.r_out"]
+[grid]
+"F.i_in" = [1, 2]
+""")
+    proc = subprocess.run([sys.executable, "-m", "auvtrack.cli", "sweep", str(path), "--workers",
+                           "2", "--out", str(out), "--no-progress", "--no-plots"], cwd=ROOT,
+                          capture_output=True, text=True, timeout=600,
+                          env={**os.environ, "FAULTY_FMU": "F:fmi2DoStep:crash@0.25",
+                               "DASK_DISTRIBUTED__SCHEDULER__ALLOWED_FAILURES": "0"})
+    assert re.search(r"2 runs in .*; 0 ok, 2 failed", proc.stdout), (proc.stdout, proc.stderr)
+    rows = pq.read_table(out / "runs.parquet").to_pylist()
+    assert [r["status"] for r in rows] == ["failed", "failed"]
+    assert all(r["message"].startswith("the worker failed: KilledWorker: ") for r in rows), rows
