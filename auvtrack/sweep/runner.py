@@ -140,17 +140,27 @@ def _client(workers: int | None, scheduler: str | None, warm: dict | None = None
     import dask
     from dask.distributed import Client, LocalCluster
 
-    if scheduler:
-        client = Client(scheduler, timeout="20s")
-        return client, None
     from auvtrack.interrupt import deferred
     from auvtrack.sweep.worker import WARM, QuietWorker
+
+    # the client's set-up waits in distributed's ``sync``, where an interrupt makes
+    # distributed 2026.11 log a NameError (see _submit): a signal meanwhile is deferred
+    cluster = client = None
+    if scheduler:
+        try:
+            with deferred():
+                client = Client(scheduler, timeout="20s")
+        except BaseException:
+            if client is not None:
+                client.close()
+            raise
+        return client, None
 
     # Ctrl-C in a terminal, and SIGTERM or SIGHUP sent to the process group (timeout,
     # Slurm), reach every process of the group: the workers start with them blocked
     # (inherited; and ignored once QuietWorker has set them up), and the client alone stops
     # the sweep and closes them; one that comes while the cluster starts is raised once it
-    # has started, and the cluster closed
+    # has started, and the client and the cluster closed;
     # the workers' statistical profiler (a thread sampling every task's stack every 10 ms,
     # for the dashboard, which a sweep does not show) off: it costs a run a few per cent;
     # each worker loads the system's session as it starts (worker.dask_setup), while the
@@ -158,7 +168,6 @@ def _client(workers: int | None, scheduler: str | None, warm: dict | None = None
     config = {"distributed.worker.profile.enabled": False}
     if warm:
         config.update({"distributed.worker.preload": ["auvtrack.sweep.worker"], WARM: warm})
-    cluster = None
     try:
         with deferred(), dask.config.set(config):
             cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
@@ -166,9 +175,11 @@ def _client(workers: int | None, scheduler: str | None, warm: dict | None = None
                                    # its HTTP server (/health, even without a dashboard) on a
                                    # free loopback port: the default 8787 may be taken
                                    dashboard_address="127.0.0.1:0")
-        client = Client(cluster)
-        client.register_plugin(QuietWorker())
+            client = Client(cluster)
+            client.register_plugin(QuietWorker())
     except BaseException:
+        if client is not None:
+            client.close()
         if cluster is not None:
             cluster.close()
         raise
@@ -265,7 +276,9 @@ def _submit(pending, system, digest, record, campaign, metric_names, store, work
     ran = 0
     done = False
     try:
-        n_workers = len(client.scheduler_info(n_workers=-1).get("workers", {}))
+        from auvtrack.interrupt import deferred
+        with deferred():  # distributed's sync (see _client)
+            n_workers = len(client.scheduler_info(n_workers=-1).get("workers", {}))
         if isinstance(system, bytes):  # another cluster's workers: the bytes, once to each
             system = client.scatter(system, broadcast=True, hash=False)
         by_key = {}
@@ -280,9 +293,10 @@ def _submit(pending, system, digest, record, campaign, metric_names, store, work
                    disable=None if progress else True, mininterval=0.5)
         # the results come with the futures, fetched by the client's own thread: this
         # thread then only waits on a condition, where a stop signal's exception may come
-        # at any moment (``Future.result()`` waits in distributed's ``sync``, which a
+        # at any moment. (``Future.result()`` waits in distributed's ``sync``, which a
         # KeyboardInterrupt at the wrong moment makes log a NameError from its cancel
-        # callback: distributed 2026.11, utils.sync's ``future`` not yet bound)
+        # callback, its ``future`` not yet bound: distributed 2026.11, seen once in CI as
+        # a traceback on the stderr of an interrupted sweep)
         for f, result in as_completed(futures, with_results=True, raise_errors=False):
             spec = by_key[f.key]
             row = result
