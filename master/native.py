@@ -53,7 +53,10 @@ def _remove_stale_parts(folder: Path) -> None:
 def _compile(source: Path, dest: Path) -> None:
     """``source`` compiled into the shared library ``dest`` (renamed into place); its
     error kept in ``dest.failed`` when it cannot be."""
-    given = shlex.split(os.environ.get("CC", ""))  # e.g. "ccache gcc"
+    try:
+        given = shlex.split(os.environ.get("CC", ""))  # e.g. "ccache gcc"
+    except ValueError:  # unbalanced quotes: taken as one program, which then fails
+        given = [os.environ["CC"]]
     cc = given or [c for c in (shutil.which("cc") or shutil.which("gcc"),) if c]
     if not cc:
         return
