@@ -131,7 +131,8 @@ def test_a_run_that_kills_every_worker_is_a_failed_run(tmp_path):
     """Each run's FMU crashes (SIGSEGV) in its step at t=0.3 (faulty.c, ``FAULTY_FMU``,
     which the workers inherit): it kills every worker Dask gives it, and with
     distributed's allowed failures at 0 the first death is the last (KilledWorker). Each
-    run is recorded as failed with that reason; the sweep ends, exit status 1."""
+    run is recorded as failed with that reason; the sweep is done (exit status 0: failed
+    runs are rows, auvtrack sweep --help) and says so on stderr."""
     folder = tmp_path / "sys"
     folder.mkdir()
     (folder / "faulty.fmu").write_bytes(fmu_kit.build_faulty(tmp_path).read_bytes())
@@ -151,6 +152,8 @@ metrics = ["final:F.r_out"]
                           capture_output=True, text=True, timeout=600,
                           env={**os.environ, "FAULTY_FMU": "F:fmi2DoStep:crash@0.25",
                                "DASK_DISTRIBUTED__SCHEDULER__ALLOWED_FAILURES": "0"})
+    assert proc.returncode == 0, (proc.stdout, proc.stderr)
+    assert proc.stderr.endswith("auvtrack: 2 run(s) failed; see the 'message' column\n")
     assert re.search(r"2 runs in .*; 0 ok, 2 failed", proc.stdout), (proc.stdout, proc.stderr)
     rows = pq.read_table(out / "runs.parquet").to_pylist()
     assert [r["status"] for r in rows] == ["failed", "failed"]
