@@ -29,11 +29,12 @@ from typing import NamedTuple
 import numpy as np
 
 from components import lapack, validation
-from components.angles import wrap_angle, wrap_angles
+from components.angles import wrap_angle
 from components.filterpy_deferred import (MerweScaledSigmaPoints, Q_continuous_white_noise,
                                           UnscentedKalmanFilter)
 
 _DIM_X = 4
+_PI = math.pi
 # Most process-noise matrices kept (one per distinct dt).
 _Q_CACHE_SIZE = 64
 
@@ -64,19 +65,23 @@ def range_bearing(state, sx, sy, spsi):
     return (math.hypot(dx, dy), wrap_angle(math.atan2(dy, dx) - spsi))
 
 
-def range_bearing_rows(states, sx, sy, spsi):
-    """``range_bearing`` of every row of the (n, 4) array ``states``, as an (n, 2) array:
-    the same float operations on the rows as Python lists (one ``tolist``, no frame and
-    no numpy scalar per row), the bearings wrapped as ``wrap_angle`` wraps them."""
+def range_bearing_pairs(states, sx, sy, spsi):
+    """``range_bearing`` of every row of the (n, 4) array ``states``, as a list of
+    (range, bearing) pairs of Python floats: the same float operations on the rows as
+    Python lists (one ``tolist``, no frame and no numpy scalar per row)."""
     hypot, atan2 = math.hypot, math.atan2
-    rows = []
+    pairs = []
     for x, y, *_ in states.tolist():
         dx = x - sx
         dy = y - sy
-        rows.append((hypot(dx, dy), atan2(dy, dx) - spsi))
-    out = np.array(rows)
-    wrap_angles(out[:, 1])
-    return out
+        bearing = atan2(dy, dx) - spsi
+        pairs.append((hypot(dx, dy), bearing if -_PI < bearing < _PI else wrap_angle(bearing)))
+    return pairs
+
+
+def range_bearing_rows(states, sx, sy, spsi):
+    """``range_bearing_pairs`` as an (n, 2) array."""
+    return np.array(range_bearing_pairs(states, sx, sy, spsi))
 
 
 def measurement_residual(a, b):
@@ -84,14 +89,30 @@ def measurement_residual(a, b):
     return np.array((a[0] - b[0], wrap_angle(a[1] - b[1])))
 
 
+def _wrapped_rows(pairs, range_ref, bearing_ref):
+    """The (n, 2) array of (range - range_ref, bearing - bearing_ref) of the (range,
+    bearing) ``pairs``, the bearing differences wrapped to (-pi, pi] (as ``wrap_angles``:
+    a difference inside (-pi, pi) is its own wrap)."""
+    flat = []
+    for r, b in pairs:
+        d = b - bearing_ref
+        flat += (r - range_ref, d if -_PI < d < _PI else wrap_angle(d))
+    return np.array(flat).reshape(len(pairs), 2)  # C order; a flat list converts faster
+
+
+def _circular_mean(pairs, weights):
+    """Weighted mean (range, bearing) of (range, bearing) ``pairs``, circular in the bearing:
+    the first pair plus sum_i w_i (pair_i - pair_0), the bearing deviations wrapped, the
+    mean bearing wrapped (one BLAS product, the rest in Python floats: the same IEEE
+    operations as on arrays)."""
+    r0, b0 = pairs[0]
+    d_range, d_bearing = np.dot(weights, _wrapped_rows(pairs, r0, b0)).tolist()
+    return r0 + d_range, wrap_angle(b0 + d_bearing)
+
+
 def measurement_mean(sigmas, weights):
-    """Weighted mean of measurement sigma points, circular in the bearing."""
-    ref = sigmas[0]
-    dev = sigmas - ref
-    wrap_angles(dev[:, 1])
-    mean = ref + np.dot(weights, dev)
-    mean[1] = wrap_angle(mean[1])
-    return mean
+    """Weighted mean of measurement sigma points (rows), circular in the bearing."""
+    return np.array(_circular_mean(sigmas.tolist(), weights))
 
 
 def state_transform(sigmas, wm, wc, noise_cov, mean_fn=None, residual_fn=None):
@@ -116,9 +137,15 @@ def measurement_transform(sigmas, wm, wc, noise_cov, mean_fn=None, residual_fn=N
 
 def _measurement_moments(sigmas, wm, wc, noise_cov):
     # measurement_transform's z and P_z, and its wrapped residuals r_i (rows)
-    mean = measurement_mean(sigmas, wm)
-    res = sigmas - mean
-    wrap_angles(res[:, 1])
+    mean, cov, res = _pair_moments(sigmas.tolist(), wm, wc, noise_cov)
+    return np.array(mean), cov, res
+
+
+def _pair_moments(pairs, wm, wc, noise_cov):
+    """``_measurement_moments`` of the sigma points given as (range, bearing) pairs: the
+    mean as a pair of floats, P_z and the wrapped residuals r_i (an (n, 2) array)."""
+    mean = _circular_mean(pairs, wm)
+    res = _wrapped_rows(pairs, *mean)
     return mean, (res.T * wc) @ res + noise_cov, res
 
 
@@ -176,8 +203,7 @@ class _ConstantVelocityUKF(UnscentedKalmanFilter):
     def cross_variance(self, x, z, sigmas_f, sigmas_h):
         sigmas, mean, dz = self._z_residuals
         if sigmas is not sigmas_h or mean is not z:
-            dz = sigmas_h - z
-            wrap_angles(dz[:, 1])
+            dz = _wrapped_rows(sigmas_h.tolist(), *z.tolist())
         return ((sigmas_f - x).T * self.Wc) @ dz
 
     def predict_cv(self, dt):
@@ -194,13 +220,16 @@ class _ConstantVelocityUKF(UnscentedKalmanFilter):
         spsi))``, its arithmetic alone, in its order: the measurement sigma points, their
         transform (z_p, S), S^-1, P_xz, K = P_xz S^-1, the wrapped residual y, x + K y and
         P - K (S K^T); without the copies into ``z``, ``x_post`` and ``P_post`` and the
-        likelihood resets that nothing here reads."""
-        self.sigmas_h = sigmas_h = range_bearing_rows(self.sigmas_f, sx, sy, spsi)
-        zp, self.S, dz = _measurement_moments(sigmas_h, self.Wm, self.Wc, self.R)
+        likelihood resets that nothing here reads. The measurement sigma points stay
+        (range, bearing) pairs of Python floats (``sigmas_h`` is not kept): the products
+        are numpy's, on arrays of the same values and layout, and the elementwise
+        differences and sums the same IEEE operations on floats as on arrays."""
+        (zp_range, zp_bearing), self.S, dz = _pair_moments(
+            range_bearing_pairs(self.sigmas_f, sx, sy, spsi), self.Wm, self.Wc, self.R)
         self.SI = self.inv(self.S)
         pxz = ((self.sigmas_f - self.x).T * self.Wc) @ dz  # cross_variance, same residuals
         self.K = np.dot(pxz, self.SI)
-        self.y = self.residual_z(z, zp)
+        self.y = np.array((z[0] - zp_range, wrap_angle(z[1] - zp_bearing)))  # residual_z
         self.x = np.add(self.x, np.dot(self.K, self.y))
         self.P = self.P - np.dot(self.K, np.dot(self.S, self.K.T))
 
