@@ -289,11 +289,14 @@ def _prebuilt_or_compiled(stamp: str, digest: str, names: tuple[str, ...], compi
 
 
 def _compiler_key(digest: str) -> str:
-    """``digest`` (the sources) with the compiler (its file's path, size and time) and
-    this Python's headers: what a binary kept in a cache was compiled from."""
-    cc = Path(shutil.which(find_cc()) or find_cc()).resolve()
+    """``digest`` (the sources) with the compiler (its program's path, size and time, and
+    the arguments ``$CC`` gives it) and this Python's headers: what a binary kept in a
+    cache was compiled from."""
+    command = find_cc()
+    cc = Path(shutil.which(command[0])).resolve()
     stat = cc.stat()
-    salt = f"{digest}\n{cc}\n{stat.st_size}\n{stat.st_mtime_ns}\n{sysconfig.get_paths()['include']}"
+    salt = (f"{digest}\n{cc}\n{stat.st_size}\n{stat.st_mtime_ns}\n{command[1:]}\n"
+            f"{sysconfig.get_paths()['include']}")
     return hashlib.sha256(salt.encode()).hexdigest()[:24]
 
 

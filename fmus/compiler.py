@@ -1,5 +1,5 @@
 """The C step of the FMU build: where our C sources are (``NATIVE``), the system C compiler
-(``find_cc``: ``$CC``, else ``cc`` or ``gcc``) and a shared library compiled from one of
+(``find_cc``: ``$CC`` as a command line, e.g. ``ccache gcc``, else ``cc`` or ``gcc``) and a shared library compiled from one of
 them (``compile_native``); a failure is an ``FmuBuildError`` saying why. ``run_tool`` runs
 the build's tools (the compiler, the FMU builder) so that an interrupted build leaves none
 of their temporary files.
@@ -9,6 +9,7 @@ Shared by the pythonfmu FMUs' build (``fmus.build``) and VehicleME's (``fmus.veh
 from __future__ import annotations
 
 import os
+import shlex
 import shutil
 import subprocess
 import sys
@@ -21,16 +22,17 @@ class FmuBuildError(Exception):
     """The FMU build cannot go on; the message says why."""
 
 
-def compile_native(cc: str, source: str, dest: Path, flags: list[str], libraries=(),
+def compile_native(cc: list[str], source: str, dest: Path, flags: list[str], libraries=(),
                    sources=(), executable: bool = False) -> Path:
-    """``NATIVE/source`` (and ``NATIVE/sources``, compiled with it) compiled by ``cc`` into
+    """``NATIVE/source`` (and ``NATIVE/sources``, compiled with it) compiled by the command
+    line ``cc`` (``find_cc``) into
     the shared library ``dest``, or the program ``dest`` if ``executable`` (hidden
     visibility, -O2, ``flags`` and ``libraries`` added); returns ``dest``."""
     kind = [] if executable else ["-shared", "-fPIC"]
     # no path of this machine in the binary (__FILE__ in Python's headers and ours)
     prefix_maps = [f"-ffile-prefix-map={NATIVE}=fmus/native",
                    f"-ffile-prefix-map={sys.base_prefix}=python"]
-    proc = run_tool([cc, *kind, "-O2", "-fvisibility=hidden", *prefix_maps,
+    proc = run_tool([*cc, *kind, "-O2", "-fvisibility=hidden", *prefix_maps,
                      "-Wall", "-Werror=implicit-function-declaration",
                      *flags, "-o", str(dest), str(NATIVE / source),
                      *(str(NATIVE / extra) for extra in sources), *libraries])
@@ -62,10 +64,21 @@ def run_tool(command: list[str], timeout: float | None = None, grace_s: float = 
     return subprocess.CompletedProcess(command, proc.returncode, out, err)
 
 
-def find_cc() -> str:
-    """The C compiler: ``$CC``, else ``cc`` or ``gcc`` on the PATH."""
-    cc = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
+def find_cc() -> list[str]:
+    """The C compiler's command line: ``$CC`` split as a shell splits it (``ccache gcc``,
+    ``gcc -m64``; its program must be found), else ``cc`` or ``gcc`` on the PATH."""
+    given = os.environ.get("CC", "").strip()
+    if given:
+        try:
+            command = shlex.split(given)
+        except ValueError as e:
+            raise FmuBuildError(f"$CC={given!r} is not a command line ({e})") from None
+        if not shutil.which(command[0]):
+            raise FmuBuildError(f"the C compiler of $CC={given!r} is not found: "
+                                f"{command[0]!r} is not a program on the PATH")
+        return command
+    cc = shutil.which("cc") or shutil.which("gcc")
     if not cc:
         raise FmuBuildError("no C compiler found (cc or $CC): the FMU binary is compiled "
                             "at build time; install one, e.g. 'apt-get install gcc'")
-    return cc
+    return [cc]

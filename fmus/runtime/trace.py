@@ -24,7 +24,7 @@ def host_digest() -> str:
 def compile_host(dest: Path) -> Path:
     """The trace host, compiled into ``dest``."""
     exe = dest / "trace_host"
-    proc = run_tool([find_cc(), "-std=c99", "-O1", "-o", str(exe), str(HOST), "-ldl"])
+    proc = run_tool([*find_cc(), "-std=c99", "-O1", "-o", str(exe), str(HOST), "-ldl"])
     if proc.returncode != 0:
         raise FmuBuildError(f"compiling {HOST.name} failed: {proc.stderr.strip()}")
     return exe
