@@ -112,6 +112,16 @@ def test_report_of_a_folder_without_a_tracking_run(tmp_path):
     assert proc.stderr.strip() == f"auvtrack: error: no results.csv in {tmp_path}"
 
 
+@pytest.mark.parametrize("command", [("report",), ("plot", "Vehicle.x")])
+def test_a_results_file_that_is_not_results_is_an_error_not_a_traceback(tmp_path, command):
+    (tmp_path / "results.csv").write_text("time,Vehicle.x\n0.0,1.5\n0.1,abc\n")
+    proc = auvtrack(command[0], tmp_path, *command[1:])
+    assert proc.returncode == 1 and "Traceback" not in proc.stderr
+    assert proc.stderr.strip() == (f"auvtrack: error: {tmp_path / 'results.csv'}: column "
+                                   "'Vehicle.x': CSV conversion error to double: invalid value "
+                                   "'abc'")
+
+
 def test_report_renders_in_headless_chromium_from_a_copied_folder(short_run, tmp_path):
     from playwright.sync_api import sync_playwright
     assert Path(CHROMIUM).exists(), "chromium is missing: `make test` installs it"
