@@ -13,6 +13,8 @@ run on). The cases (the paper lap is 0..1440 s):
   serial    the same with --serial (every FMU in the master's process)
   start-up  auvtrack run SSP --serial --stop-time 0.1 --no-report --no-progress
   start-up-default  the same without --serial (the paper's Estimator in a worker process)
+  job       auvtrack run SSP --no-progress: what `make run` runs, every variable recorded,
+            then summary.json, the figures and report.html
 
 ``--hosts`` adds two other hosts of this checkout's ``.ssp``, the paper lap each: OSP
 libcosim (``auvtrack run --engine libcosim``, libcosimpy) and Ecos (``ecos simulate
@@ -38,10 +40,11 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parents[1]
 QUIET = ["--no-report", "--no-progress"]
 CASES = {
-    "default": ["--record", "Vehicle.x"],
-    "serial": ["--record", "Vehicle.x", "--serial"],
-    "start-up": ["--serial", "--stop-time", "0.1"],
-    "start-up-default": ["--stop-time", "0.1"],
+    "default": [*QUIET, "--record", "Vehicle.x"],
+    "serial": [*QUIET, "--record", "Vehicle.x", "--serial"],
+    "start-up": [*QUIET, "--serial", "--stop-time", "0.1"],
+    "start-up-default": [*QUIET, "--stop-time", "0.1"],
+    "job": ["--no-progress"],
 }
 
 
@@ -72,7 +75,7 @@ def built_ssp(checkout: Path) -> Path:
 
 def run_case(checkout: Path, ssp: Path, case: str, out: Path) -> tuple[float, float]:
     program = str(checkout / ".venv" / "bin" / "auvtrack")
-    return timed([program, "run", str(ssp), *QUIET, *CASES[case], "--out", str(out)], out.parent)
+    return timed([program, "run", str(ssp), *CASES[case], "--out", str(out)], out.parent)
 
 
 def run_libcosim(ssp: Path, out: Path) -> tuple[float, float]:
