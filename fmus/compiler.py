@@ -1,6 +1,7 @@
 """The C step of the FMU build: where our C sources are (``NATIVE``), the system C compiler
-(``find_cc``: ``$CC`` as a command line, e.g. ``ccache gcc``, else ``cc`` or ``gcc``) and a shared library compiled from one of
-them (``compile_native``); a failure is an ``FmuBuildError`` saying why. ``run_tool`` runs
+(``find_cc``: ``$CC`` as a command line, e.g. ``ccache gcc``, else ``cc`` or ``gcc``) and a
+shared library compiled from one of them (``compile_native``); a failure is an
+``FmuBuildError`` saying why. ``run_tool`` runs
 the build's tools (the compiler, the FMU builder) so that an interrupted build leaves none
 of their temporary files.
 
@@ -25,9 +26,9 @@ class FmuBuildError(Exception):
 def compile_native(cc: list[str], source: str, dest: Path, flags: list[str], libraries=(),
                    sources=(), executable: bool = False) -> Path:
     """``NATIVE/source`` (and ``NATIVE/sources``, compiled with it) compiled by the command
-    line ``cc`` (``find_cc``) into
-    the shared library ``dest``, or the program ``dest`` if ``executable`` (hidden
-    visibility, -O2, ``flags`` and ``libraries`` added); returns ``dest``."""
+    line ``cc`` (``find_cc``) into the shared library ``dest``, or the program ``dest`` if
+    ``executable`` (hidden visibility, -O2, ``flags`` and ``libraries`` added); returns
+    ``dest``."""
     kind = [] if executable else ["-shared", "-fPIC"]
     # no path of this machine in the binary (__FILE__ in Python's headers and ours)
     prefix_maps = [f"-ffile-prefix-map={NATIVE}=fmus/native",

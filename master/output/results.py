@@ -58,12 +58,11 @@ def _numbers(path: Path, header: list[str], indices: list[int], rows: bool,
              quoted_lines: bool) -> dict[int, np.ndarray]:
     """The float64 columns ``indices`` (positions in ``header``) of the CSV file ``path``
     (the header line, then ``rows`` or none; ``quoted_lines``: a quoted text may hold line
-    breaks), parsed by Arrow's CSV reader (C++:
-    0.04 s for the 14 MB of a paper run, where ``numpy.loadtxt`` took 0.28 s). A cell is
-    parsed as the double nearest to its text, as ``float`` and ``loadtxt`` parse it (bit
-    for bit, tested); ``nan`` and ``inf`` are numbers, not missing values; a cell that is
-    not a number raises ``ResultsError`` naming the file and the column. The arrays
-    are writable, as ``loadtxt``'s were."""
+    breaks), parsed by Arrow's CSV reader (C++: 0.04 s for the 14 MB of a paper run, where
+    ``numpy.loadtxt`` took 0.28 s). A cell is parsed as the double nearest to its text, as
+    ``float`` and ``loadtxt`` parse it (bit for bit, tested); ``nan`` and ``inf`` are
+    numbers, not missing values; a cell that is not a number raises ``ResultsError``
+    naming the file and the column. The arrays are writable, as ``loadtxt``'s were."""
     if not indices or not rows:
         return {i: np.empty(0) for i in indices}
     import pyarrow as pa
