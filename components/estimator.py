@@ -17,10 +17,11 @@ Measurement z = [range, bearing] from a sensor at (sx, sy) [m], heading spsi
 
 For the UKF, filterpy's ``UnscentedKalmanFilter`` with ``MerweScaledSigmaPoints`` holds
 the filter; its predict and update are done by our methods of the same arithmetic in the
-same order (bit for bit, tested), without filterpy's bookkeeping copies; bearing residuals are wrapped to (-pi, pi] and the bearing mean of the
-sigma points is a circular mean (the central point plus the weighted mean of
-the wrapped deviations from it).  The filter is initialised from the first
-valid ping's polar fix, never from zeros.
+same order (bit for bit, tested), without filterpy's bookkeeping copies, the measurement
+sigma points as pairs of Python floats; bearing residuals are wrapped to (-pi, pi] and the
+bearing mean of the sigma points is a circular mean (the central point plus the weighted
+mean of the wrapped deviations from it).  The filter is initialised from the first valid
+ping's polar fix, never from zeros.
 """
 
 import math
