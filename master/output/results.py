@@ -25,14 +25,13 @@ def read_results(path: str | Path, text_columns=None) -> dict[str, np.ndarray]:
     if path.suffix == ".parquet":
         import pyarrow as pa
         import pyarrow.parquet as pq
-        try:
-            table = pq.read_table(path)
+        try:  # not pq.read_table: its dataset layer imports pandas (0.3 s)
+            with pq.ParquetFile(path) as parquet:
+                table = parquet.read()
         except pa.ArrowException as e:
             raise ResultsError(f"{path}: {e}") from None
         return {f.name: (np.asarray(table.column(f.name).to_pylist(), dtype=object)
-                         if pa.types.is_string(f.type) else
-                         np.asarray(table.column(f.name).to_numpy(zero_copy_only=False),
-                                    dtype=float))
+                         if pa.types.is_string(f.type) else _parquet_numbers(table.column(f.name)))
                 for f in table.schema}
     with open(path, newline="") as f:
         rows = csv.reader(f)
@@ -84,6 +83,22 @@ def _numbers(path: Path, header: list[str], indices: list[int], rows: bool,
             raise ResultsError(f"{path}: column {header[int(where[1])]!r}: {where[2]}") from None
         raise ResultsError(f"{path}: {e}") from None
     return {i: _float64s(table.column(name)) for i, name in zip(indices, names)}
+
+
+def _parquet_numbers(column) -> np.ndarray:
+    """A numeric Parquet column (float64, int64, uint64, bool) as float64, as
+    ``numpy.asarray(..., dtype=float)`` converts it (Arrow's cast: the same rounding of
+    integers beyond 2**53), without Arrow's ``to_numpy`` and its pandas import; a column
+    with missing values (no file of ours has them) through ``to_numpy``, NaN for them."""
+    import pyarrow as pa
+    import pyarrow.compute as pc
+
+    if column.null_count or not (pa.types.is_floating(column.type) or pa.types.is_integer(
+            column.type) or pa.types.is_boolean(column.type)):
+        return np.asarray(column.to_numpy(zero_copy_only=False), dtype=float)
+    if column.type != pa.float64():
+        column = pc.cast(column, pa.float64(), safe=False)
+    return _float64s(column)
 
 
 def _float64s(column) -> np.ndarray:

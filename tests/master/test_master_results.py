@@ -3,6 +3,9 @@ value bit for bit (as ``float`` and ``numpy.loadtxt`` parse the text), texts wit
 breaks beside numbers, and a file that is not results is a ``ResultsError`` naming it."""
 import math
 import struct
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -13,6 +16,8 @@ from master.output.results import ResultsError, read_results
 from master.run.wiring import Column
 
 from tests.master.test_master_recorder import mixed  # noqa: F401 - the fixture
+
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def bits(values) -> list[bytes]:
@@ -86,3 +91,15 @@ def test_a_parquet_file_that_is_not_results_is_an_error_naming_it(tmp_path):
     path.write_bytes(b"not parquet at all")
     with pytest.raises(ResultsError, match=f"^{path}: "):
         read_results(path)
+
+
+@pytest.mark.parametrize("fmt", ["csv", "parquet"])
+def test_reading_results_imports_no_pandas(tmp_path, mixed, fmt):  # noqa: F811
+    # Arrow's to_numpy and pq.read_table import pandas on first use (0.2-0.3 s)
+    path = recorded(tmp_path, *mixed, fmt)
+    code = ("import sys; from master.output.results import read_results; "
+            f"read_results({str(path)!r}); print('pandas' in sys.modules)")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          cwd=ROOT)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip() == "False"
