@@ -19,10 +19,13 @@ _VERDICT = {True: ("PASS", "pass"), False: ("FAIL", "fail"), None: ("n/a", "na")
 
 
 def load_tracking_run(results_dir: Path) -> dict:
-    """The columns of results_dir/results.csv; ReportError if it is not a tracking run."""
-    path = Path(results_dir) / "results.csv"
-    if not path.is_file():
-        raise ReportError(f"no results.csv in {results_dir}")
+    """The columns of results_dir/results.csv (or results.parquet); ReportError if it is
+    not a tracking run."""
+    from master.output.results import results_file
+
+    path = results_file(results_dir)
+    if path is None:
+        raise ReportError(f"no results.csv or results.parquet in {results_dir}")
     columns = claims.load_columns(path)
     missing = [n for n in claims.REQUIRED if n not in columns]
     if missing:

@@ -10,8 +10,9 @@ NAME = "plot"
 
 def add_parser(sub):
     p = sub.add_parser(NAME, help="plot recorded variables of any run",
-                       description="Plot columns of RESULTS_DIR/results.csv against time, "
-                       "or with --xy the second and later against the first.",
+                       description="Plot columns of RESULTS_DIR/results.csv (or "
+                       "results.parquet) against time, or with --xy the second and later "
+                       "against the first.",
                        epilog="example: auvtrack plot results Vehicle.u Vehicle.v; "
                        "auvtrack plot results --xy Vehicle.x Vehicle.y")
     p.add_argument("results_dir", type=Path, metavar="RESULTS_DIR")
@@ -26,9 +27,11 @@ def execute(args) -> int:
     from auvtrack.claims import load_columns
     from auvtrack.plots import plot_variables
 
-    path = args.results_dir / "results.csv"
-    if not path.is_file():
-        raise UsageError(f"no results.csv in {args.results_dir}")
+    from master.output.results import results_file
+
+    path = results_file(args.results_dir)
+    if path is None:
+        raise UsageError(f"no results.csv or results.parquet in {args.results_dir}")
     if args.xy and len(args.variables) < 2:
         raise UsageError("--xy needs at least two variables")
     columns = load_columns(path)

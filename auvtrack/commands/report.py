@@ -13,7 +13,8 @@ def add_parser(sub):
                        description="Write Figs. 4-9 (fig4_trajectory.png ... "
                        "fig9_distance.png) and report.html (claims table, figures, "
                        "parameters, provenance) into RESULTS_DIR, which must hold the "
-                       "results.csv of a tracking run (and, for provenance, its run.json).")
+                       "results.csv or results.parquet of a tracking run (and, for provenance, "
+                       "its run.json).")
     p.add_argument("results_dir", type=Path, metavar="RESULTS_DIR")
     return p
 

@@ -16,6 +16,19 @@ class ResultsError(MasterError, ValueError):
     """A results file that cannot be read: empty, cut, or a cell that is not a number."""
 
 
+def results_file(folder: str | Path) -> Path | None:
+    """The complete results file of a run's output folder, ``results.csv`` or
+    ``results.parquet`` (a run leaves one: the recorder removes the other); None when there
+    is neither."""
+    from master.output.recorder import FORMATS, RESULTS_STEM
+
+    for fmt in FORMATS:
+        path = Path(folder) / f"{RESULTS_STEM}.{fmt}"
+        if path.is_file():
+            return path
+    return None
+
+
 def read_results(path: str | Path, text_columns=None) -> dict[str, np.ndarray]:
     """The columns of a results file: numbers as float arrays, text (Strings, FMI 3.0
     Binaries as hexadecimal) as arrays of ``str``. ``text_columns``: the names of the text

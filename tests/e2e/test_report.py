@@ -109,7 +109,22 @@ def test_report_command_rebuilds_the_report(short_run):
 def test_report_of_a_folder_without_a_tracking_run(tmp_path):
     proc = auvtrack("report", tmp_path)
     assert proc.returncode == 1
-    assert proc.stderr.strip() == f"auvtrack: error: no results.csv in {tmp_path}"
+    assert proc.stderr.strip() == (f"auvtrack: error: no results.csv or results.parquet "
+                                   f"in {tmp_path}")
+
+
+def test_report_and_plot_of_a_parquet_run(paper_ssp, tmp_path):
+    out = tmp_path / "pq"
+    proc = auvtrack("run", paper_ssp, "--stop-time", 5, "--out", out, "--no-progress",
+                    "--no-report", "--format", "parquet")
+    assert proc.returncode in (0, 3), proc.stderr            # 3: a claim not met in 5 s
+    assert (out / "results.parquet").is_file() and not (out / "results.csv").exists()
+    proc = auvtrack("report", out)
+    assert proc.returncode == 0, proc.stderr
+    assert (out / "report.html").is_file() and png_size(out / "fig9_distance.png") == FIG_PIXELS
+    proc = auvtrack("plot", out, "Vehicle.x", "Vehicle.y", "--xy")
+    assert proc.returncode == 0, proc.stderr
+    assert png_size(out / "plot_Vehicle.x_Vehicle.y.png") == FIG_PIXELS
 
 
 @pytest.mark.parametrize("command", [("report",), ("plot", "Vehicle.x")])
