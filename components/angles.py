@@ -9,20 +9,9 @@ def wrap_angle(a):
     """Wrap an angle ``a`` [rad] into (-pi, pi].
 
     ``math.remainder`` is exact and gives a - 2 pi k in [-pi, pi]; the single
-    point -pi is mapped to +pi.
+    point -pi is mapped to +pi. So an ``a`` inside (-pi, pi) is its own wrap, bit for bit:
+    a hot loop may test ``-pi < a < pi`` and call this only outside (NaN, which fails the
+    test, stays NaN; an infinite ``a`` raises ``ValueError``).
     """
     w = math.remainder(a, _TWO_PI)
     return math.pi if w == -math.pi else w
-
-
-def wrap_angles(values):
-    """``wrap_angle`` of every element of the float array ``values``, in place; returns it.
-
-    A value with |value| < pi is its own remainder, so when all are (the usual case) the
-    array stays as it is; otherwise every element goes through ``wrap_angle``.  (NaN, which
-    the min/max check can miss, is NaN either way.)
-    """
-    listed = values.tolist()
-    if not (-math.pi < min(listed) and max(listed) < math.pi):
-        values[:] = [wrap_angle(v) for v in listed]
-    return values

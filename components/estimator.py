@@ -92,8 +92,8 @@ def measurement_residual(a, b):
 
 def _wrapped_rows(pairs, range_ref, bearing_ref):
     """The (n, 2) array of (range - range_ref, bearing - bearing_ref) of the (range,
-    bearing) ``pairs``, the bearing differences wrapped to (-pi, pi] (as ``wrap_angles``:
-    a difference inside (-pi, pi) is its own wrap)."""
+    bearing) ``pairs``, the bearing differences wrapped to (-pi, pi] (``wrap_angle``, called
+    only outside (-pi, pi), where a difference is its own wrap)."""
     flat = []
     for r, b in pairs:
         d = b - bearing_ref

@@ -1,10 +1,9 @@
 import math
 import random
 
-import numpy as np
 import pytest
 
-from components.angles import wrap_angle, wrap_angles
+from components.angles import wrap_angle
 
 
 @pytest.mark.parametrize("a, expected", [
@@ -36,34 +35,18 @@ _EDGES = [math.nextafter(math.pi, 0.0), math.nextafter(-math.pi, 0.0), math.pi, 
           -0.0]
 
 
-@pytest.mark.parametrize("edge", _EDGES)
-def test_wrap_angles_is_wrap_angle_bit_for_bit(edge):
-    # the fast path (all |a| < pi) and the per-element path, at and beyond +-pi
-    inside = [0.5, -3.0, math.nextafter(math.pi, 0.0), -1e-300]
-    for values in (inside, inside + [edge], [edge] + inside):
-        a = np.array(values)
-        expected = [wrap_angle(v) for v in values]
-        assert wrap_angles(a) is a
-        assert [v.hex() for v in a.tolist()] == [v.hex() for v in expected]
+def test_inside_the_open_interval_an_angle_is_its_own_wrap_bit_for_bit():
+    # what the estimator's hot loops rely on when they call wrap_angle only outside (-pi, pi)
+    rnd = random.Random(2)
+    inside = [v for v in _EDGES if -math.pi < v < math.pi] + [
+        rnd.uniform(-math.pi, math.pi) for _ in range(10000)] + [
+        rnd.uniform(-1e-3, 1e-3) for _ in range(1000)] + [5e-324, -5e-324, 1e-300]
+    assert all(-math.pi < v < math.pi for v in inside)
+    assert [wrap_angle(v).hex() for v in inside] == [v.hex() for v in inside]
 
 
-def test_wrap_angles_in_place_on_a_column():
-    rnd = random.Random(1)
-    a = np.array([[rnd.uniform(-10, 10), rnd.uniform(-10, 10)] for _ in range(50)])
-    before = a.copy()
-    wrap_angles(a[:, 1])
-    assert a[:, 0].tolist() == before[:, 0].tolist()
-    assert a[:, 1].tolist() == [wrap_angle(v) for v in before[:, 1].tolist()]
-
-
-def test_wrap_angles_nan_and_inf_as_wrap_angle():
-    for values in ([math.nan, 1.0], [1.0, math.nan], [math.nan, 4.0]):
-        out = wrap_angles(np.array(values)).tolist()
-        assert [math.isnan(v) for v in out] == [math.isnan(v) for v in values]
-        assert [v for v in out if not math.isnan(v)] == [
-            wrap_angle(v) for v in values if not math.isnan(v)]
-    with pytest.raises(ValueError):
-        wrap_angle(math.inf)
-    for values in ([math.inf, 1.0], [math.nan, 1.0, -math.inf]):
+def test_nan_stays_nan_and_an_infinite_angle_is_refused():
+    assert math.isnan(wrap_angle(math.nan))
+    for a in (math.inf, -math.inf):
         with pytest.raises(ValueError):
-            wrap_angles(np.array(values))
+            wrap_angle(a)
