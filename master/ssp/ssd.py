@@ -226,7 +226,7 @@ def _dictionaries(system, source: SspSource, display: str) -> dict[str, Dictiona
         if inline is not None:
             found[name] = read_dictionary(inline, name, display)
         else:
-            path = _resolve(href, source, where)
+            path = _referenced_file(href, source, where)
             found[name] = load_ssb(path, name, source.display(path))
     return found
 
@@ -324,7 +324,7 @@ def _bindings(owner, owner_label: str, source: SspSource, display: str) -> tuple
                 raise MasterError(f"{here}: ssd:ParameterValues holds no ssv:ParameterSet")
             found = read_parameter_set(pset, display)
         else:
-            path = _resolve(href, source, here)
+            path = _referenced_file(href, source, here)
             found = load_ssv(path, source.display(path))
         prefix = b.get("prefix", "")
         found = [replace(p, name=prefix + p.name) for p in found]
@@ -349,7 +349,7 @@ def _mapping(element, source: SspSource, display: str, here: str):
                           "ssm:ParameterMapping (not both)")
     if inline is not None:
         return read_mapping(inline, display)
-    path = _resolve(href, source, where)
+    path = _referenced_file(href, source, where)
     return load_ssm(path, source.display(path))
 
 
@@ -401,17 +401,29 @@ def _experiment(element, display: str) -> DefaultExperiment:
                              None if stop is None else float(stop), step)
 
 
+def _referenced_file(uri: str, source: SspSource, where: str) -> Path:
+    """The file a ``source`` attribute (of a binding, mapping or dictionary) names, which
+    must exist: the error names the element that refers to it."""
+    path = _resolve(uri, source, where)
+    if not path.is_file():
+        raise MasterError(f"{where}: source '{uri}': no such file: {source.display(path)}")
+    return path
+
+
 def _resolve(uri: str, source: SspSource, where: str) -> Path:
     """A ``source`` URI as a file path, relative ones against the SSD's folder.
 
+    A ``file:`` URI with a relative path (``file:resources/X.fmu``) resolves against the SSD
+    too, as RFC 3986 (section 5.2.2) lets a parser read a reference whose scheme is the base
+    URI's own (the SSD's is ``file:``); before, it resolved against the working folder.
     A source of an archive must lie inside it (symbolic links are followed before the
     check); an SSD read from disk (a folder or a bare .ssd) may name any file, ``..``
     included, as other tools that read SSD folders allow.
     """
     parts = urlsplit(uri)
-    if parts.scheme == "file":
+    if parts.scheme == "file" and (parts.netloc or parts.path.startswith("/")):
         path = Path(url2pathname(parts.path))
-    elif parts.scheme == "":
+    elif parts.scheme in ("", "file"):  # file:rel/x.fmu: relative to the SSD (RFC 3986 5.2.2)
         path = Path(os.path.normpath(source.ssd_path.parent / unquote(parts.path)))
     else:
         raise MasterError(f"{where}: source '{uri}': URI scheme '{parts.scheme}' is not supported")

@@ -98,5 +98,22 @@ def test_schema_invalid_inline_parameter_set(fmus, tmp_path):
 
 
 def test_missing_ssv_file(fmus, tmp_path):
-    with pytest.raises(MasterError, match=r"^no such file: .*sys/missing\.ssv$"):
+    with pytest.raises(MasterError, match=r"SystemStructure\.ssd:\d+: component 'Src': "
+                                          r"ParameterBinding: source 'missing\.ssv': no such "
+                                          r"file: .*sys/missing\.ssv$"):
         run(fmus, tmp_path, [kit.component("Src", "source", ssv=["missing.ssv"])])
+
+
+def test_relative_file_uris_resolve_against_the_ssd_not_the_working_folder(fmus, tmp_path,
+                                                                           monkeypatch):
+    # file:params/a.ssv and file:source.fmu (a relative path under the file: scheme, as RFC
+    # 3986 section 5.2.2 lets a parser read it): before, both resolved against the working
+    # folder, and the run failed with "no such FMU" wherever it was started from elsewhere
+    (tmp_path / "sys" / "params").mkdir(parents=True)
+    kit.ssv_file(tmp_path / "sys" / "params" / "a.ssv", [("c", "Real", "1.25")])
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    monkeypatch.chdir(elsewhere)
+    r = run(fmus, tmp_path, [kit.component("Src", "source", "file:source.fmu",
+                                           ssv=["file:params/a.ssv"])])
+    assert first_row(r.results_path)["Src.y"] == "1.25"
