@@ -95,13 +95,16 @@ def _link(system: SystemStructure, conn: FlatConnection, index: dict[str, int],
     if src.type != dst.type and not {src.type, dst.type} <= set(_NUMBERED):
         raise MasterError(f"{where}: type mismatch: {src.type} -> {dst.type}")
     convert = None
-    if src.type == "Real" and not conn.suppress_units:
-        convert = _unit_conversion(system, conn, index, models, units, where)
-    if src.type == dst.type == "Enumeration" and not any(
-            isinstance(t, Mapping) and t.kind == "Enumeration" for t in conn.transforms):
-        convert = _enumeration_map(src, dst, where)
-    for t in conn.transforms:
-        convert = _compose(convert, t, src, dst, where)
+    if src.type == "Real" and len(conn.stages) > 1:
+        convert = _staged_conversion(system, conn, index, models, units, src, dst, where)
+    else:
+        if src.type == "Real" and not conn.suppress_units:
+            convert = _unit_conversion(system, conn, index, models, units, where)
+        if src.type == dst.type == "Enumeration" and not any(
+                isinstance(t, Mapping) and t.kind == "Enumeration" for t in conn.transforms):
+            convert = _enumeration_map(src, dst, where)
+        for t in conn.transforms:
+            convert = _compose(convert, t, src, dst, where)
     return Link(index[conn.source[0]], src, index[conn.target[0]], dst, convert, conn.label,
                 dst.causality == "parameter")
 
@@ -109,6 +112,43 @@ def _link(system: SystemStructure, conn: FlatConnection, index: dict[str, int],
 def _unit_conversion(system, conn, index, models, units, where):
     (su, sd), (tu, td) = (_unit(system, end, index, models, units) for end in (conn.source, conn.target))
     return conversion(sd, td, su, tu, where)
+
+
+def _staged_conversion(system, conn, index, models, units, src, dst, where):
+    """The conversion of a Real connection through system connectors that declare units
+    (``conn.stages``): each stretch converts from the unit it starts in to the one it ends
+    in, then applies its transformations, so an offset on the way counts in the unit of the
+    connector it leads into. Conversions with no transformation between them are made in
+    one (as from the first unit to the last)."""
+    (su, sd), (tu, td) = (_unit(system, end, index, models, units) for end in (conn.source, conn.target))
+    fallback = {**units[index[conn.target[0]]], **units[index[conn.source[0]]]}
+
+    def convert(a, b):
+        return conversion(a[1], b[1], a[0], b[0], where)
+
+    convert_value, here, start = None, (su, sd), (su, sd)
+    for stage in conn.stages:
+        end = (tu, td) if stage.unit is None else (
+            stage.unit, system.units.get(stage.unit) or fallback.get(stage.unit))
+        if stage.suppress_units:  # the value enters this stretch as the number it is
+            convert_value = _then(convert_value, convert(here, start))
+            here = end
+        elif stage.transforms:
+            convert_value = _then(convert_value, convert(here, end))
+            here = end
+        for t in stage.transforms:
+            convert_value = _compose(convert_value, t, src, dst, where)
+        start = end
+    return _then(convert_value, convert(here, (tu, td)))
+
+
+def _then(first, second):
+    """The linear conversion ``second`` after ``first`` (None: none)."""
+    if second is None:
+        return first
+    if first is None:
+        return second
+    return (second[0] * first[0], second[0] * first[1] + second[1])
 
 
 def _unit(system: SystemStructure, end: tuple[str, str], index, models, units):

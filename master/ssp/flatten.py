@@ -44,6 +44,19 @@ _PARAMETER_KINDS = ("parameter", "structuralParameter", "calculatedParameter", "
 
 
 @dataclass(frozen=True)
+class Stage:
+    """A stretch of a flat connection that ends at a system connector declaring a unit
+    (``unit``), or, the last one (``unit`` None), at the FMU target: the value is converted
+    from the unit where the stretch starts to ``unit`` (unless ``suppress_units``), then
+    transformed by ``transforms``, as each SSD connection converts, then transforms. A system
+    connector without a unit is transparent: it belongs to the stretch it lies in."""
+
+    unit: str | None
+    transforms: tuple[Linear | Mapping, ...]
+    suppress_units: bool
+
+
+@dataclass(frozen=True)
 class FlatConnection:
     """Data flow from FMU connector ``source`` to FMU connector ``target``
     (``(component, connector)`` each), through ``transforms`` in flow order."""
@@ -53,6 +66,7 @@ class FlatConnection:
     transforms: tuple[Linear | Mapping, ...]
     suppress_units: bool
     where: str  # "file:line: Connection ..." of the SSD connection that ends at the target
+    stages: tuple[Stage, ...] = ()  # the units on the way (empty: one stretch, as above)
 
     @property
     def label(self) -> str:
@@ -104,6 +118,7 @@ def flatten(doc: SsdDocument) -> SystemStructure:
     incoming: dict[tuple[str, str], tuple[tuple[str, str], Connection, str]] = {}
     systems: list[tuple[str, System]] = []
     typed: dict[tuple[str, str], tuple[str, str]] = {}  # node -> (declared type, where)
+    declared_units: dict[tuple[str, str], str] = {}  # system connector node -> its unit
     display = doc.display
 
     def walk(system: System, path: str, scopes: tuple) -> None:
@@ -112,6 +127,7 @@ def flatten(doc: SsdDocument) -> SystemStructure:
         typed.update(((path, c.name), (c.type, f"{display}:{c.line}: system '{system.name}': "
                                        f"connector '{c.name}'"))
                      for c in system.connectors if c.type is not None)
+        declared_units.update(((path, c.name), c.unit) for c in system.connectors if c.unit)
         buses = {}
         for e in system.elements:
             if isinstance(e, System):
@@ -144,7 +160,8 @@ def flatten(doc: SsdDocument) -> SystemStructure:
         source, hops = chain
         flat.append(FlatConnection(
             source, node, tuple(h.transform for h in reversed(hops) if h.transform is not None),
-            any(h.suppress_units for h in hops), incoming[node][2]))
+            any(h.suppress_units for h in hops), incoming[node][2],
+            _stages(node, incoming, leaves, declared_units)))
     order = {(c.name, k.name): i for i, (c, k) in
              enumerate((c, k) for c in components for k in c.connectors)}
     flat.sort(key=lambda f: order[f.target])
@@ -247,6 +264,28 @@ def _trace(node, incoming, leaves):
             return None
         seen.add(node)
     return None
+
+
+def _stages(node, incoming, leaves, declared_units) -> tuple[Stage, ...]:
+    """The stretches of the flat connection into ``node``, split at the system connectors on
+    the way that declare a unit (``declared_units``), in flow order."""
+    steps = []  # (connection, the node it flows into), from the target back
+    while True:
+        source, conn, _ = incoming[node]
+        steps.append((conn, node))
+        if source in leaves:
+            break
+        node = source
+    stages, transforms, suppress = [], [], False
+    for i, (conn, into) in enumerate(reversed(steps)):
+        if conn.transform is not None:
+            transforms.append(conn.transform)
+        suppress = suppress or conn.suppress_units
+        if i < len(steps) - 1 and into in declared_units:
+            stages.append(Stage(declared_units[into], tuple(transforms), suppress))
+            transforms, suppress = [], False
+    stages.append(Stage(None, tuple(transforms), suppress))
+    return tuple(stages)
 
 
 def _apply_system_bindings(components: list[Component], systems, incoming, leaves

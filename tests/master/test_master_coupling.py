@@ -192,3 +192,40 @@ def test_parameter_sets_selected_by_name(fmus, tmp_path):
     with pytest.raises(MasterError, match=r"^--parameter-set 'weak': the SSP has no parameter set of that "
                                           r"name \(it has: late, strong\)$"):
         run(fmus, tmp_path, comps, parameter_sets=["weak"])
+
+
+@pytest.mark.parametrize("x_unit, g_unit, expected", [
+    # Src.y (m) -> [offset 1] -> Sub.X (km) -> G.u (m): the offset is 1 km, where it leads
+    # (0.0015 + 1 km = 1001.5 m); before, the system connector's unit was ignored and the
+    # offset counted in metres (2.5)
+    ('Real unit="km"', "m", 1001.5),
+    # a system connector without a unit is transparent, as before: m -> km, then the offset
+    ("Real", "km", 1.0015),
+])
+def test_units_of_system_connectors_on_the_way_count(fmus, tmp_path, x_unit, g_unit, expected):
+    units = kit.units(m='m="1"', km='m="1" factor="1000"')
+    sub = kit.system("Sub", [kit.component("G", "gain", connectors=[
+        ("u", "input", f'Real unit="{g_unit}"'), ("y", "output", "Real")])],
+        [kit.connection("Sub.X", "G.u").replace('startElement="Sub" ', "")],
+        connectors=[("X", "input", x_unit)])
+    comps = [kit.component("Src", "source", inline=[("c", "Real", "1.5")],
+                           connectors=[("y", "output", 'Real unit="m"')]), sub]
+    lt = '<ssc:LinearTransformation factor="1" offset="1"/>'
+    r = run(fmus, tmp_path, comps, [kit.connection("Src.y", "Sub.X", lt)], unit_defs=units)
+    assert first(r, "Sub.G.u") == pytest.approx(expected, rel=1e-15)
+
+
+def test_suppressed_conversion_on_one_connection_of_the_way(fmus, tmp_path):
+    # Src.y (m) -> Sub.X (km) with suppressUnitConversion: 1.5 taken as 1.5 km; then
+    # Sub.X (km) -> G.u (m) converts: 1500 m (before: any suppression on the way dropped
+    # every conversion, 1.5)
+    units = kit.units(m='m="1"', km='m="1" factor="1000"')
+    sub = kit.system("Sub", [kit.component("G", "gain", connectors=[
+        ("u", "input", 'Real unit="m"'), ("y", "output", "Real")])],
+        [kit.connection("Sub.X", "G.u").replace('startElement="Sub" ', "")],
+        connectors=[("X", "input", 'Real unit="km"')])
+    comps = [kit.component("Src", "source", inline=[("c", "Real", "1.5")],
+                           connectors=[("y", "output", 'Real unit="m"')]), sub]
+    r = run(fmus, tmp_path, comps, [kit.connection("Src.y", "Sub.X", suppress=True)],
+            unit_defs=units)
+    assert first(r, "Sub.G.u") == 1500.0
