@@ -7,7 +7,7 @@ are to be set: later ones win.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 from fmpy.model_description import ModelVariable
@@ -17,6 +17,7 @@ from master.fmi.model import FmuModel
 from master.ssp.flatten import SystemStructure
 from master.ssp.package import SspSource
 from master.ssp.ssv import ParameterValue, load_ssv, parameter_set_name
+from master.ssp.units import conversion, fmu_units, variable_unit
 
 # SSV value type -> FMU variable types it may set
 _ACCEPTS = {"Real": ("Real",), "Integer": ("Integer", "Enumeration", "Real"),
@@ -61,8 +62,38 @@ def binding_values(system: SystemStructure, models: list[FmuModel]) -> list[Star
             var = model.variables.get(p.name)
             if var is None:
                 raise MasterError(f"{where}: the FMU ({model.display}) has no such variable")
-            values.append(_start_value(i, var, p, where, system.enumerations, model.fmi_version))
+            value = _start_value(i, var, p, where, system.enumerations, model.fmi_version)
+            values.append(_in_variable_unit(value, p, comp, model, system, where))
     return values
+
+
+def _in_variable_unit(value: StartValue, p: ParameterValue, comp, model: FmuModel,
+                      system: SystemStructure, where: str) -> StartValue:
+    """``value`` converted from the unit of ``p`` (an ssv:Real's ``unit``) to the unit of
+    the variable it sets: the component connector's declared unit, else the FMU's. No
+    conversion when either has none or they are the same."""
+    if p.unit is None or value.variable.type != "Real":
+        return value
+    connector = comp.connector(value.variable.name)
+    declared = connector.unit if connector is not None else None
+    target = declared or variable_unit(value.variable)
+    if target is None or target == p.unit:
+        return value
+    fmu = fmu_units(model.description)
+    source_def = p.unit_def or system.units.get(p.unit) or fmu.get(p.unit)
+    target_def = (system.units.get(target) if declared else fmu.get(target)) or \
+        fmu.get(target) or system.units.get(target)
+    factor_offset = conversion(source_def, target_def, p.unit, target, where)
+    if factor_offset is None:
+        return value
+    if p.transformed:
+        raise MasterError(f"{where}: the value is in '{p.unit}' and the variable in "
+                          f"'{target}', and a transformation on its way changed it: the "
+                          "master does not order a unit conversion and a transformation for "
+                          "parameter values (give the value in the variable's unit, or set "
+                          'suppressUnitConversion="true")')
+    factor, offset = factor_offset
+    return replace(value, value=factor * value.value + offset)
 
 
 def _start_value(index: int, var: ModelVariable, p: ParameterValue, where: str,
@@ -145,8 +176,9 @@ def named_set_values(names: list[str], source: SspSource, system: SystemStructur
         for p in load_ssv(paths[0], source.display(paths[0])):
             where = f"{p.origin}: parameter '{p.name}'"
             i, var = resolve_name(p.name, system, models, where)
-            values.append(_start_value(i, var, p, where, system.enumerations,
-                                       models[i].fmi_version))
+            value = _start_value(i, var, p, where, system.enumerations, models[i].fmi_version)
+            values.append(_in_variable_unit(value, p, system.components[i], models[i], system,
+                                            where))
     return values
 
 

@@ -298,6 +298,8 @@ def _apply_system_bindings(components: list[Component], systems, incoming, leave
     fed: dict[str, list[ParameterValue]] = {c.name: [] for c in components}
     names = sorted(extra, key=len, reverse=True)
     connectors = {(path, c.name) for path, system in systems for c in system.connectors}
+    connector_units = {(path, c.name): c.unit for path, system in systems
+                       for c in system.connectors if c.unit}
     feeds: dict[tuple[str, str], list[tuple[tuple[str, str], Connection]]] = {}
     for dst, (src, conn, _) in incoming.items():
         feeds.setdefault(src, []).append((dst, conn))
@@ -314,18 +316,25 @@ def _apply_system_bindings(components: list[Component], systems, incoming, leave
                 if owner is not None:  # punning: a name may set both, as SSP says
                     extra[owner].append(replace(p, name=full[len(owner) + 1:]))
                 if node in connectors:
-                    for (comp, var), value in _downstream(node, p, feeds, leaves):
-                        fed[comp].append(replace(p, name=var, value=value))
+                    # the value's unit: its own (ssv:Real unit), else the connector's
+                    start = p if p.unit else replace(p, unit=connector_units.get(node),
+                                                     unit_def=None)
+                    for (comp, var), value, transformed, suppressed in _downstream(
+                            node, p, feeds, leaves):
+                        unit = {"unit": None, "unit_def": None} if suppressed else {}
+                        fed[comp].append(replace(start, name=var, value=value, transformed=(
+                            start.transformed or transformed), **unit))
     return [replace(c, parameters=c.parameters + tuple(extra[c.name]) + tuple(fed[c.name]))
             for c in components]
 
 
 def _downstream(node, p: ParameterValue, feeds, leaves):
     """The FMU connectors that system connector ``node`` feeds, each with ``p``'s value
-    through the transformations on the way."""
-    found, todo = [], [(node, p.value, ())]
+    through the transformations on the way, whether one changed it, and whether a
+    connection on the way suppresses unit conversion."""
+    found, todo = [], [(node, p.value, (), False, False)]
     while todo:
-        here, value, seen = todo.pop()
+        here, value, seen, transformed, suppressed = todo.pop()
         for dst, conn in feeds.get(here, ()):
             if dst in seen:  # pragma: no cover - a connector cannot feed itself
                 continue
@@ -335,8 +344,10 @@ def _downstream(node, p: ParameterValue, feeds, leaves):
                 raise MasterError(f"{p.origin}: parameter '{p.name}': the transformation of "
                                   f"connection {conn.label} cannot apply to the ssv:{p.type} "
                                   f"value {p.value!r}") from None
+            changed = transformed or conn.transform is not None
+            quiet = suppressed or conn.suppress_units
             if dst in leaves:
-                found.append((dst, v))
+                found.append((dst, v, changed, quiet))
             else:
-                todo.append((dst, v, seen + (dst,)))
+                todo.append((dst, v, seen + (dst,), changed, quiet))
     return sorted(found)

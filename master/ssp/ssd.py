@@ -27,7 +27,7 @@ from master.ssp.ssb import Dictionary, load_ssb, read_dictionary
 from master.ssp.ssm import load_ssm, map_values, read_mapping
 from master.ssp.ssv import ParameterValue, fmi2_type, load_ssv, read_parameter_set
 from master.ssp.transforms import Linear, Mapping, first_transform
-from master.ssp.units import BaseUnit, UnitDef
+from master.ssp.units import UnitDef, read_units
 from master.ssp.xmlio import (MASTER_ANNOTATION, MASTER_NS, OSP_NS, SSB_NS, SSC_NS, SSD_NS, SSM_NS,
                               SSV_NS, qname, read_xml)
 
@@ -39,7 +39,6 @@ SIGNAL_DICTIONARY_TYPE = "application/x-ssp-signal-dictionary"
 CONNECTOR_TYPES = ("Real", "Float64", "Float32", "Integer", "Int8", "UInt8", "Int16", "UInt16",
                    "Int32", "UInt32", "Int64", "UInt64", "Boolean", "String", "Enumeration",
                    "Binary", "Clock")
-_BASE = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
 
 
 def _d(local: str) -> str:
@@ -368,14 +367,7 @@ def _connections(system, display: str) -> tuple[Connection, ...]:
 
 
 def _units(element) -> dict[str, UnitDef]:
-    units: dict[str, UnitDef] = {}
-    for u in (element if element is not None else ()):
-        b = u.find(_c("BaseUnit"))
-        exps = tuple(int(b.get(k, "0")) for k in _BASE) if b is not None else (0,) * len(_BASE)
-        factor = float(b.get("factor", "1")) if b is not None else 1.0
-        offset = float(b.get("offset", "0")) if b is not None else 0.0
-        units[u.get("name")] = UnitDef(u.get("name"), BaseUnit(exps, factor, offset), "the SSD's ssd:Units")
-    return units
+    return read_units(element, "the SSD's ssd:Units")
 
 
 def _endpoint(element: str | None, connector: str) -> str:

@@ -30,6 +30,7 @@ class MappingEntry:
     target: str
     transform: Linear | Mapping | None
     origin: str
+    suppress_units: bool = False  # suppressUnitConversion: the value is the number as it is
 
 
 def load_ssm(path: Path, display: str) -> list[MappingEntry]:
@@ -51,7 +52,8 @@ def read_mapping(element, display: str) -> list[MappingEntry]:
             raise MasterError(f"{origin}: ssm:MappingEntry: target '{e.get('target')}' is already "
                               f"mapped by {clash.origin}")
         entries.append(MappingEntry(e.get("source"), e.get("target"),
-                                    first_transform(e, f"{origin}: ssm:MappingEntry"), origin))
+                                    first_transform(e, f"{origin}: ssm:MappingEntry"), origin,
+                                    e.get("suppressUnitConversion", "false").strip() in ("true", "1")))
     return entries
 
 
@@ -72,5 +74,8 @@ def map_values(values: list[ParameterValue], entries: list[MappingEntry]) -> lis
             except (TypeError, ValueError):
                 raise MasterError(f"{e.origin}: ssm:MappingEntry: cannot apply the transformation "
                                   f"to the ssv:{p.type} value {p.value!r}") from None
-        mapped.append(replace(p, name=e.target, type=kind, value=value, origin=f"{p.origin} via {e.origin}"))
+        unit = {"unit": None, "unit_def": None} if e.suppress_units else {}
+        mapped.append(replace(p, name=e.target, type=kind, value=value,
+                              origin=f"{p.origin} via {e.origin}",
+                              transformed=p.transformed or e.transform is not None, **unit))
     return mapped

@@ -2,7 +2,9 @@
 
 SSP 2.0's sized types read as FMI 2.0 ones (Float64/Float32 as Real, Int8 ... UInt64 as
 Integer); an ``ssv:Enumeration`` value is kept as its text (an item name, or a number),
-resolved against the FMU variable it sets. Arrays (several values) and Binary values are
+resolved against the FMU variable it sets. An ``ssv:Real``'s ``unit`` is kept with the
+value (and its definition, when the set's own ``ssv:Units`` has it): the value is converted
+to the unit of the variable it sets (``master.run.parameters``). Arrays (several values) and Binary values are
 refused, naming the file and line.
 """
 
@@ -15,6 +17,7 @@ from pathlib import Path
 from lxml import etree
 
 from master.errors import MasterError
+from master.ssp.units import UnitDef, read_units
 from master.ssp.xmlio import SSC_NS, SSV_NS, qname, read_xml
 
 SUPPORTED_TYPES = ("Real", "Integer", "Boolean", "String", "Enumeration")
@@ -41,6 +44,9 @@ class ParameterValue:
     value: float | int | bool | str
     origin: str
     enumeration: str | None = None
+    unit: str | None = None  # an ssv:Real's unit: the value is converted to the variable's
+    unit_def: UnitDef | None = None  # its definition in the set's own ssv:Units, if there
+    transformed: bool = False  # a transformation (mapping, connection) changed the number
 
 
 def load_ssv(path: Path, display: str) -> list[ParameterValue]:
@@ -58,6 +64,8 @@ def parameter_set_name(path: Path, display: str) -> str:
 def read_parameter_set(element: etree._Element, display: str) -> list[ParameterValue]:
     """The parameters of a (schema-valid) ``ssv:ParameterSet`` element, in order."""
     values = []
+    units = read_units(element.find(qname(SSV_NS, "Units")),
+                       f"the ssv:Units of {display}:{element.sourceline}")
     for p in element.iterfind(f"{{{SSV_NS}}}Parameters/{{{SSV_NS}}}Parameter"):
         name = p.get("name")
         origin = f"{display}:{p.sourceline}"
@@ -75,8 +83,10 @@ def read_parameter_set(element: etree._Element, display: str) -> list[ParameterV
                               "values or ssc:Dimension) are not supported")
         if text is None:
             raise MasterError(f"{origin}: parameter '{name}': ssv:{local} has no value")
+        unit = typed.get("unit") if kind == "Real" else None
         values.append(ParameterValue(name, kind, _typed(kind, text), origin,
-                                     typed.get("name") if kind == "Enumeration" else None))
+                                     typed.get("name") if kind == "Enumeration" else None,
+                                     unit, units.get(unit) if unit else None))
     return values
 
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from master.errors import MasterError
+from master.ssp.xmlio import SSC_NS, qname
 
 BASE_UNITS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
 
@@ -73,3 +74,16 @@ def conversion(source: UnitDef | None, target: UnitDef | None, source_name: str 
                           f"'{target_name}' ({b.describe()})")
     factor, offset = a.factor / b.factor, (a.offset - b.offset) / b.factor
     return None if (factor, offset) == (1.0, 0.0) else (factor, offset)
+
+
+def read_units(element, origin: str) -> dict[str, UnitDef]:
+    """The ``ssc:Unit`` definitions of a (schema-valid) ``ssd:Units`` or ``ssv:Units``
+    element (None: none); ``origin`` names it in messages."""
+    units: dict[str, UnitDef] = {}
+    for u in (element if element is not None else ()):
+        b = u.find(qname(SSC_NS, "BaseUnit"))
+        exps = tuple(int(b.get(k, "0")) for k in BASE_UNITS) if b is not None else (0,) * len(BASE_UNITS)
+        factor = float(b.get("factor", "1")) if b is not None else 1.0
+        offset = float(b.get("offset", "0")) if b is not None else 0.0
+        units[u.get("name")] = UnitDef(u.get("name"), BaseUnit(exps, factor, offset), origin)
+    return units

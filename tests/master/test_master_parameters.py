@@ -117,3 +117,62 @@ def test_relative_file_uris_resolve_against_the_ssd_not_the_working_folder(fmus,
     r = run(fmus, tmp_path, [kit.component("Src", "source", "file:source.fmu",
                                            ssv=["file:params/a.ssv"])])
     assert first_row(r.results_path)["Src.y"] == "1.25"
+
+
+M_UNITS = ('</ssv:Parameters><ssv:Units><ssc:Unit name="m"><ssc:BaseUnit m="1"/></ssc:Unit>'
+           '</ssv:Units></ssv:ParameterSet>')
+
+
+def _with_set_units(component: str) -> str:
+    return component.replace("</ssv:Parameters></ssv:ParameterSet>", M_UNITS)
+
+
+def test_a_parameter_value_in_another_unit_is_converted_to_the_variables(fmus, tmp_path):
+    # C.u is in km (the FMU's UnitDefinitions); the set gives 250 m (ssv:Real unit="m",
+    # defined in the set's own ssv:Units): C.u = 0.25 km. Before, the unit was ignored: 250
+    comp = _with_set_units(kit.component("C", "c", inline=[("u", 'Real unit="m"', "250")]))
+    r = run(fmus, tmp_path, [comp])
+    assert float(first_row(r.results_path)["C.u"]) == 0.25
+
+
+def test_a_parameter_value_in_an_undefined_or_incompatible_unit_is_an_error(fmus, tmp_path):
+    with pytest.raises(MasterError, match=r"SystemStructure\.ssd:\d+: component 'C': parameter 'u': "
+                                          r"cannot convert 'ft' to 'km': unit 'ft' is defined"):
+        run(fmus, tmp_path, [kit.component("C", "c", inline=[("u", 'Real unit="ft"', "1")])])
+    s_units = ('</ssv:Parameters><ssv:Units><ssc:Unit name="s"><ssc:BaseUnit s="1"/></ssc:Unit>'
+               '</ssv:Units></ssv:ParameterSet>')
+    comp = kit.component("C", "c", inline=[("u", 'Real unit="s"', "1")]).replace(
+        "</ssv:Parameters></ssv:ParameterSet>", s_units)
+    with pytest.raises(MasterError, match=r"parameter 'u': incompatible units 's' \(s\) and 'km' \(m\)"):
+        run(fmus, tmp_path, [comp])
+
+
+def test_a_bound_system_connector_passes_the_values_unit_on(fmus, tmp_path):
+    # Sub.X (an input connector without a unit) bound to 500 m feeds C.u (km): 0.5
+    sub = kit.system("Sub", [kit.component("C", "c", connectors=[("u", "input", "Real")])],
+                     [kit.connection("Sub.X", "C.u").replace('startElement="Sub" ', "")],
+                     connectors=[("X", "input", "Real")])
+    binding = _with_set_units('<ssd:ParameterBindings><ssd:ParameterBinding><ssd:ParameterValues>'
+                              + kit.parameter_set([("Sub.X", 'Real unit="m"', "500")])
+                              + "</ssd:ParameterValues></ssd:ParameterBinding></ssd:ParameterBindings>")
+    text = kit.ssd([sub], stop="0.2", system_bindings=binding)
+    r = simulate(kit.system_folder(tmp_path / "sys", fmus, text), tmp_path / "out")
+    assert float(first_row(r.results_path)["Sub.C.u"]) == 0.5
+
+
+@pytest.mark.parametrize("suppress, expected", [(False, None), (True, 2 * 250.0 + 1)])
+def test_a_mapping_transformation_on_a_value_with_a_unit(fmus, tmp_path, suppress, expected):
+    extra = ' suppressUnitConversion="true"' if suppress else ""
+    mapping = ('<ssd:ParameterMapping><ssm:ParameterMapping '
+               'xmlns:ssm="http://ssp-standard.org/SSP1/SystemStructureParameterMapping" '
+               f'version="1.0"><ssm:MappingEntry source="len" target="u"{extra}>'
+               '<ssc:LinearTransformation factor="2" offset="1"/></ssm:MappingEntry>'
+               "</ssm:ParameterMapping></ssd:ParameterMapping>")
+    comp = _with_set_units(kit.component("C", "c", inline=[("len", 'Real unit="m"', "250")]))
+    comp = comp.replace("</ssd:ParameterValues>", "</ssd:ParameterValues>" + mapping)
+    if expected is None:  # conversion and transformation of a parameter value: refused
+        with pytest.raises(MasterError, match=r"parameter 'u': the value is in 'm' and the "
+                                              r"variable in 'km', and a transformation"):
+            run(fmus, tmp_path, [comp])
+    else:  # suppressed: the number as it is, transformed
+        assert float(first_row(run(fmus, tmp_path, [comp]).results_path)["C.u"]) == expected
