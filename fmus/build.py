@@ -51,7 +51,7 @@ import tempfile
 import zipfile
 from pathlib import Path
 
-from fmus.runtime import bytecode
+from fmus.runtime import archive, bytecode
 from fmus.compiler import NATIVE, FmuBuildError, compile_native, find_cc
 from fmus.runtime import trace
 
@@ -217,13 +217,16 @@ def install_binary(fmu: Path, entry: Path, runtime: Path, worker: Path) -> None:
                 zf.write(entry, name)
                 zf.write(runtime, f"binaries/linux64/{RUNTIME_LIBRARY}")
                 zf.write(worker, f"binaries/linux64/{WORKER_EXECUTABLE}")  # mode kept
-            else:
+            elif info.is_dir():
                 zf.writestr(info, data)
+            else:
+                kept = archive.member(name, info.date_time)
+                kept.external_attr = archive.file_mode(info.external_attr >> 16) << 16
+                zf.writestr(kept, data)
                 if name.startswith("resources/") and name.endswith(".py"):
-                    zf.writestr(zipfile.ZipInfo(bytecode.cache_name(name), info.date_time),
-                                bytecode.compiled(data, name[len("resources/"):]),
-                                zipfile.ZIP_DEFLATED)
-        zf.writestr(f"resources/{FILE}", python_configuration(guid))
+                    zf.writestr(archive.member(bytecode.cache_name(name), info.date_time),
+                                bytecode.compiled(data, name[len("resources/"):]))
+        zf.writestr(archive.member(f"resources/{FILE}"), python_configuration(guid))
     partial.replace(fmu)
 
 

@@ -30,6 +30,7 @@ from xml.etree.ElementTree import Element, SubElement, indent, tostring
 
 from fmus.auvtrack_vehicle import Vehicle
 from fmus.compiler import NATIVE, FmuBuildError
+from fmus.runtime import archive
 from fmus.contract import VEHICLE
 from fmus.units import DISPLAY, unit_definitions
 
@@ -276,7 +277,7 @@ def build_fmu(dest: Path, binary: Path) -> Path:
     check_layout(found)
     partial = dest.with_suffix(".fmu.part")
     with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as zf:
-        zf.writestr("modelDescription.xml", model_description(found))
+        zf.writestr(archive.member("modelDescription.xml"), model_description(found))
         zf.write(binary, f"binaries/linux64/{MODEL}.so")
     partial.replace(dest)
     return dest

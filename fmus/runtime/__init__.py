@@ -9,6 +9,8 @@ carries its core and the packages that FMU imports.
 * ``relocate``: strip, RUNPATH (patchelf), the build's prefix scrubbed from libpython
 * ``layout``: the runtime tree, its digest and the cache of runtimes
 * ``pack``: a built FMU made self-contained
+* ``archive``: the ZIP writer that copies the runtime's parts into each FMU, and the mode
+  every FMU member is stored with (``file_mode``: readable by every user)
 * ``bytecode``: hash-based .pyc of the Python an FMU carries (every FMU, tool-coupled too)
 
 Uses ``fmus.compiler`` and ``fmus.python_config`` only (no master, no auvtrack).

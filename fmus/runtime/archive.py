@@ -14,6 +14,23 @@ _END = struct.Struct("<IHHHHIIH")
 _DATE = (1980, 1, 1, 0, 0, 0)
 
 
+def file_mode(mode: int) -> int:
+    """The Unix mode an FMU member is stored with: a regular file readable by everyone,
+    executable by everyone if ``mode`` is executable by anyone. ``zipfile.writestr`` (so
+    pythonfmu's builder) stores 0600: an FMU unpacked with a tool that keeps the stored
+    modes (Info-ZIP ``unzip``, bsdtar) by one user could not be read by another (its
+    modelDescription.xml, resources/slavemodule.txt)."""
+    return 0o100755 if mode & 0o111 else 0o100644
+
+
+def member(name: str, date_time=_DATE) -> zipfile.ZipInfo:
+    """A ``zipfile.ZipInfo`` for a member written with ``writestr``, deflated, mode 0644."""
+    info = zipfile.ZipInfo(name, date_time)
+    info.external_attr = file_mode(0) << 16
+    info.compress_type = zipfile.ZIP_DEFLATED
+    return info
+
+
 def _dos(date_time) -> tuple[int, int]:
     y, mo, d, h, mi, s = date_time
     return (h << 11) | (mi << 5) | (s // 2), ((y - 1980) << 9) | (mo << 5) | d
@@ -45,11 +62,11 @@ class Writer:
         """A member holding ``data``, deflated."""
         deflate = zlib.compressobj(6, zlib.DEFLATED, -15)
         packed = deflate.compress(data) + deflate.flush()
-        self._member(name, zipfile.ZIP_DEFLATED, zlib.crc32(data), packed, len(data), mode,
-                     date_time)
+        self._member(name, zipfile.ZIP_DEFLATED, zlib.crc32(data), packed, len(data),
+                     file_mode(mode), date_time)
 
     def copy(self, archive: Path) -> None:
-        """Every member of ``archive``, as it is stored there."""
+        """Every member of ``archive``, as it is stored there (its mode ``file_mode``)."""
         with zipfile.ZipFile(archive) as zf, open(archive, "rb") as raw:
             for info in zf.infolist():
                 raw.seek(info.header_offset)
@@ -58,7 +75,7 @@ class Writer:
                 raw.seek(name_length + extra_length, 1)
                 self._member(info.filename, info.compress_type, info.CRC,
                              raw.read(info.compress_size), info.file_size,
-                             info.external_attr >> 16 or 0o100644, info.date_time)
+                             file_mode(info.external_attr >> 16), info.date_time)
 
     def __enter__(self) -> "Writer":
         return self

@@ -61,7 +61,7 @@ def pack(fmu: Path, runtime: Runtime, packages: list[str], binaries: list[Path])
                 data = re.sub(rb'needsExecutionTool="true"', b'needsExecutionTool="false"',
                               data)
             if not info.is_dir():
-                out.add(info.filename, data, info.external_attr >> 16 or 0o100644)
+                out.add(info.filename, data, info.external_attr >> 16)
         out.add(cfg, python_config.render(configuration(runtime, packages, glibc,
                                                         guid)).encode())
         out.add(f"resources/{RUNTIME_FILE}", describe(runtime, packages, glibc).encode())

@@ -140,6 +140,22 @@ def test_six_in_one_process_in_either_order_give_what_each_gives_alone(namespace
         assert sorted(run(order)) == sorted(alone)
 
 
+def test_every_member_is_stored_readable_by_every_user(build_dir, tool_coupled_dir):
+    """Info-ZIP's unzip and bsdtar give each file its stored mode: an FMU that one user
+    unpacked must be readable by another (zipfile.writestr stores 0600)."""
+    for build in (build_dir, tool_coupled_dir):
+        for fmu in sorted((build / "fmus").glob("*.fmu")):
+            with zipfile.ZipFile(fmu) as zf:
+                modes = {info.filename: info.external_attr >> 16 for info in zf.infolist()}
+            bad = {name: oct(mode) for name, mode in modes.items()
+                   if mode not in (0o100644, 0o100755)}
+            assert not bad, f"{fmu}: {dict(list(bad.items())[:5])}"
+            assert modes["modelDescription.xml"] == 0o100644
+            binaries = [n for n in modes if n.startswith("binaries/linux64/")]
+            assert binaries and all(modes[n] == 0o100755 for n in binaries
+                                    if not n.endswith(".so")), fmu
+
+
 def with_config(folder: Path, dest: Path, **keys) -> Path:
     """A copy of the unzipped FMU ``folder`` whose configuration has ``keys`` replaced."""
     shutil.copytree(folder, dest, symlinks=True)
