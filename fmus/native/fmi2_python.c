@@ -495,13 +495,17 @@ static int add_site_folders(char *error, size_t size)
  * "Self-contained FMUs"). announce: this FMU started it: sys._auvtrack_runtime names its
  * runtime (digest, home), and sysconfig is imported with the user base inside the runtime,
  * so that it never looks up the user's home (getpwuid reads /etc/passwd when HOME is
- * unset). join: "" if this FMU may run in the process's interpreter (the same runtime:
- * its own stdlib folders are appended; a Python host: every bundled package it already
- * provides has the bundled version), else why not. */
+ * unset); sys._auvtrack_homes lists the runtime folders of the FMUs that ran in it. join:
+ * "" if this FMU may run in the process's interpreter (the same runtime: paths under an
+ * earlier FMU's runtime folder that is gone, because the host removed that FMU's extraction
+ * folder, are moved to this FMU's runtime (rehome), and its own stdlib folders are
+ * appended; a Python host: every bundled package it already provides has the bundled
+ * version), else why not. */
 static const char RUNTIME_PY[] =
     "def announce(digest, home):\n"
     "    import os.path, sys\n"
     "    sys._auvtrack_runtime = (digest, home)\n"
+    "    sys._auvtrack_homes = [home]\n"
     "    expand = os.path.expanduser\n"
     "    os.path.expanduser = lambda p: home + '/userbase' + p[1:] if p[:1] == '~' else p\n"
     "    try:\n"
@@ -510,6 +514,39 @@ static const char RUNTIME_PY[] =
     "    finally:\n"
     "        os.path.expanduser = expand\n"
     "    return ''\n"
+    "def _alive(p):\n"
+    "    import os.path\n"
+    "    i = p.find('.zip')\n"
+    "    if i >= 0 and p[i + 4:i + 5] in ('', '/'):\n"
+    "        p = p[:i + 4]\n"
+    "    return os.path.exists(p)\n"
+    "def rehome(home):\n"
+    "    import sys, zipimport\n"
+    "    homes = getattr(sys, '_auvtrack_homes', None) or [sys._auvtrack_runtime[1]]\n"
+    "    dead = [h for h in homes if h != home and not _alive(h)]\n"
+    "    def under(p):\n"
+    "        return next((h for h in dead if isinstance(p, str)\n"
+    "                     and (p == h or p.startswith(h + '/'))), None)\n"
+    "    def moved(p):\n"
+    "        old = under(p)\n"
+    "        new = home + p[len(old):] if old else p\n"
+    "        return new if old and _alive(new) else p\n"
+    "    if dead:\n"
+    "        sys.path[:] = [moved(p) for p in sys.path]\n"
+    "        for module in list(sys.modules.values()):\n"
+    "            path = getattr(module, '__path__', None)\n"
+    "            if isinstance(path, list):\n"
+    "                path[:] = [moved(p) for p in path]\n"
+    "            spec = getattr(module, '__spec__', None)\n"
+    "            found = getattr(spec, 'submodule_search_locations', None)\n"
+    "            if isinstance(found, list) and found is not path:\n"
+    "                found[:] = [moved(p) for p in found]\n"
+    "        for cache in (sys.path_importer_cache, zipimport._zip_directory_cache):\n"
+    "            for p in [p for p in cache if under(p)]:\n"
+    "                del cache[p]\n"
+    "        if sys._auvtrack_runtime[1] in dead:\n"
+    "            sys._auvtrack_runtime = (sys._auvtrack_runtime[0], home)\n"
+    "    sys._auvtrack_homes = homes + [home] if home not in homes else homes\n"
     "def join(digest, home, paths, packages):\n"
     "    import sys\n"
     "    running = getattr(sys, '_auvtrack_runtime', None)\n"
@@ -518,6 +555,7 @@ static const char RUNTIME_PY[] =
     "            return (f'this process already runs the auvtrack Python runtime {running[0]} '\n"
     "                    f'({running[1]}); this FMU carries runtime {digest} ({home}): FMUs '\n"
     "                    'of builds with different runtimes cannot share a process')\n"
+    "        rehome(home)\n"
     "        sys.path.extend(p for p in paths if p not in sys.path)\n"
     "        return ''\n"
     "    import importlib.metadata, importlib.util\n"

@@ -156,6 +156,28 @@ def test_every_member_is_stored_readable_by_every_user(build_dir, tool_coupled_d
                                     if not n.endswith(".so")), fmu
 
 
+def test_one_after_another_each_folder_removed_after_its_run(build_dir, tmp_path):
+    """A C host that extracts each FMU, runs it, frees it, unloads it and removes its
+    folder before the next: the interpreter the first FMU started must not keep needing
+    that folder (the Sonar's numpy through the Target, which carries none, to the
+    Estimator; the Estimator's stdlib to the EkfEstimator's scipy)."""
+    exe = tmp_path / "one_by_one_host"
+    subprocess.run([fmu_kit.cc(), "-Wall", "-Werror", "-o", str(exe),
+                    str(Path(__file__).with_name("one_by_one_host.c")), "-ldl"], check=True)
+    order = ["Sonar", "Target", "Estimator", "EkfEstimator", "Vehicle", "Controller",
+             "Target"]
+    folders = []
+    for k, model in enumerate(order):
+        with zipfile.ZipFile(build_dir / "fmus" / f"{model}.fmu") as zf:
+            zf.extractall(tmp_path / f"{k}-{model}")
+        folders.append(tmp_path / f"{k}-{model}")
+    proc = subprocess.run([exe, *folders], capture_output=True, text=True, env={}, cwd="/",
+                          timeout=300)
+    assert proc.returncode == 0, proc.stdout + proc.stderr[-2000:]
+    assert proc.stdout.split() == [word for m in order for word in (m, "ok")]
+    assert not any(folder.exists() for folder in folders)
+
+
 def with_config(folder: Path, dest: Path, **keys) -> Path:
     """A copy of the unzipped FMU ``folder`` whose configuration has ``keys`` replaced."""
     shutil.copytree(folder, dest, symlinks=True)
