@@ -249,12 +249,16 @@ installed and nothing outside the unzipped FMU is read, besides glibc and the sy
   carried): a Windows host finds no `binaries/win64` and cannot load them;
 * FMUs of these files share one interpreter in a process (runtime
   `{env.get("runtime", "?")}`); an FMU of another build with a different runtime in
-  the same process is refused with an error naming both runtimes;
+  the same process runs in a worker process of its own (a small program in
+  `binaries/linux64/` that the FMU starts), as does every instance in a host that already
+  runs another Python version (e.g. FMPy under Python 3.12 or 3.13);
+  `AUVTRACK_FMU_ISOLATE=never` refuses those instead, with one error naming both sides;
 * in a Python host of the same major.minor (e.g. FMPy under Python
   {env.get("version", "?")}) the FMUs run in the host's interpreter and use the
-  host's numpy, scipy and filterpy where it has them, which must then be the versions
-  the FMUs carry, else `fmi2Instantiate` names both versions; a host running another
-  Python version is refused (run it with Python {env.get("version", "?")} or a C host).
+  host's numpy, scipy and filterpy where it has them if they are the versions the FMUs
+  carry, else in a worker process;
+* a host may unzip the FMUs with any tool as any user (every file is stored readable by
+  all), move the folder, and remove it once the FMU is unloaded, then load another.
 
 `resources/auvtrack_runtime.txt` states the runtime, the glibc floor and the packages.
 

@@ -45,6 +45,8 @@ def test_export_writes_fmus_ssps_and_a_readme(build_dir, tmp_path):
                   "glibc 2.", "no Windows binary", "numpy", "filterpy"):
         assert topic in readme, topic
     assert sys.base_prefix not in readme
+    # what other hosts get (docs/design.md, "The worker process"): a worker, not a refusal
+    assert "worker process" in readme and "Python version is refused" not in readme
     for fmu in (dest / "fmus").iterdir():   # the summary gives each FMU's size
         assert f"fmus/{fmu.name}" in proc.stdout and " MB" in proc.stdout
     assert "_exit" not in readme    # hosts need no os._exit / _exit any more
