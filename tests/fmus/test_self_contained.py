@@ -140,6 +140,44 @@ def test_six_in_one_process_in_either_order_give_what_each_gives_alone(namespace
         assert sorted(run(order)) == sorted(alone)
 
 
+def test_every_member_is_stored_readable_by_every_user(build_dir, tool_coupled_dir):
+    """Info-ZIP's unzip and bsdtar give each file its stored mode: an FMU that one user
+    unpacked must be readable by another (zipfile.writestr stores 0600)."""
+    for build in (build_dir, tool_coupled_dir):
+        for fmu in sorted((build / "fmus").glob("*.fmu")):
+            with zipfile.ZipFile(fmu) as zf:
+                modes = {info.filename: info.external_attr >> 16 for info in zf.infolist()}
+            bad = {name: oct(mode) for name, mode in modes.items()
+                   if mode not in (0o100644, 0o100755)}
+            assert not bad, f"{fmu}: {dict(list(bad.items())[:5])}"
+            assert modes["modelDescription.xml"] == 0o100644
+            binaries = [n for n in modes if n.startswith("binaries/linux64/")]
+            assert binaries and all(modes[n] == 0o100755 for n in binaries
+                                    if not n.endswith(".so")), fmu
+
+
+def test_one_after_another_each_folder_removed_after_its_run(build_dir, tmp_path):
+    """A C host that extracts each FMU, runs it, frees it, unloads it and removes its
+    folder before the next: the interpreter the first FMU started must not keep needing
+    that folder (the Sonar's numpy through the Target, which carries none, to the
+    Estimator; the Estimator's stdlib to the EkfEstimator's scipy)."""
+    exe = tmp_path / "one_by_one_host"
+    subprocess.run([fmu_kit.cc(), "-Wall", "-Werror", "-o", str(exe),
+                    str(Path(__file__).with_name("one_by_one_host.c")), "-ldl"], check=True)
+    order = ["Sonar", "Target", "Estimator", "EkfEstimator", "Vehicle", "Controller",
+             "Target"]
+    folders = []
+    for k, model in enumerate(order):
+        with zipfile.ZipFile(build_dir / "fmus" / f"{model}.fmu") as zf:
+            zf.extractall(tmp_path / f"{k}-{model}")
+        folders.append(tmp_path / f"{k}-{model}")
+    proc = subprocess.run([exe, *folders], capture_output=True, text=True, env={}, cwd="/",
+                          timeout=300)
+    assert proc.returncode == 0, proc.stdout + proc.stderr[-2000:]
+    assert proc.stdout.split() == [word for m in order for word in (m, "ok")]
+    assert not any(folder.exists() for folder in folders)
+
+
 def with_config(folder: Path, dest: Path, **keys) -> Path:
     """A copy of the unzipped FMU ``folder`` whose configuration has ``keys`` replaced."""
     shutil.copytree(folder, dest, symlinks=True)
