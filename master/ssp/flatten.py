@@ -245,9 +245,15 @@ def _direction(ends, where: str) -> tuple[tuple[str, str], tuple[str, str]]:
                           "to an input)")
     src, dst = ends if roles[0] == "source" else ends[::-1]
     if dst[2] in _PARAMETER_KINDS and src[2] not in _PARAMETER_KINDS + _EITHER_KINDS:
-        raise MasterError(f"{where}: a {src[2]} connector cannot feed a {dst[2]} connector "
+        raise MasterError(f"{where}: {_article(src[2])} {src[2]} connector cannot feed "
+                          f"{_article(dst[2])} {dst[2]} connector "
                           "(parameters take parameters, calculated parameters or constants)")
     return src[0], dst[0]
+
+
+def _article(word: str) -> str:
+    """'a' or 'an' before ``word`` (a connector kind) in a message."""
+    return "an" if word[:1] in "aeiou" else "a"
 
 
 def _trace(node, incoming, leaves):

@@ -129,6 +129,14 @@ def test_bad_connection(fmus, tmp_path, start, end, match):
     expect_error(ssd, tmp_path / "out", r"^.*SystemStructure\.ssd:\d+: " + match)
 
 
+def test_an_output_cannot_feed_a_parameter(fmus, tmp_path):
+    comps = [kit.component("Src", "source"),
+             kit.component("G", "gain", connectors=[("u", "input", "Real"), ("k", "parameter", "Real")])]
+    ssd = folder(fmus, tmp_path, comps, [kit.connection("Src.y", "G.k")])
+    expect_error(ssd, tmp_path / "out", r"Connection Src\.y -> G\.k: an output connector cannot "
+                 r"feed a parameter connector \(parameters take parameters")
+
+
 def test_connector_that_is_not_an_fmu_variable(fmus, tmp_path):
     comps = [kit.component("Src", "source"),
              kit.component("I", "integrator", connectors=[("u", "input", "Real"), ("z", "input", "Real")])]
