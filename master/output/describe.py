@@ -34,7 +34,10 @@ class SspDescription:
     name: str
     components: tuple[str, ...]
     connectors: tuple[ConnectorInfo, ...]   # component order, then SSD connector order
-    parameters: dict[str, object]           # "Component.variable" -> bound value (later wins)
+    # "Component.variable" -> bound value (later wins), as the SSP writes it: an ssv:Real
+    # with a unit is in that unit (simulate converts it to the variable's, from the FMU's
+    # unit definitions, which describe does not open)
+    parameters: dict[str, object]
     experiment: Experiment
 
     @property
