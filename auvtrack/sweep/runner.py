@@ -26,6 +26,7 @@ from pathlib import Path
 from auvtrack.sweep import metrics as _metrics
 from auvtrack.sweep.campaign import Campaign, CampaignError
 from auvtrack.sweep.store import RunStore
+from master.errors import MasterError
 
 
 @dataclass
@@ -73,13 +74,16 @@ def pack_ssp(path: Path) -> bytes:
     return buf.getvalue()
 
 
-def check_names(ssp: Path, names: list[str], variables: list[str]) -> None:
+def check_names(ssp: Path, names: list[str], variables: list[str],
+                values: dict[str, list] | None = None) -> None:
     """Refuse, before any run, parameter names the system ``ssp`` (a .ssp, a .ssd or a
-    folder) does not have or cannot set, and metric variables it does not have (reads the
-    model descriptions only)."""
+    folder) does not have or cannot set, values (``values``: name -> the values the runs
+    give it) that are not of the variable's type or out of its range, and metric variables
+    it does not have (reads the model descriptions only)."""
     from master import MasterError
     from master.fmi.model import ModelCache
-    from master.run.parameters import not_settable_reason, resolve_name
+    from master.run.parameters import (integer_range, not_settable_reason, parse_value,
+                                       resolve_name)
     from master.ssp.flatten import flatten
     from master.ssp.package import open_source
     from master.ssp.ssd import load_ssd
@@ -95,8 +99,23 @@ def check_names(ssp: Path, names: list[str], variables: list[str]) -> None:
             reason = not_settable_reason(var, models[i].fmi_version)
             if reason:
                 raise MasterError(f"parameter '{name}' cannot be set ({reason})")
+            limits = integer_range(models[i], var)
+            for value in (values or {}).get(name, ()):
+                try:  # as the worker's session converts it (``master.session``)
+                    parse_value(str(value), var.type, limits)
+                except ValueError as e:
+                    raise MasterError(f"parameter '{name}' = {value!r}: {e}") from None
         for name in variables:
             resolve_name(name, system, models, f"metric variable '{name}'")
+
+
+def distinct_values(specs) -> dict[str, list]:
+    """Parameter name -> the distinct values the runs ``specs`` give it (1 and True apart)."""
+    seen: dict[str, dict] = {}
+    for spec in specs:
+        for name, value in spec.parameters.items():
+            seen.setdefault(name, {}).setdefault((type(value), value), value)
+    return {name: list(values.values()) for name, values in seen.items()}
 
 
 def system_file(ssp: Path, ssp_bytes: bytes, scratch: Path):
@@ -212,8 +231,11 @@ def run_campaign(campaign: Campaign, out_dir: Path, *, workers: int | None = Non
     ssp = resolve_ssp(campaign, build_dir)
     ssp_bytes = pack_ssp(ssp)
     digest = hashlib.sha256(ssp_bytes).hexdigest()
-    check_names(ssp, campaign.parameter_names, list(record))
     specs = campaign.runs(digest)
+    try:
+        check_names(ssp, campaign.parameter_names, list(record), distinct_values(specs))
+    except MasterError as e:
+        raise MasterError(f"{campaign.path}: {e}") from None
     store = RunStore(out_dir, campaign, specs, metric_columns)
     finished = store.finished(retry_failed)
     pending = [s for s in specs if s.run_id not in finished]

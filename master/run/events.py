@@ -25,7 +25,7 @@ from fmpy.model_description import ModelVariable
 from master.errors import MasterError
 from master.fmi.model import FmuModel
 from master.run.experiment import Experiment
-from master.run.parameters import parse_value
+from master.run.parameters import integer_range, parse_value
 from master.ssp.flatten import SystemStructure
 from master.tomlio import read_toml
 
@@ -63,7 +63,8 @@ def load_events(path: str | Path, system: SystemStructure, models: list[FmuModel
             raise MasterError(f"{where}: component '{comp}' has no variable '{key[len(comp) + 1:]}'")
         _check_changeable(var, (i, var.name) in connected, where)
         try:
-            typed = parse_value(str(value).lower() if isinstance(value, bool) else str(value), var.type)
+            typed = parse_value(str(value).lower() if isinstance(value, bool) else str(value), var.type,
+                                integer_range(models[i], var))
         except ValueError as e:
             raise MasterError(f"{where}: {e}") from None
         k = _communication_point(time, experiment, origin)

@@ -24,6 +24,33 @@ _ACCEPTS = {"Real": ("Real",), "Integer": ("Integer", "Enumeration", "Real"),
             "Enumeration": ("Enumeration", "Integer")}
 
 
+# the values each integer type holds: FMI 1.0 and 2.0 Integers (and Enumerations) are C
+# ints of 32 bits; FMI 3.0 has sized types and sets Enumerations as Int64
+_INTEGER_RANGES = {**{f"Int{n}": (-2 ** (n - 1), 2 ** (n - 1) - 1) for n in (8, 16, 32, 64)},
+                   **{f"UInt{n}": (0, 2 ** n - 1) for n in (8, 16, 32, 64)}}
+
+
+def integer_range(model: FmuModel, var: ModelVariable) -> tuple[str, int, int] | None:
+    """(type name, lowest, highest) of the values an Integer or Enumeration variable of
+    ``model`` can take (a larger number would be cut to its low bits on the way into the
+    FMU); None for the other types."""
+    if var.type not in ("Integer", "Enumeration"):
+        return None
+    if model.scalars is None:
+        return ("Integer (32 bits)", *_INTEGER_RANGES["Int32"])
+    kind = model.scalars[var.valueReference][0]  # FMI 3.0: the variable's own type
+    kind = kind if kind in _INTEGER_RANGES else "Int64"
+    return (kind, *_INTEGER_RANGES[kind])
+
+
+def check_integer(value: int, limits: tuple[str, int, int] | None) -> int:
+    """``value`` if ``limits`` (``integer_range``) allow it; else ValueError."""
+    if limits is not None and not limits[1] <= value <= limits[2]:
+        raise ValueError(f"{value} is out of the range of its type, {limits[0]}: "
+                         f"{limits[1]} .. {limits[2]}")
+    return value
+
+
 @dataclass(frozen=True)
 class StartValue:
     """Value ``value`` for variable ``variable`` of component number ``index``."""
@@ -161,15 +188,17 @@ def override_values(parameters: dict[str, str], system: SystemStructure,
         if reason:
             raise MasterError(f"{where}: '{key}' cannot be set ({reason})")
         try:
-            value = parse_value(str(text), var.type)
+            value = parse_value(str(text), var.type, integer_range(models[i], var))
         except ValueError as e:
             raise MasterError(f"{where}: {e}") from None
         values.append(StartValue(i, var, value))
     return values
 
 
-def parse_value(text: str, var_type: str) -> float | int | bool | str:
-    """Text to a value of FMU type ``var_type``; ValueError says what is wrong."""
+def parse_value(text: str, var_type: str,
+                limits: tuple[str, int, int] | None = None) -> float | int | bool | str:
+    """Text to a value of FMU type ``var_type`` (an Integer within ``limits``, as
+    ``integer_range`` gives them); ValueError says what is wrong."""
     s = text.strip()
     if var_type == "Real":
         try:
@@ -178,9 +207,10 @@ def parse_value(text: str, var_type: str) -> float | int | bool | str:
             raise ValueError(f"{text!r} is not a Real number") from None
     if var_type in ("Integer", "Enumeration"):
         try:
-            return int(s)
+            value = int(s)
         except ValueError:
             raise ValueError(f"{text!r} is not an Integer") from None
+        return check_integer(value, limits)
     if var_type == "Boolean":
         if s.lower() in ("true", "1"):
             return True

@@ -98,3 +98,14 @@ def test_invalid_parameter_value_is_reported_by_the_fmu(paper_ssp, tmp_path):
     out = tmp_path / "out"
     proc = run(paper_ssp, "--param", "Vehicle.m11=-1", "--stop-time", 1, "--out", out)
     assert_clean_failure(proc, out, "Vehicle", "m11")
+
+
+@pytest.mark.parametrize("value", ["2147483648", "-2147483649", "99999999999999999999"])
+def test_param_out_of_the_range_of_an_fmi2_integer(paper_ssp, tmp_path, value):
+    """fmi2Integer is 32 bits: a larger value was cut to its low bits on the way into the FMU
+    (Sonar.seed=99999999999999999999 ran with seed 1661992959, run.json saying otherwise)."""
+    out = tmp_path / "out"
+    proc = run(paper_ssp, "--param", f"Sonar.seed={value}", "--stop-time", 1, "--out", out)
+    assert_clean_failure(proc, out, f"Sonar.seed={value}", "out of the range",
+                         "-2147483648 .. 2147483647")
+

@@ -292,8 +292,34 @@ stop_time = 10.0
 """)
     proc = run_cli(campaign, "--out", tmp_path / "out")
     assert proc.returncode == 1
-    assert proc.stderr.strip() == ("auvtrack: error: parameter 'Sonar.sigma_bering': component "
-                                   "'Sonar' has no variable 'sigma_bering'")
+    assert proc.stderr.strip() == (f"auvtrack: error: {campaign}: parameter 'Sonar.sigma_bering': "
+                                   "component 'Sonar' has no variable 'sigma_bering'")
+    assert not (tmp_path / "out" / "runs.jsonl").exists()
+
+
+@pytest.mark.parametrize("section, message", [
+    ('[parameters]\n"Sonar.seed" = 1.5', "'1.5' is not an Integer"),
+    ('[grid]\n"Sonar.seed" = ["abc", "def"]', "'abc' is not an Integer"),
+    # the FMU's Integer is 32 bits: a larger seed was cut to its low bits (another seed
+    # than the table's), or failed writing the runs table (a traceback)
+    ('[grid]\n"Sonar.seed" = [1, 9999999999]', "9999999999 is out of the range"),
+    ('[parameters]\n"Sonar.seed" = 99999999999999999999', "Integer (32 bits)"),
+    ('[seeds]\nvariables = ["Sonar.seed"]\nvalues = [1, 2147483648]', "2147483648 is out of"),
+])
+def test_a_value_the_variable_cannot_take_is_refused_before_any_run(paper_ssp, tmp_path,
+                                                                    section, message):
+    campaign = write(tmp_path, f"""
+[campaign]
+ssp = "{paper_ssp}"
+stop_time = 1.0
+{section}
+""")
+    proc = run_cli(campaign, "--workers", "1", "--out", tmp_path / "out")
+    assert proc.returncode == 1, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"auvtrack: error: {campaign}: "
+                                                   "parameter 'Sonar.seed' = "), proc.stderr
+    assert message in lines[0]
     assert not (tmp_path / "out" / "runs.jsonl").exists()
 
 
