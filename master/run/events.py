@@ -17,6 +17,7 @@ variables the FMU lets change between steps qualify: parameters declared
 from __future__ import annotations
 
 import csv
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -91,6 +92,8 @@ def _communication_point(time, experiment: Experiment, origin: str) -> int:
         t = float(time)
     except (TypeError, ValueError):
         raise MasterError(f"{origin}: time {time!r} is not a number") from None
+    if not math.isfinite(t):
+        raise MasterError(f"{origin}: time {t!r} is not a finite number")
     ratio = (t - experiment.start_time) / experiment.step_size
     k = round(ratio)
     if abs(ratio - k) > 1e-6:

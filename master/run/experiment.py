@@ -54,6 +54,10 @@ def resolve_experiment(default: DefaultExperiment, start_time: float | None,
         raise MasterError(f"step size must be > 0 (got {h!r})")
     if not stop > start:
         raise MasterError(f"stop time must be greater than start time (start {start!r}, stop {stop!r})")
+    for what, x in (("start time", start), ("stop time", stop), ("step size", h)):
+        if not math.isfinite(x * 1e9):  # finite, but not as a number of nanoseconds
+            raise MasterError(f"{what} {x!r} s is too large: the master keeps time in integer "
+                              "nanoseconds")
     step_ns, start_ns = round(h * 1e9), round(start * 1e9)
     if step_ns < 1 or abs(h * 1e9 - step_ns) > 1e-3:
         raise MasterError(f"step size must be whole nanoseconds, at least 1 ns (got {h!r} s): "

@@ -109,3 +109,27 @@ def test_param_out_of_the_range_of_an_fmi2_integer(paper_ssp, tmp_path, value):
     assert_clean_failure(proc, out, f"Sonar.seed={value}", "out of the range",
                          "-2147483648 .. 2147483647")
 
+
+
+@pytest.mark.parametrize("option", ["--step", "--stop-time"])
+def test_a_time_too_large_for_the_nanosecond_clock(paper_ssp, tmp_path, option):
+    """1e300 s is finite but not a whole number of nanoseconds (was an OverflowError
+    traceback)."""
+    out = tmp_path / "out"
+    assert_clean_failure(run(paper_ssp, option, "1e300", "--out", out), out,
+                         "1e+300", "too large", "nanoseconds")
+
+
+@pytest.mark.parametrize("name, text", [
+    ("nan.toml", '[[event]]\ntime = nan\nset = { "Target.angular_rate" = 0.0 }\n'),
+    ("inf.toml", '[[event]]\ntime = inf\nset = { "Target.angular_rate" = 0.0 }\n'),
+    ("nan.csv", "time,variable,value\nnan,Target.angular_rate,0.0\n"),
+    ("inf.csv", "time,variable,value\n-inf,Target.angular_rate,0.0\n"),
+])
+def test_an_event_time_that_is_not_finite(paper_ssp, tmp_path, name, text):
+    """(was a ValueError or OverflowError traceback)"""
+    events = tmp_path / name
+    events.write_text(text)
+    out = tmp_path / "out"
+    proc = run(paper_ssp, "--events", events, "--stop-time", 2, "--out", out)
+    assert_clean_failure(proc, out, name, "not a finite number")
