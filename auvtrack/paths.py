@@ -7,7 +7,7 @@
   build folders (``auvtrack.build.default_build_dir``).
 * ``write_whole(target, write)``: a file written under a hidden temporary name and renamed,
   so that none of what auvtrack writes is ever found half written (an interrupted command,
-  a full disk).
+  a full disk); an OSError names ``target``.
 """
 from __future__ import annotations
 
@@ -28,8 +28,13 @@ def write_whole(target: Path, write) -> Path:
     try:
         write(partial)
         partial.replace(target)
-    except BaseException:
-        partial.unlink(missing_ok=True)
+    except BaseException as e:
+        try:
+            partial.unlink(missing_ok=True)
+        except OSError:  # a read-only folder: nothing was written to remove
+            pass
+        if isinstance(e, OSError):  # the file it was writing, not its hidden partial name
+            raise OSError(e.errno, e.strerror, str(target)) from e
         raise
     return target
 

@@ -62,6 +62,20 @@ def write_run_record(out_dir: Path, *, ssp: Path, result, algorithm: str,
 
 
 def read_run_record(results_dir: Path) -> dict:
-    """The run record of a results folder, or {} when there is none."""
+    """The run record of a results folder, or {} when there is none; ReportError when it
+    cannot be read or is not a JSON object whose "parameters" are an object."""
+    from auvtrack.errors import ReportError
+
     path = Path(results_dir) / RUN_RECORD
-    return json.loads(path.read_text()) if path.is_file() else {}
+    if not path.is_file():
+        return {}
+    try:
+        record = json.loads(path.read_text(encoding="utf-8"))
+    except OSError as e:
+        raise ReportError(f"{path}: cannot read: {e.strerror or e}") from None
+    except ValueError as e:  # JSONDecodeError, UnicodeDecodeError
+        raise ReportError(f"{path}: not a run record (not JSON: {e})") from None
+    if not isinstance(record, dict) or not isinstance(record.get("parameters", {}), dict):
+        raise ReportError(f"{path}: not a run record (expected a JSON object whose "
+                          "\"parameters\" are an object)")
+    return record

@@ -31,6 +31,8 @@ def load_tracking_run(results_dir: Path) -> dict:
     if missing:
         raise ReportError(f"{path}: not a tracking run (no column {', '.join(missing[:3])}"
                           f"{' ...' if len(missing) > 3 else ''})")
+    if len(columns["time"]) == 0:
+        raise ReportError(f"{path}: no rows, only the header line")
     return columns
 
 
@@ -40,7 +42,11 @@ def write_report(results_dir: Path, columns: dict | None = None,
     results_dir = Path(results_dir)
     columns = columns if columns is not None else load_tracking_run(results_dir)
     record = read_run_record(results_dir)
-    limits = claims.Limits.from_parameters(record.get("parameters", {}))
+    try:
+        limits = claims.Limits.from_parameters(record.get("parameters", {}))
+    except (TypeError, ValueError) as e:
+        raise ReportError(f"{Path(results_dir) / 'run.json'}: a tracking distance that is not "
+                          f"a number ({e})") from None
     summary = summary or claims.evaluate(columns, limits)
     write_paper_figures(columns, results_dir, limits)
     html = _render(summary, record)

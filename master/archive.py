@@ -27,6 +27,8 @@ def safe_extract(archive_path: Path, dest: Path, display: str) -> None:
     except zipfile.BadZipFile:
         raise MasterError(f"{display}: not a ZIP archive") from None
     except OSError as e:   # a full disk, a file-size limit: not the output folder's fault
+        if e.filename is not None and Path(e.filename) == Path(archive_path):
+            raise MasterError(f"{display}: cannot read: {e.strerror or e}") from None
         if e.filename is not None and not str(e.filename).startswith(str(dest)):
             raise
         raise MasterError(f"{display}: cannot extract it into {dest}: "

@@ -65,11 +65,15 @@ class CheckError(Exception):
 
 
 def read_model_description_xml(path: Path) -> bytes:
+    if path.is_dir():
+        raise CheckError(f"{path}: is a folder, not an .fmu file (check the FMU archive)")
     if not path.is_file():
         raise CheckError(f"{path}: no such file")
     try:
         with zipfile.ZipFile(path) as zf:
             return zf.read("modelDescription.xml")
+    except OSError as e:  # unreadable (permissions)
+        raise CheckError(f"{path}: cannot read: {e.strerror or e}") from None
     except zipfile.BadZipFile:
         raise CheckError(f"{path}: not an FMU (not a zip archive)") from None
     except KeyError:

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from auvtrack.errors import EXIT_OK, UsageError
+from auvtrack.errors import EXIT_OK, ReportError, UsageError
 
 NAME = "plot"
 
@@ -18,8 +18,9 @@ def add_parser(sub):
     p.add_argument("results_dir", type=Path, metavar="RESULTS_DIR")
     p.add_argument("variables", nargs="+", metavar="VAR", help="column names, e.g. Vehicle.x")
     p.add_argument("--xy", action="store_true", help="plot VAR2.. against VAR1")
-    p.add_argument("-o", "--output", type=Path,
-                   help="PNG file to write (default: RESULTS_DIR/plot_<VARS>.png)")
+    p.add_argument("-o", "--output", type=Path, metavar="FILE",
+                   help="image file to write, its format by its suffix: .png, .pdf, .svg, ... "
+                   "(default: RESULTS_DIR/plot_<VARS>.png)")
     return p
 
 
@@ -40,5 +41,21 @@ def execute(args) -> int:
         raise UsageError(f"{path}: no column {', '.join(repr(u) for u in unknown)} "
                          f"(columns: {', '.join(list(columns)[1:6])}, ...)")
     output = args.output or args.results_dir / f"plot_{'_'.join(args.variables)}.png"
-    print(f"plot: {plot_variables(columns, args.variables, output, xy=args.xy)}")
+    check_output(output)
+    try:
+        print(f"plot: {plot_variables(columns, args.variables, output, xy=args.xy)}")
+    except OSError as e:
+        raise ReportError(f"cannot write {e.filename or output}: {e.strerror or e}") from None
     return EXIT_OK
+
+
+def check_output(output: Path) -> None:
+    """Refuse an output that is a folder or whose suffix names no format matplotlib writes."""
+    from matplotlib.backend_bases import FigureCanvasBase
+
+    if output.is_dir():
+        raise UsageError(f"-o {output}: is a folder (give a file name, e.g. {output / 'plot.png'})")
+    formats = FigureCanvasBase.get_supported_filetypes()
+    if output.suffix[1:].lower() not in formats:
+        raise UsageError(f"-o {output}: the suffix names no image format (one of "
+                         f"{', '.join('.' + f for f in sorted(formats))})")

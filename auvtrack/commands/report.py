@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from auvtrack.errors import EXIT_OK
+from auvtrack.errors import EXIT_OK, ReportError
 
 NAME = "report"
 
@@ -21,5 +21,9 @@ def add_parser(sub):
 
 def execute(args) -> int:
     from auvtrack.report import write_report
-    print(f"report: {write_report(args.results_dir)}")
+    try:
+        print(f"report: {write_report(args.results_dir)}")
+    except OSError as e:  # writing a figure or the page (reading errors are ReportErrors)
+        raise ReportError(f"cannot write {e.filename or args.results_dir}: "
+                          f"{e.strerror or e}") from None
     return EXIT_OK

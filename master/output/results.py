@@ -43,13 +43,18 @@ def read_results(path: str | Path, text_columns=None) -> dict[str, np.ndarray]:
                 table = parquet.read()
         except pa.ArrowException as e:
             raise ResultsError(f"{path}: {e}") from None
+        except OSError as e:
+            raise ResultsError(f"{path}: cannot read: {e.strerror or e}") from None
         return {f.name: (np.asarray(table.column(f.name).to_pylist(), dtype=object)
                          if pa.types.is_string(f.type) else _parquet_numbers(table.column(f.name)))
                 for f in table.schema}
-    with open(path, newline="") as f:
-        rows = csv.reader(f)
-        header = next(rows, None)
-        first = next(rows, None)
+    try:
+        with open(path, newline="") as f:
+            rows = csv.reader(f)
+            header = next(rows, None)
+            first = next(rows, None)
+    except OSError as e:  # unreadable (permissions), a folder of that name, ...
+        raise ResultsError(f"{path}: cannot read: {e.strerror or e}") from None
     if header is None:
         raise ResultsError(f"{path}: empty, not even the header line")
     text = set(text_columns if text_columns is not None else

@@ -47,6 +47,8 @@ def load_events(path: str | Path, system: SystemStructure, models: list[FmuModel
     """The events of ``path`` by communication point, checked against the system."""
     path = Path(path)
     display = str(path)
+    if path.is_dir():
+        raise MasterError(f"{display}: is a folder, not an events file (.toml or .csv)")
     if not path.is_file():
         raise MasterError(f"no such file: {display}")
     raw = _read_toml(path, display) if path.suffix.lower() == ".toml" else _read_csv(path, display)
@@ -139,6 +141,8 @@ def _read_csv(path: Path, display: str):
             return rows
     except UnicodeDecodeError as e:
         raise MasterError(f"{display}: not UTF-8 text: {e}") from None
+    except OSError as e:  # unreadable (permissions)
+        raise MasterError(f"{display}: cannot read: {e.strerror or e}") from None
 
 
 def apply(execution, events: list[Event]) -> None:

@@ -86,5 +86,7 @@ def _extraction(path: Path, workdir: Path, given: str) -> Path:
     except zipfile.BadZipFile:
         raise MasterError(f"{given}: not a ZIP archive") from None
     except OSError as e:
+        if e.filename is not None and Path(e.filename) == Path(path):  # the archive itself
+            raise MasterError(f"{given}: cannot read: {e.strerror or e}") from None
         raise MasterError(f"{given}: cannot extract it into {cache}: {e.strerror or e} (set "
                           f"{ENVIRONMENT} to another folder, or to 'off')") from None
