@@ -7,6 +7,7 @@ import json
 import sys
 from pathlib import Path
 
+from auvtrack.commands.argtypes import positive_number
 from auvtrack.errors import EXIT_ERROR, EXIT_OK
 from fmus.contract import ROLES
 
@@ -46,6 +47,10 @@ def positive(text: str) -> int:
     return value
 
 
+def _seconds(text: str) -> float:
+    return positive_number(text, "a number of seconds")
+
+
 def add_parser(sub):
     c = sub.add_parser(NAME, help="check an FMU (ours or anyone's) for FMI compliance and "
                        "a role's interface", epilog=EPILOG,
@@ -63,9 +68,9 @@ def add_parser(sub):
     c.add_argument("--strict", action="store_true",
                    help="warnings fail too (without it a warning is a WARN line and the exit "
                    "status is 0 unless an error)")
-    c.add_argument("--steps", type=positive, default=10,
+    c.add_argument("--steps", type=positive, default=10, metavar="N",
                    help="steps of the co-simulation checks that run the FMU (default: 10)")
-    c.add_argument("--timeout", type=float, default=120.0, metavar="S",
+    c.add_argument("--timeout", type=_seconds, default=120.0, metavar="S",
                    help="time limit of the check process and of the C host, each "
                    "(default: 120 s)")
     return c

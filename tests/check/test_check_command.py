@@ -183,3 +183,17 @@ def test_user_mistakes_give_one_line(tmp_path, make, words):
 def test_unknown_role_is_a_usage_error(build_dir):
     proc = check(build_dir / "fmus" / "Target.fmu", "--role", "boat")
     assert proc.returncode == 2 and "invalid choice: 'boat'" in proc.stderr
+
+
+@pytest.mark.parametrize("value", ["0", "-1", "nan", "inf", "abc"])
+def test_timeout_must_be_a_positive_number(tmp_path, value):
+    """(nan was a ValueError traceback from the selector; 0 and -1 ran every check and
+    reported the FMU as failing them)"""
+    import subprocess
+    import sys
+    proc = subprocess.run([sys.executable, "-m", "auvtrack.cli", "check", tmp_path / "x.fmu",
+                           f"--timeout={value}"], capture_output=True, text=True)
+    assert proc.returncode == 2, proc.stderr
+    assert proc.stderr.strip().splitlines()[-1] == (
+        f"auvtrack check: error: argument --timeout: expected a number of seconds > 0, "
+        f"got {value!r}")
