@@ -133,3 +133,28 @@ def test_an_event_time_that_is_not_finite(paper_ssp, tmp_path, name, text):
     out = tmp_path / "out"
     proc = run(paper_ssp, "--events", events, "--stop-time", 2, "--out", out)
     assert_clean_failure(proc, out, name, "not a finite number")
+
+
+def test_a_rerun_leaves_nothing_of_the_earlier_run_beside_its_results(paper_ssp, tmp_path):
+    """A second run into a folder replaced results.csv but left the first run's summary.json,
+    report.html and figures (and, when it failed, its run.json) as if they were its own."""
+    out = tmp_path / "out"
+    first = subprocess.run([sys.executable, "-m", "auvtrack.cli", "run", paper_ssp,
+                            "--stop-time", "2", "--out", out, "--no-progress"],
+                           capture_output=True, text=True)
+    assert first.returncode == 0, first.stderr
+    everything = sorted(p.name for p in out.iterdir())
+    assert "report.html" in everything and "summary.json" in everything
+    # a bad option: the run never starts, the first run's folder stays whole
+    proc = run(paper_ssp, "--param", "Sonar.seed=abc", "--out", out)
+    assert proc.returncode == 1
+    assert sorted(p.name for p in out.iterdir()) == everything
+    # not a tracking run (no summary, no report): only its own files
+    proc = run(paper_ssp, "--stop-time", 1, "--record", "Vehicle.*", "--out", out)
+    assert proc.returncode == 0, proc.stderr
+    assert sorted(p.name for p in out.iterdir()) == ["results.csv", "run.json"]
+    # a run that fails mid-way: only its rows
+    proc = run(paper_ssp, "--stop-time", 2, "--param", "Sonar.sigma_bearing=1e308",
+               "--out", out)
+    assert proc.returncode == 1
+    assert sorted(p.name for p in out.iterdir()) == ["results.incomplete.csv"]
