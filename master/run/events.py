@@ -17,6 +17,7 @@ variables the FMU lets change between steps qualify: parameters declared
 from __future__ import annotations
 
 import csv
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -25,7 +26,7 @@ from fmpy.model_description import ModelVariable
 from master.errors import MasterError
 from master.fmi.model import FmuModel
 from master.run.experiment import Experiment
-from master.run.parameters import parse_value
+from master.run.parameters import integer_range, parse_value
 from master.ssp.flatten import SystemStructure
 from master.tomlio import read_toml
 
@@ -46,6 +47,8 @@ def load_events(path: str | Path, system: SystemStructure, models: list[FmuModel
     """The events of ``path`` by communication point, checked against the system."""
     path = Path(path)
     display = str(path)
+    if path.is_dir():
+        raise MasterError(f"{display}: is a folder, not an events file (.toml or .csv)")
     if not path.is_file():
         raise MasterError(f"no such file: {display}")
     raw = _read_toml(path, display) if path.suffix.lower() == ".toml" else _read_csv(path, display)
@@ -63,7 +66,8 @@ def load_events(path: str | Path, system: SystemStructure, models: list[FmuModel
             raise MasterError(f"{where}: component '{comp}' has no variable '{key[len(comp) + 1:]}'")
         _check_changeable(var, (i, var.name) in connected, where)
         try:
-            typed = parse_value(str(value).lower() if isinstance(value, bool) else str(value), var.type)
+            typed = parse_value(str(value).lower() if isinstance(value, bool) else str(value), var.type,
+                                integer_range(models[i], var))
         except ValueError as e:
             raise MasterError(f"{where}: {e}") from None
         k = _communication_point(time, experiment, origin)
@@ -90,6 +94,8 @@ def _communication_point(time, experiment: Experiment, origin: str) -> int:
         t = float(time)
     except (TypeError, ValueError):
         raise MasterError(f"{origin}: time {time!r} is not a number") from None
+    if not math.isfinite(t):
+        raise MasterError(f"{origin}: time {t!r} is not a finite number")
     ratio = (t - experiment.start_time) / experiment.step_size
     k = round(ratio)
     if abs(ratio - k) > 1e-6:
@@ -135,6 +141,8 @@ def _read_csv(path: Path, display: str):
             return rows
     except UnicodeDecodeError as e:
         raise MasterError(f"{display}: not UTF-8 text: {e}") from None
+    except OSError as e:  # unreadable (permissions)
+        raise MasterError(f"{display}: cannot read: {e.strerror or e}") from None
 
 
 def apply(execution, events: list[Event]) -> None:

@@ -98,3 +98,63 @@ def test_invalid_parameter_value_is_reported_by_the_fmu(paper_ssp, tmp_path):
     out = tmp_path / "out"
     proc = run(paper_ssp, "--param", "Vehicle.m11=-1", "--stop-time", 1, "--out", out)
     assert_clean_failure(proc, out, "Vehicle", "m11")
+
+
+@pytest.mark.parametrize("value", ["2147483648", "-2147483649", "99999999999999999999"])
+def test_param_out_of_the_range_of_an_fmi2_integer(paper_ssp, tmp_path, value):
+    """fmi2Integer is 32 bits: a larger value was cut to its low bits on the way into the FMU
+    (Sonar.seed=99999999999999999999 ran with seed 1661992959, run.json saying otherwise)."""
+    out = tmp_path / "out"
+    proc = run(paper_ssp, "--param", f"Sonar.seed={value}", "--stop-time", 1, "--out", out)
+    assert_clean_failure(proc, out, f"Sonar.seed={value}", "out of the range",
+                         "-2147483648 .. 2147483647")
+
+
+
+@pytest.mark.parametrize("option", ["--step", "--stop-time"])
+def test_a_time_too_large_for_the_nanosecond_clock(paper_ssp, tmp_path, option):
+    """1e300 s is finite but not a whole number of nanoseconds (was an OverflowError
+    traceback)."""
+    out = tmp_path / "out"
+    assert_clean_failure(run(paper_ssp, option, "1e300", "--out", out), out,
+                         "1e+300", "too large", "nanoseconds")
+
+
+@pytest.mark.parametrize("name, text", [
+    ("nan.toml", '[[event]]\ntime = nan\nset = { "Target.angular_rate" = 0.0 }\n'),
+    ("inf.toml", '[[event]]\ntime = inf\nset = { "Target.angular_rate" = 0.0 }\n'),
+    ("nan.csv", "time,variable,value\nnan,Target.angular_rate,0.0\n"),
+    ("inf.csv", "time,variable,value\n-inf,Target.angular_rate,0.0\n"),
+])
+def test_an_event_time_that_is_not_finite(paper_ssp, tmp_path, name, text):
+    """(was a ValueError or OverflowError traceback)"""
+    events = tmp_path / name
+    events.write_text(text)
+    out = tmp_path / "out"
+    proc = run(paper_ssp, "--events", events, "--stop-time", 2, "--out", out)
+    assert_clean_failure(proc, out, name, "not a finite number")
+
+
+def test_a_rerun_leaves_nothing_of_the_earlier_run_beside_its_results(paper_ssp, tmp_path):
+    """A second run into a folder replaced results.csv but left the first run's summary.json,
+    report.html and figures (and, when it failed, its run.json) as if they were its own."""
+    out = tmp_path / "out"
+    first = subprocess.run([sys.executable, "-m", "auvtrack.cli", "run", paper_ssp,
+                            "--stop-time", "2", "--out", out, "--no-progress"],
+                           capture_output=True, text=True)
+    assert first.returncode == 0, first.stderr
+    everything = sorted(p.name for p in out.iterdir())
+    assert "report.html" in everything and "summary.json" in everything
+    # a bad option: the run never starts, the first run's folder stays whole
+    proc = run(paper_ssp, "--param", "Sonar.seed=abc", "--out", out)
+    assert proc.returncode == 1
+    assert sorted(p.name for p in out.iterdir()) == everything
+    # not a tracking run (no summary, no report): only its own files
+    proc = run(paper_ssp, "--stop-time", 1, "--record", "Vehicle.*", "--out", out)
+    assert proc.returncode == 0, proc.stderr
+    assert sorted(p.name for p in out.iterdir()) == ["results.csv", "run.json"]
+    # a run that fails mid-way: only its rows
+    proc = run(paper_ssp, "--stop-time", 2, "--param", "Sonar.sigma_bearing=1e308",
+               "--out", out)
+    assert proc.returncode == 1
+    assert sorted(p.name for p in out.iterdir()) == ["results.incomplete.csv"]
