@@ -258,12 +258,11 @@ def _identity(path: Path):
 def _earlier_products(out: Path) -> dict:
     """What an earlier run left in ``out`` beside its results (run.json, summary.json, the
     figures, report.html), each with its identity, and the identity of its results file."""
+    from auvtrack.plots import PAPER_FIGURES
     from master.output.results import results_file
 
     results = results_file(out)
-    names = ("run.json", "summary.json", "report.html", "fig4_trajectory.png",
-             "fig5_enlarged.png", "fig6_controls.png", "fig7_velocities.png",
-             "fig8_heading.png", "fig9_distance.png")
+    names = ("run.json", "summary.json", "report.html", *PAPER_FIGURES)
     products = {out / n: _identity(out / n) for n in names}
     return {"results": (results, results and _identity(results)),
             "products": {p: i for p, i in products.items() if i is not None}}
