@@ -1,5 +1,14 @@
 """argparse value types shared by the subcommands."""
 import argparse
+from pathlib import Path
+
+
+def path_arg(text: str) -> Path:
+    """A path that is not empty text: ``Path("")`` is the working folder, so an unset shell
+    variable (``--out "$DIR"``) would write a run, or a build's FMUs, there."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError(f"expected a path, got {text!r}")
+    return Path(text)
 
 
 def positive_int(text: str) -> int:

@@ -1,8 +1,8 @@
 """``auvtrack build``: the five FMUs and the paper scenario's SSP."""
 from __future__ import annotations
 
-from pathlib import Path
 
+from auvtrack.commands.argtypes import path_arg
 from auvtrack.errors import EXIT_OK
 
 NAME = "build"
@@ -15,7 +15,7 @@ def add_parser(sub):
                        "(BUILD_DIR/paper.ssp). Skipped when the sources are unchanged. "
                        "The FMUs are self-contained (each carries the Python runtime it "
                        "needs) unless --tool-coupled.")
-    b.add_argument("--build-dir", type=Path,
+    b.add_argument("--build-dir", type=path_arg,
                    help="where to build (default: the per-user cache folder of these "
                    "sources and this Python, ~/.cache/auvtrack/<version>-<digest> on Linux)")
     b.add_argument("--force", action="store_true", help="rebuild even if up to date")

@@ -5,9 +5,8 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from pathlib import Path
 
-from auvtrack.commands.argtypes import positive_number
+from auvtrack.commands.argtypes import path_arg, positive_int, positive_number
 from auvtrack.errors import EXIT_ERROR, EXIT_OK
 from fmus.contract import ROLES
 
@@ -40,13 +39,6 @@ exit status: 0 no error (warnings and skipped checks do not count, unless --stri
 error, or the FMU cannot be read (or lacks the --interface asked for), 2 usage."""
 
 
-def positive(text: str) -> int:
-    value = int(text) if text.isdigit() else 0
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be a whole number >= 1, not {text!r}")
-    return value
-
-
 def _seconds(text: str) -> float:
     return positive_number(text, "a number of seconds")
 
@@ -56,7 +48,7 @@ def add_parser(sub):
                        "a role's interface", epilog=EPILOG,
                        description="Check one FMI 1.0, 2.0 or 3.0 FMU: co-simulation, Model "
                        "Exchange.", formatter_class=argparse.RawDescriptionHelpFormatter)
-    c.add_argument("fmu", type=Path, metavar="FMU", help="the .fmu file")
+    c.add_argument("fmu", type=path_arg, metavar="FMU", help="the .fmu file")
     c.add_argument("--role", choices=list(ROLES),
                    help="also check the role's interface contract (names, causalities, types, "
                    "units)")
@@ -68,7 +60,7 @@ def add_parser(sub):
     c.add_argument("--strict", action="store_true",
                    help="warnings fail too (without it a warning is a WARN line and the exit "
                    "status is 0 unless an error)")
-    c.add_argument("--steps", type=positive, default=10, metavar="N",
+    c.add_argument("--steps", type=positive_int, default=10, metavar="N",
                    help="steps of the co-simulation checks that run the FMU (default: 10)")
     c.add_argument("--timeout", type=_seconds, default=120.0, metavar="S",
                    help="time limit of the check process and of the C host, each "

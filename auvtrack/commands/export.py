@@ -14,6 +14,7 @@ import zipfile
 from contextlib import contextmanager
 from pathlib import Path
 
+from auvtrack.commands.argtypes import path_arg
 from auvtrack import scenario
 from auvtrack.commands.build import add_kind
 from auvtrack.errors import EXIT_OK, BuildError
@@ -35,8 +36,8 @@ def add_parser(sub):
                        "and DIR/README.md: how to load them in FMPy, OSP libcosim, "
                        "Ecos, OMSimulator or a C host, and what the FMUs need. The FMUs are "
                        "self-contained unless --tool-coupled.")
-    e.add_argument("dir", type=Path, metavar="DIR", help="folder to write (new or empty)")
-    e.add_argument("--build-dir", type=Path,
+    e.add_argument("dir", type=path_arg, metavar="DIR", help="folder to write (new or empty)")
+    e.add_argument("--build-dir", type=path_arg,
                    help="build folder (default: the per-user cache, as `auvtrack build` "
                    "prints; built when out of date)")
     e.add_argument("--force", action="store_true",

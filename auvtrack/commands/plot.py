@@ -3,6 +3,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from auvtrack.commands.argtypes import path_arg
 from auvtrack.errors import EXIT_OK, ReportError, UsageError
 
 NAME = "plot"
@@ -15,10 +16,10 @@ def add_parser(sub):
                        "against the first.",
                        epilog="example: auvtrack plot results Vehicle.u Vehicle.v; "
                        "auvtrack plot results --xy Vehicle.x Vehicle.y")
-    p.add_argument("results_dir", type=Path, metavar="RESULTS_DIR")
+    p.add_argument("results_dir", type=path_arg, metavar="RESULTS_DIR")
     p.add_argument("variables", nargs="+", metavar="VAR", help="column names, e.g. Vehicle.x")
     p.add_argument("--xy", action="store_true", help="plot VAR2.. against VAR1")
-    p.add_argument("-o", "--output", type=Path, metavar="FILE",
+    p.add_argument("-o", "--output", type=path_arg, metavar="FILE",
                    help="image file to write, its format by its suffix: .png, .pdf, .svg, ... "
                    "(default: RESULTS_DIR/plot_<VARS>.png)")
     return p

@@ -1,8 +1,8 @@
 """``auvtrack report``: Figs. 4-9 and report.html for a results folder of a tracking run."""
 from __future__ import annotations
 
-from pathlib import Path
 
+from auvtrack.commands.argtypes import path_arg
 from auvtrack.errors import EXIT_OK, ReportError
 
 NAME = "report"
@@ -15,7 +15,7 @@ def add_parser(sub):
                        "parameters, provenance) into RESULTS_DIR, which must hold the "
                        "results.csv or results.parquet of a tracking run (and, for provenance, "
                        "its run.json).")
-    p.add_argument("results_dir", type=Path, metavar="RESULTS_DIR")
+    p.add_argument("results_dir", type=path_arg, metavar="RESULTS_DIR")
     return p
 
 

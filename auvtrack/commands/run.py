@@ -5,7 +5,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from auvtrack.commands.argtypes import positive_int, positive_number
+from auvtrack.commands.argtypes import path_arg, positive_int, positive_number
 from auvtrack.engines import DEFAULT_ENGINE, ENGINES
 from auvtrack.errors import EXIT_CLAIMS, EXIT_OK, UsageError
 
@@ -91,7 +91,7 @@ def add_parser(sub):
     r = sub.add_parser(NAME, help="run a co-simulation (default: the paper scenario)",
                        description="Run an SSP system with the fixed-step master.",
                        epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
-    r.add_argument("ssp", nargs="?", type=Path, metavar="SSP",
+    r.add_argument("ssp", nargs="?", type=path_arg, metavar="SSP",
                    help=".ssp archive, SystemStructure.ssd file, or a folder holding one "
                    "(default: build and run the paper scenario)")
     r.add_argument("--stop-time", type=float, metavar="S",
@@ -141,7 +141,7 @@ def add_parser(sub):
                    "bindings and before --param (repeatable)")
     r.add_argument("--param", action="append", default=[], metavar="COMP.VAR=VALUE",
                    help="set a parameter, after the SSD's parameter bindings (repeatable)")
-    r.add_argument("--events", type=Path, metavar="FILE",
+    r.add_argument("--events", type=path_arg, metavar="FILE",
                    help="timed changes of tunable parameters or unconnected inputs "
                    "(TOML or CSV, see below)")
     r.add_argument("--record", action="append", default=[], metavar="GLOB",
@@ -153,9 +153,9 @@ def add_parser(sub):
                    help="results format (default csv; parquet: typed, compressed, for long runs)")
     r.add_argument("--real-time", nargs="?", type=_factor, const=1.0, metavar="FACTOR",
                    help="pace the run to the wall clock, FACTOR times as fast (default 1)")
-    r.add_argument("--out", type=Path, default=Path("results"),
+    r.add_argument("--out", type=path_arg, default=Path("results"),
                    help="output folder (default: ./results)")
-    r.add_argument("--build-dir", type=Path,
+    r.add_argument("--build-dir", type=path_arg,
                    help="build folder for the paper scenario (default: the per-user cache, "
                    "as `auvtrack build` prints); a folder built with `auvtrack build "
                    "--tool-coupled` stays tool-coupled")

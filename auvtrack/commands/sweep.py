@@ -5,7 +5,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from auvtrack.commands.argtypes import positive_int
+from auvtrack.commands.argtypes import path_arg, positive_int
 from auvtrack.errors import EXIT_ERROR, EXIT_OK
 
 NAME = "sweep"
@@ -43,19 +43,19 @@ def add_parser(sub):
                        description="Run every run of a campaign file on Dask workers and "
                        "collect one row of metrics per run.",
                        epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("campaign", type=Path, metavar="CAMPAIGN", help="campaign file (TOML)")
+    p.add_argument("campaign", type=path_arg, metavar="CAMPAIGN", help="campaign file (TOML)")
     where = p.add_mutually_exclusive_group()
     where.add_argument("--workers", type=positive_int, metavar="N",
                        help="worker processes of the local cluster (default: one per core)")
     where.add_argument("--scheduler", metavar="ADDRESS",
                        help="an existing Dask scheduler, e.g. tcp://host:8786")
-    p.add_argument("--out", type=Path, metavar="DIR",
+    p.add_argument("--out", type=path_arg, metavar="DIR",
                    help="output folder (default: ./results/sweep_<campaign name>)")
     p.add_argument("--format", choices=["parquet", "csv"],
                    help="runs table format (default: the campaign's, else parquet)")
     p.add_argument("--retry-failed", action="store_true",
                    help="run the runs that failed in an earlier sweep again")
-    p.add_argument("--build-dir", type=Path,
+    p.add_argument("--build-dir", type=path_arg,
                    help="build folder for the paper scenario (default: the per-user cache, "
                    "as `auvtrack build` prints)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")

@@ -158,3 +158,18 @@ def test_a_rerun_leaves_nothing_of_the_earlier_run_beside_its_results(paper_ssp,
                "--out", out)
     assert proc.returncode == 1
     assert sorted(p.name for p in out.iterdir()) == ["results.incomplete.csv"]
+
+
+@pytest.mark.parametrize("args", [
+    ("run", "--out", ""), ("run", "--build-dir", " "), ("run", "--events", ""), ("run", ""),
+    ("build", "--build-dir", ""), ("export", ""), ("report", ""), ("plot", "", "Vehicle.x"),
+    ("check", ""), ("sweep", ""), ("sweep", "c.toml", "--out", ""),
+])
+def test_an_empty_path_is_a_usage_error_not_the_working_folder(tmp_path, args):
+    """``--out "$UNSET"`` is ``Path("")``, the working folder: refused, nothing written."""
+    proc = subprocess.run([sys.executable, "-m", "auvtrack.cli", *args], cwd=tmp_path,
+                          capture_output=True, text=True)
+    assert proc.returncode == 2, (proc.returncode, proc.stderr)
+    assert "expected a path, got " in proc.stderr.strip().splitlines()[-1], proc.stderr
+    assert "Traceback" not in proc.stderr
+    assert list(tmp_path.iterdir()) == []
