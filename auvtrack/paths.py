@@ -8,6 +8,7 @@
 * ``write_whole(target, write)``: a file written under a hidden temporary name and renamed,
   so that none of what auvtrack writes is ever found half written (an interrupted command,
   a full disk); an OSError names ``target``.
+* ``run_results(folder)``: the results file of the run in ``folder``.
 """
 from __future__ import annotations
 
@@ -42,3 +43,15 @@ def write_whole(target: Path, write) -> Path:
 def cache_root() -> Path:
     import platformdirs
     return Path(platformdirs.user_cache_dir(APP, appauthor=False))
+
+
+def run_results(folder: Path) -> Path:
+    """``folder``'s results.csv or results.parquet; ReportError (exit status 1) if it has
+    neither."""
+    from auvtrack.errors import ReportError
+    from master.output.results import results_file
+
+    path = results_file(folder)
+    if path is None:
+        raise ReportError(f"no results.csv or results.parquet in {folder}")
+    return path

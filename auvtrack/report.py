@@ -11,7 +11,7 @@ import jinja2
 from auvtrack import claims, scenario
 from auvtrack.errors import ReportError
 from auvtrack.plots import PAPER_FIGURES, write_paper_figures
-from auvtrack.paths import write_whole
+from auvtrack.paths import run_results, write_whole
 from auvtrack.provenance import read_run_record
 
 REPORT = "report.html"
@@ -21,11 +21,7 @@ _VERDICT = {True: ("PASS", "pass"), False: ("FAIL", "fail"), None: ("n/a", "na")
 def load_tracking_run(results_dir: Path) -> dict:
     """The columns of results_dir/results.csv (or results.parquet); ReportError if it is
     not a tracking run."""
-    from master.output.results import results_file
-
-    path = results_file(results_dir)
-    if path is None:
-        raise ReportError(f"no results.csv or results.parquet in {results_dir}")
+    path = run_results(results_dir)
     columns = claims.load_columns(path)
     missing = [n for n in claims.REQUIRED if n not in columns]
     if missing:

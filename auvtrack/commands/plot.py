@@ -29,11 +29,9 @@ def execute(args) -> int:
     from auvtrack.claims import load_columns
     from auvtrack.plots import plot_variables
 
-    from master.output.results import results_file
+    from auvtrack.paths import run_results
 
-    path = results_file(args.results_dir)
-    if path is None:
-        raise UsageError(f"no results.csv or results.parquet in {args.results_dir}")
+    path = run_results(args.results_dir)
     if args.xy and len(args.variables) < 2:
         raise UsageError("--xy needs at least two variables")
     columns = load_columns(path)

@@ -106,9 +106,10 @@ def test_report_command_rebuilds_the_report(short_run):
     assert (short_run / "report.html").is_file() and (short_run / "fig9_distance.png").is_file()
 
 
-def test_report_of_a_folder_without_a_tracking_run(tmp_path):
-    proc = auvtrack("report", tmp_path)
-    assert proc.returncode == 1
+@pytest.mark.parametrize("command", [("report",), ("plot", "Vehicle.x")])
+def test_report_and_plot_of_a_folder_without_results(tmp_path, command):
+    proc = auvtrack(command[0], tmp_path, *command[1:])
+    assert proc.returncode == 1                         # as any other error: 2 is for usage
     assert proc.stderr.strip() == (f"auvtrack: error: no results.csv or results.parquet "
                                    f"in {tmp_path}")
 
