@@ -126,7 +126,8 @@ def _read_toml(path: Path, display: str):
 
 def _read_csv(path: Path, display: str):
     try:
-        with open(path, newline="", encoding="utf-8") as f:
+        # utf-8-sig: a byte-order mark (a spreadsheet's "CSV UTF-8") is not part of the header
+        with open(path, newline="", encoding="utf-8-sig") as f:
             reader = csv.reader(f)
             header = next(reader, None)
             if header is None or [h.strip() for h in header] != ["time", "variable", "value"]:

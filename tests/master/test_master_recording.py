@@ -92,6 +92,11 @@ def test_events_set_tunable_parameters_and_unconnected_inputs(fmus, tmp_path):
     csv_events.write_text("time,variable,value\n0.3,Src.c,5.0\n0.3,G.u,1.5\n0,G.k,10\n")
     again = simulate(system(fmus, tmp_path), tmp_path / "out2", events=csv_events, warn=lambda w: None)
     assert again.results_path.read_bytes() == r.results_path.read_bytes()
+    # a spreadsheet's "CSV UTF-8" export starts with a byte-order mark
+    csv_events.write_text("\ufefftime,variable,value\r\n0.3,Src.c,5.0\r\n0.3,G.u,1.5\r\n0,G.k,10\r\n",
+                          encoding="utf-8", newline="")
+    bom = simulate(system(fmus, tmp_path), tmp_path / "out3", events=csv_events, warn=lambda w: None)
+    assert bom.results_path.read_bytes() == r.results_path.read_bytes()
 
 
 @pytest.mark.parametrize("text, match", [
