@@ -32,7 +32,7 @@ from fmpy.fmi1 import FMICallException, FMU1Model, FMU1Slave
 from fmpy.fmi2 import FMU2Model, FMU2Slave
 from fmpy.fmi3 import FMU3Model, FMU3Slave
 
-from auvtrack.check.fmu_instance import default_step, differ, me_experiment
+from auvtrack.check.fmu_instance import default_step, differ, me_experiment, strict_statuses
 from master.fmi.fmi1 import read_statuses
 
 CLASSES = {("1.0", "cs"): FMU1Slave, ("2.0", "cs"): FMU2Slave, ("3.0", "cs"): FMU3Slave,
@@ -86,6 +86,9 @@ class ByHand:
             # fmpy 0.3.32 declares fmi1DoStep & co. as returning a string: a status other
             # than fmiOK would be read as a pointer (a crash); read them as int
             read_statuses(self.fmu)
+        # a returned value that is no status of the version fails the call (fmpy lets
+        # negative values pass as OK)
+        strict_statuses(self.fmu, self.version)
         self.fmu.instantiate(loggingOn=True)
         self.initialize()
 

@@ -10,6 +10,7 @@ experiments of the checks: ``default_step`` (co-simulation) and ``me_experiment`
 from __future__ import annotations
 
 import math
+from ctypes import c_int
 from dataclasses import dataclass, field
 
 from fmpy import extract, read_model_description
@@ -22,6 +23,9 @@ from master.fmi.callbacks import callbacks_for
 
 STATUS = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
 OK, WARNING, DISCARD, ERROR, FATAL = range(5)
+# the statuses a function may return, by version: fmiOK .. fmiPending (FMI 1.0), fmi2OK ..
+# fmi2Pending (FMI 2.0 §2.1.3), fmi3OK .. fmi3Fatal (FMI 3.0 has no pending status)
+STATUSES = {"1.0": range(6), "2.0": range(6), "3.0": range(5)}
 # interface -> (fmpy class, the model description's attribute of that interface)
 INTERFACES = {"cs": (FMU2Slave, "coSimulation"), "me": (FMU2Model, "modelExchange")}
 NAMES = {"cs": "co-simulation", "me": "Model Exchange"}
@@ -37,10 +41,46 @@ class Call:
 
     prefix: str = "fmi2"   # the version's status names: fmi, fmi2, fmi3
 
+    @property
+    def invalid(self) -> bool:
+        """The call returned a value that is none of the version's statuses."""
+        return self.status not in STATUSES[VERSION_OF_PREFIX.get(self.prefix, "2.0")]
+
+    @property
+    def failed(self) -> bool:
+        """Neither OK nor Warning (a value that is no status at all included)."""
+        return self.status not in (OK, WARNING)
+
     def __str__(self) -> str:
         text = "; ".join(m for _, m in self.messages)
-        return (f"{self.function} returned {self.prefix}{STATUS[self.status]}"
-                + (f": {text}" if text else ""))
+        said = (f"{self.status}, which is not an {self.prefix}Status" if self.invalid
+                else f"{self.prefix}{STATUS[self.status]}")
+        return f"{self.function} returned {said}" + (f": {text}" if text else "")
+
+
+VERSION_OF_PREFIX = {"fmi": "1.0", "fmi2": "2.0", "fmi3": "3.0"}
+
+
+def strict_statuses(fmu, version: str) -> None:
+    """Make fmpy's FMU object ``fmu`` raise ``FMICallException`` for a status-returning call
+    whose result is not a status of ``version`` (fmpy raises only for values above
+    fmi2Warning, so -1 passed as OK, and 7 was unnamed)."""
+    if not hasattr(fmu, "_functions") or not hasattr(fmu, "_call"):
+        return
+    loose, valid = fmu._call, STATUSES[version]
+
+    def call(fname, *args):
+        function = fmu._functions[fname]
+        if function.restype is not c_int:
+            return loose(fname, *args)
+        res = function(*args)
+        if getattr(fmu, "fmiCallLogger", None) is not None:
+            fmu._log_fmi_args(fname, function.argnames, function.argtypes, args,
+                              function.restype, res)
+        if res not in valid or res > WARNING:
+            raise FMICallException(function=fname, status=res)
+        return res
+    fmu._call = call
 
 
 class InstantiateError(Exception):
@@ -98,6 +138,8 @@ class Instance:
                             modelIdentifier=interface_of(model_description,
                                                          interface).modelIdentifier,
                             instanceName=name)
+        # FMI 1.0 and 3.0: fmpy's object is the adapter's
+        strict_statuses(getattr(self.fmu, "_slave", self.fmu), self.version)
         try:
             self.fmu.instantiate(callbacks=self.callbacks, loggingOn=logging_on)
         except Exception:
@@ -137,7 +179,7 @@ class Instance:
                      *(self.set(name, value) for name, value in (values or {}).items()),
                      self.call("enterInitializationMode"),
                      self.call("exitInitializationMode")):
-            if call.status > WARNING:
+            if call.failed:
                 return call
         return call
 
@@ -188,9 +230,10 @@ def outputs_of(md) -> list[str]:
 
 
 def ensure_ok(call: Call, context: str = "") -> Call:
-    """The call, if it returned fmi2OK or fmi2Warning; else ``ProbeFailure``."""
-    if call.status > WARNING:
-        raise ProbeFailure(f"{context}{call}")
+    """The call, if it returned fmi2OK or fmi2Warning; else ``ProbeFailure`` (of the kind
+    "status" when what it returned is no status at all)."""
+    if call.failed:
+        raise ProbeFailure(f"{context}{call}", "status" if call.invalid else None)
     return call
 
 

@@ -73,8 +73,9 @@ class MeRun:
         (when ``names`` is given), is kept for after the solver's step."""
         def call(pointer, n):
             done = self.inst.call(function, pointer, n)
-            if self.problem is None and done.status > WARNING:
+            if self.problem is None and done.failed:
                 self.problem = f"t = {self.t_fmu:g} s (in CVode's step): {done}"
+                self.problem_kind = "status" if done.invalid else None
             elif self.problem is None and names is not None and n:
                 values = np.ctypeslib.as_array(pointer, (n,))
                 bad = [names[i] if i < len(names) else str(i)
@@ -89,8 +90,9 @@ class MeRun:
     def _set_time(self, t: float) -> None:
         self.t_fmu = t
         done = self.inst.call("setTime", t)
-        if self.problem is None and done.status > WARNING:
+        if self.problem is None and done.failed:
             self.problem = f"t = {t:g} s (in CVode's step): {done}"
+            self.problem_kind = "status" if done.invalid else None
 
     def _raise_problem(self) -> None:
         if self.problem is not None:

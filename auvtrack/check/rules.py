@@ -52,7 +52,7 @@ CHATTER = {"1.0": (WARNING, "not a rule of FMI 1.0 (loggingOn=false switches deb
                           "fmi3Error and fmi3Fatal")}
 _NO_RULE = "not a rule of the standard: "
 KINDS = {
-    "crash": STATUS, "call": SEQUENCE,
+    "crash": STATUS, "status": STATUS, "call": SEQUENCE,
     "state": STATE, "reset": RESET, "two instances": INSTANCES, "logging off": LOGGING_OFF,
     "non-finite": _NO_RULE + "FMI does not forbid NaN or infinite values; hosts expect "
                   "finite ones",
@@ -74,7 +74,7 @@ KINDS = {
     "no binary": _NO_RULE + "an FMU may ship binaries for any platforms; nothing runs "
                  "here without binaries/linux64 (FMI 3.0: x86_64-linux)",
 }
-ERRORS = {"crash", "call", "state", "reset", "two instances", "logging off", "contract"}
+ERRORS = {"crash", "status", "call", "state", "reset", "two instances", "logging off", "contract"}
 UNITS = {"1.0": "FMI 1.0 'Definition of Units': a variable's unit is one of UnitDefinitions",
          "2.0": "FMI 2.0 §2.2.2 / §2.2.7: unit, the name of a Unit of UnitDefinitions",
          "3.0": "FMI 3.0 'Definition of Units': unit, the name of a Unit of UnitDefinitions"}

@@ -16,7 +16,7 @@ from pathlib import Path
 from auvtrack.check import c_host, child, crash
 from auvtrack.check.child import signal_name
 from auvtrack.check.confirm import confirmed
-from auvtrack.check.fmu_instance import STATUS, me_experiment
+from auvtrack.check.fmu_instance import STATUS, STATUSES, VERSION_OF_PREFIX, me_experiment
 from auvtrack.check.fmu_probe import CHECKS
 from auvtrack.check.other_versions import PREFIX
 from auvtrack.check.report import FAIL, PASS, SKIP, Result, finding
@@ -164,10 +164,11 @@ def _host_failure(proc: subprocess.CompletedProcess, prefix: str = "fmi2",
     failed = next((line.split()[1:] for line in lines if line.startswith("FAIL ")), None)
     if proc.returncode == 2 and failed:
         logged = f"; it logged: {err[-1]}" if err else ""
-        if len(failed) == 4 and failed[2] == "status" and failed[3].isdigit():
+        if len(failed) == 4 and failed[2] == "status" and failed[3].lstrip("-").isdigit():
             code = int(failed[3])
-            name = STATUS[code] if code < len(STATUS) else str(code)
-            return f"{failed[1]} returned {prefix}{name} (status {code}){logged}"
+            if code not in STATUSES[VERSION_OF_PREFIX.get(prefix, "2.0")]:
+                return f"{failed[1]} returned {code}, which is not an {prefix}Status{logged}"
+            return f"{failed[1]} returned {prefix}{STATUS[code]} (status {code}){logged}"
         return " ".join(failed[1:]) + logged
     return f"the C host ended with status {proc.returncode}: {_tail(proc.stderr)}"
 

@@ -28,6 +28,8 @@
  *                           a discard whose reason the master cannot ask)
  *   -DSTRAY_LOG             with -DNO_BOOLEAN_STATUS: that message is logged with a NULL
  *                           componentEnvironment, so that a host's default logger prints it
+ *   -DBAD_STATUS=V          fmi2DoStep returns V from the third step on, a value that is no
+ *                           fmi2Status (7, -1) and takes no step
  * Variants that hold a host to the capability flags their model description declares (each
  * fails or crashes on what its flags rule out; a host that keeps to the flags never sees it):
  *   -DONCE_PER_PROCESS      a second fmi2Instantiate in the process returns NULL (logged), as
@@ -283,6 +285,10 @@ EXPORT S fmi2DoStep(C c, double t, double h, int no_prior)
         LOG(m, FATAL, "logStatusFatal", "the ticker fails fatally at t = %g", t + h);
         return FATAL;
     }
+#endif
+#ifdef BAD_STATUS
+    if (s->n >= 2)
+        return BAD_STATUS;
 #endif
     s->t = t + h;
     s->x += s->k * h;

@@ -48,6 +48,7 @@
 
 typedef void *Component;
 typedef int Status; /* 0 OK, 1 Warning, 2 Discard, 3 Error, 4 Fatal */
+#define NO_STATUS INT_MIN /* a failure that is no call's status (an FMU may return any int) */
 typedef char Boolean;
 typedef unsigned int ValueReference;
 
@@ -97,7 +98,7 @@ typedef struct {
     Component c;
     double t;
     const char *failed; /* the function that failed, NULL if none */
-    Status status;      /* its status, -1 when `failed` says what went wrong */
+    Status status;      /* its status, NO_STATUS when `failed` says what went wrong */
     double *x, *dx, *z, *prez, next_event;
     int terminated;
 } Run;
@@ -121,7 +122,8 @@ static void log_message(Component c, const char *instance, Status status, const 
 
 static int failed(Run *in, const char *function, Status status)
 {
-    if (status <= 1)
+    if (status == 0 || status == 1) /* OK, Warning; anything else fails, a value that is
+                                        no status at all included */
         return 0;
     in->failed = function;
     in->status = status;
@@ -130,7 +132,7 @@ static int failed(Run *in, const char *function, Status status)
 
 static int report(const Run *in)
 {
-    if (in->status < 0)
+    if (in->status == NO_STATUS)
         printf("FAIL %s %s\n", in->name, in->failed);
     else
         printf("FAIL %s %s status %d\n", in->name, in->failed, in->status);
@@ -227,7 +229,7 @@ static int me_event_iteration(Run *in, EventInfo info)
     for (int n = 0; !info.iteration_converged; ++n) {
         if (n == EVENT_ITERATIONS) {
             in->failed = "event iteration: iterationConverged stays false";
-            in->status = -1;
+            in->status = NO_STATUS;
             return 1;
         }
         if (failed(in, "fmiEventUpdate", f->event_update(in->c, 0, &info)))
@@ -273,7 +275,7 @@ static int me_step(Run *in, long k)
             continue;
         if (++events > EVENTS_PER_STEP) {
             in->failed = "more than 1000 events in one step";
-            in->status = -1;
+            in->status = NO_STATUS;
             return 1;
         }
         if (me_event_iteration(in, start)) /* iterationConverged false: update at least once */
@@ -292,7 +294,7 @@ static int me_start(Run *in)
     in->prez = calloc(nz, sizeof *in->prez);
     if (!in->x || !in->dx || !in->z || !in->prez) {
         in->failed = "out of memory";
-        in->status = -1;
+        in->status = NO_STATUS;
         return 1;
     }
     if (failed(in, "fmiSetTime", in->fmu->set_time(in->c, 0.0))

@@ -50,6 +50,7 @@
 typedef void *Component;
 typedef void *ComponentEnvironment;
 typedef int Status; /* 0 OK, 1 Warning, 2 Discard, 3 Error, 4 Fatal, 5 Pending */
+#define NO_STATUS INT_MIN /* a failure that is no call's status (an FMU may return any int) */
 typedef int Boolean;
 typedef unsigned int ValueReference;
 
@@ -98,7 +99,7 @@ typedef struct {
     Component c;
     double t;
     const char *failed; /* the function that failed, NULL if none */
-    Status status;      /* its status, -1 when `failed` says what went wrong */
+    Status status;      /* its status, NO_STATUS when `failed` says what went wrong */
     /* Model Exchange: states, derivatives, event indicators now and before the step */
     double *x, *dx, *z, *prez, next_event;
     int terminated;
@@ -128,7 +129,8 @@ static const Callbacks callbacks = {log_message, calloc, free, NULL, NULL};
 /* Records the first failing call of the instance; nonzero when the call failed. */
 static int failed(Instance *in, const char *function, Status status)
 {
-    if (status <= 1)
+    if (status == 0 || status == 1) /* OK, Warning; anything else fails, a value that is
+                                        no status at all included */
         return 0;
     in->failed = function;
     in->status = status;
@@ -137,7 +139,7 @@ static int failed(Instance *in, const char *function, Status status)
 
 static int report(const Instance *in)
 {
-    if (in->status < 0)
+    if (in->status == NO_STATUS)
         printf("FAIL %s %s\n", in->name, in->failed);
     else
         printf("FAIL %s %s status %d\n", in->name, in->failed, in->status);
@@ -253,7 +255,7 @@ static int me_event_iteration(Instance *in)
     do {
         if (++n > EVENT_ITERATIONS) {
             in->failed = "event iteration: newDiscreteStatesNeeded stays true";
-            in->status = -1;
+            in->status = NO_STATUS;
             return 1;
         }
         if (failed(in, "fmi2NewDiscreteStates", f->new_discrete_states(in->c, &info)))
@@ -304,7 +306,7 @@ static int me_step(Instance *in, long k)
             continue;
         if (++events > EVENTS_PER_STEP) {
             in->failed = "more than 1000 events in one step";
-            in->status = -1;
+            in->status = NO_STATUS;
             return 1;
         }
         if (failed(in, "fmi2EnterEventMode", f->enter_event_mode(in->c))
@@ -324,7 +326,7 @@ static int me_start(Instance *in)
     in->prez = calloc(nz, sizeof *in->prez);
     if (!in->x || !in->dx || !in->z || !in->prez) {
         in->failed = "out of memory";
-        in->status = -1;
+        in->status = NO_STATUS;
         return 1;
     }
     return me_event_iteration(in);

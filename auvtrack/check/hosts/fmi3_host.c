@@ -46,6 +46,7 @@
 
 typedef void *Instance3;
 typedef int Status; /* 0 OK, 1 Warning, 2 Discard, 3 Error, 4 Fatal */
+#define NO_STATUS INT_MIN /* a failure that is no call's status (an FMU may return any int) */
 typedef unsigned int ValueReference;
 typedef void (*LogMessage)(void *env, Status status, const char *category, const char *message);
 
@@ -82,7 +83,7 @@ typedef struct {
     Instance3 c;
     double t;
     const char *failed; /* the function that failed, NULL if none */
-    Status status;      /* its status, -1 when `failed` says what went wrong */
+    Status status;      /* its status, NO_STATUS when `failed` says what went wrong */
     size_t nx, nz;
     double *x, *dx, *z, *prez, next_event;
     bool terminated;
@@ -100,7 +101,8 @@ static void log_message(void *env, Status status, const char *category, const ch
 
 static int failed(Run *in, const char *function, Status status)
 {
-    if (status <= 1)
+    if (status == 0 || status == 1) /* OK, Warning; anything else fails, a value that is
+                                        no status at all included */
         return 0;
     in->failed = function;
     in->status = status;
@@ -109,7 +111,7 @@ static int failed(Run *in, const char *function, Status status)
 
 static int report(const Run *in)
 {
-    if (in->status < 0)
+    if (in->status == NO_STATUS)
         printf("FAIL %s %s\n", in->name, in->failed);
     else
         printf("FAIL %s %s status %d\n", in->name, in->failed, in->status);
@@ -207,7 +209,7 @@ static int me_event_iteration(Run *in)
     do {
         if (++n > EVENT_ITERATIONS) {
             in->failed = "event iteration: discreteStatesNeedUpdate stays true";
-            in->status = -1;
+            in->status = NO_STATUS;
             return 1;
         }
         if (failed(in, "fmi3UpdateDiscreteStates",
@@ -261,7 +263,7 @@ static int me_step(Run *in, long k)
             continue;
         if (++events > EVENTS_PER_STEP) {
             in->failed = "more than 1000 events in one step";
-            in->status = -1;
+            in->status = NO_STATUS;
             return 1;
         }
         if (failed(in, "fmi3EnterEventMode", f->enter_event_mode(in->c))
@@ -284,7 +286,7 @@ static int me_start(Run *in)
     in->prez = calloc(in->nz + 1, sizeof *in->prez);
     if (!in->x || !in->dx || !in->z || !in->prez) {
         in->failed = "out of memory";
-        in->status = -1;
+        in->status = NO_STATUS;
         return 1;
     }
     return me_event_iteration(in);
