@@ -37,7 +37,8 @@ from lxml import etree
 from auvtrack.check.fmu_instance import NAMES, binary_of, default_step, interface_of
 from auvtrack.check.report import (ERROR, FAIL, PASS, SKIP, WARNING, Report,  # noqa: F401
                                    Result, as_finding, finding, listing)
-from auvtrack.check.rules import DESCRIPTION, UNITS, XSD as XSD_RULES, fmpy_rules, severity_of
+from auvtrack.check.rules import (DESCRIPTION, DISPLAY_UNITS, UNITS, XSD as XSD_RULES, fmpy_rules,
+                                   severity_of)
 from auvtrack.check.runs import (C_HOST, DYNAMIC, EXIT, check_c_host, host_options,
                                  run_probe)
 from auvtrack.check.selfcontained import NAME as SELF_CONTAINED
@@ -139,11 +140,46 @@ def select_interfaces(path: Path, md, asked: str | None) -> list[str]:
     return wanted
 
 
+def fmpy_problems(path: Path) -> list[str]:
+    """What ``fmpy.validation.validate_fmu`` checks (backslashes in the archive's paths; the
+    schema, and when the XML is valid against it, names, start values, combinations,
+    ModelStructure, units), without display units: fmpy reads FMI 2.0's wrongly (an
+    undefined display unit is an error for it, "ignored" for FMI 2.0 §2.2.7), and a
+    display unit of a variable without a unit, or of an undefined unit, raised a KeyError
+    inside it that replaced every problem by the bare key ("None", "'m'"); ``check_units``
+    checks display units by each version's text."""
+    from fmpy.model_description import ValidationError
+    from fmpy.validation import validate_model_description
+    with zipfile.ZipFile(path) as zf:
+        problems = [f'The file path "{i.orig_filename}" contains a backslash.'
+                    for i in zf.filelist if "\\" in i.orig_filename]
+    xml = read_model_description_xml(path)
+    version = fmi_version(xml)
+    schema = XSDS.get("3.0" if version and version.startswith("3.") else version)
+    if schema is not None:   # else fmpy's reader says what it cannot read
+        parser = etree.XMLParser(resolve_entities=False, no_network=True)
+        xsd = etree.XMLSchema(etree.parse(str(schema)))
+        if not xsd.validate(etree.fromstring(xml, parser)):
+            return problems + [f"{e.level_name} (line {e.line}, column {e.column}): "
+                               f"{e.message}" for e in xsd.error_log]
+    try:
+        md = fmpy.read_model_description(str(path), validate=False)
+    except ValidationError as e:
+        return problems + e.problems
+    except Exception as e:  # noqa: BLE001
+        return problems + [str(e)]
+    for variable in md.modelVariables:
+        variable.displayUnit = None
+        for alias in getattr(variable, "aliases", ()):
+            alias.displayUnit = None
+    return problems + validate_model_description(md, validate_variable_names=True,
+                                                 validate_model_structure=True)
+
+
 def check_fmpy_validation(path: Path, version: str | None = None) -> Result:
-    """``fmpy.validation.validate_fmu``: each problem it finds restates a rule of the
+    """fmpy's validation (``fmpy_problems``): each problem it finds restates a rule of the
     standard (``auvtrack.check.rules.fmpy_rules``): an error."""
-    from fmpy.validation import validate_fmu
-    problems = validate_fmu(str(path))
+    problems = fmpy_problems(path)
     if problems:
         return finding("fmpy validation", f"{len(problems)} problem(s): {listing(problems, 5)}",
                        ERROR, "; ".join(fmpy_rules(problems, version)))
@@ -176,6 +212,30 @@ def fmi1_units(xml: bytes) -> set[str]:
                 "UnitDefinitions/BaseUnit/DisplayUnitDefinition")}) - {None}
 
 
+def display_unit_problems(md, reals, unit: dict) -> list[str]:
+    """The display units the standard rules out (FMI 1.0's are not read): a ``displayUnit``
+    (of the variable, else of its declaredType) without a unit (FMI 2.0 §2.2.7: "It is an
+    error if displayUnit is defined in element Real, but unit is not"; FMI 3.0: "If
+    displayUnit is defined a unit must also be defined"); one that is not a DisplayUnit
+    of its (defined) unit only in FMI 3.0 ("referencing to a <DisplayUnit> which must
+    exist under <UnitDefinitions><Unit>"): FMI 2.0 says such a displayUnit "is ignored"."""
+    if md.fmiVersion not in ("2.0", "3.0"):
+        return []
+    shown = {u.name: {d.name for d in u.displayUnits} for u in md.unitDefinitions}
+    problems = []
+    for v in reals:
+        display = v.displayUnit or getattr(v.declaredType, "displayUnit", None)
+        if not display:
+            continue
+        if not unit[v.name]:
+            problems.append(f"{v.name} (displayUnit '{display}' without a unit)")
+        elif (md.fmiVersion == "3.0" and unit[v.name] in shown
+              and display not in shown[unit[v.name]]):
+            problems.append(f"{v.name} (displayUnit '{display}' is no DisplayUnit of "
+                            f"'{unit[v.name]}')")
+    return problems
+
+
 def check_units(md, required: bool = False, xml: bytes | None = None) -> Result:
     """Units in UnitDefinitions; a Real (FMI 3.0: Float32, Float64) without one fails only
     when ``required`` (a role)."""
@@ -186,13 +246,19 @@ def check_units(md, required: bool = False, xml: bytes | None = None) -> Result:
     unit = {v.name: v.unit or getattr(v.declaredType, "unit", None) for v in reals}
     missing = [name for name, u in unit.items() if not u]
     undefined = sorted({f"{name} ({u})" for name, u in unit.items() if u and u not in defined})
+    displays = display_unit_problems(md, reals, unit)
     kind = "Float32/Float64" if md.fmiVersion == "3.0" else "Real"
     without = f"{len(missing)} {kind} variable(s) without a unit: {listing(missing)}"
-    if undefined:   # an error, whatever else
-        said = f"unit(s) not in UnitDefinitions: {listing(undefined)}"
+    if undefined or displays:   # an error, whatever else
+        said = "; ".join(([f"unit(s) not in UnitDefinitions: {listing(undefined)}"]
+                          if undefined else [])
+                         + ([f"display unit(s) ruled out: {listing(displays)}"]
+                            if displays else []))
         said += (f"; {without}" + (" (the contract requires units)" if required else
                                    " (a warning only)")) if missing else ""
-        return finding("units", said, ERROR, UNITS[md.fmiVersion])
+        rules = ([UNITS[md.fmiVersion]] if undefined else []) + \
+            ([DISPLAY_UNITS[md.fmiVersion]] if displays else [])
+        return finding("units", said, ERROR, "; ".join(rules))
     if missing and required:
         return finding("units", f"{without} (the contract requires units)",
                        *severity_of("contract", md.fmiVersion))

@@ -78,6 +78,11 @@ ERRORS = {"crash", "status", "call", "state", "reset", "two instances", "logging
 UNITS = {"1.0": "FMI 1.0 'Definition of Units': a variable's unit is one of UnitDefinitions",
          "2.0": "FMI 2.0 §2.2.2 / §2.2.7: unit, the name of a Unit of UnitDefinitions",
          "3.0": "FMI 3.0 'Definition of Units': unit, the name of a Unit of UnitDefinitions"}
+DISPLAY_UNITS = {"2.0": "FMI 2.0 §2.2.7: it is an error if displayUnit is defined but unit "
+                       "is not (a displayUnit that is no DisplayUnit of the unit is ignored)",
+                 "3.0": "FMI 3.0 'Variable Types': displayUnit refers to a DisplayUnit that "
+                        "must exist under the Unit of unit; with displayUnit a unit must be "
+                        "defined"}
 XSD = {"1.0": "FMI 1.0: modelDescription.xml conforms to fmiModelDescription.xsd",
        "2.0": "FMI 2.0 §2.2: modelDescription.xml conforms to fmi2ModelDescription.xsd",
        "3.0": "FMI 3.0 'FMI Description Schema': modelDescription.xml conforms to "
