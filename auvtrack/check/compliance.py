@@ -269,6 +269,12 @@ def check_units(md, required: bool = False, xml: bytes | None = None) -> Result:
                   "UnitDefinitions")
 
 
+def unit_of(variable) -> str:
+    """A variable's unit: its own, else its declaredType's (FMI 2.0 §2.2.7, FMI 3.0: the
+    type's attributes are the variable's defaults), else ''."""
+    return variable.unit or getattr(variable.declaredType, "unit", None) or ""
+
+
 def check_contract(md, role_name: str) -> Result:
     """The role's inputs and outputs, as ``fmus/contract.py`` declares them."""
     role = ROLES[role_name]
@@ -291,8 +297,8 @@ def check_contract(md, role_name: str) -> Result:
         allowed = FMI3_TYPES.get(want.type, ()) if md.fmiVersion == "3.0" else (want.type,)
         if got.type not in allowed:
             problems.append(f"'{want.name}' is {got.type}, must be {' or '.join(allowed)}")
-        elif want.unit and (got.unit or "") != want.unit:
-            problems.append(f"'{want.name}' has unit '{got.unit or ''}', must be '{want.unit}'")
+        elif want.unit and unit_of(got) != want.unit:
+            problems.append(f"'{want.name}' has unit '{unit_of(got)}', must be '{want.unit}'")
     counts = f"{len(role.inputs)} inputs, {len(role.outputs)} outputs"
     if problems:
         return finding(name, f"{len(problems)} problem(s) against fmus/contract.py "
