@@ -98,25 +98,26 @@ def interfaces_of(md) -> list[str]:
 
 
 def check_model_description(path: Path, role: str | None = None):
-    """(Result, model description or None): FMI 1.0, 2.0 or 3.0, an interface, each one's
-    binary (none for this platform: a warning, an error with a role)."""
+    """(Result, model description or None, whether it can run here): FMI 1.0, 2.0 or 3.0,
+    an interface, each one's binary (none for this platform: a warning, an error with a
+    role; the model description is still returned for the checks that do not run it)."""
     name = "model description"
     try:
         md = fmpy.read_model_description(str(path), validate=False)
     except Exception as e:  # noqa: BLE001 - anything fmpy cannot read is reported
-        return finding(name, f"cannot be read: {e}", ERROR, DESCRIPTION["2.0"]), None
+        return finding(name, f"cannot be read: {e}", ERROR, DESCRIPTION["2.0"]), None, False
     if md.fmiVersion not in XSDS:
         return finding(name, f"fmiVersion is {md.fmiVersion!r}, not '1.0', '2.0' or '3.0'",
                        ERROR, "FMI 1.0, 2.0, 3.0: fmiVersion is \"1.0\", \"2.0\" or "
-                       "\"3.0\""), None
+                       "\"3.0\""), None, False
     present = interfaces_of(md)
     if not present:
         if getattr(md, "scheduledExecution", None) is not None:
             return Result(name, PASS, f"FMI 3.0 scheduled execution only, model "
-                          f"{md.modelName}, {len(md.modelVariables)} variables"), md
+                          f"{md.modelName}, {len(md.modelVariables)} variables"), md, True
         return finding(name, "neither <CoSimulation> nor <ModelExchange>: no interface to "
                        "check", ERROR, f"FMI {md.fmiVersion}: an FMU has at least one "
-                       "interface"), None
+                       "interface"), None, False
     binaries = sorted({binary_of(md, i) for i in present})
     with zipfile.ZipFile(path) as zf:
         missing = [b for b in binaries if b not in zf.namelist()]
@@ -124,10 +125,10 @@ def check_model_description(path: Path, role: str | None = None):
         severity, rule = severity_of("contract" if role else "no binary", md.fmiVersion)
         return finding(name, f"no {', '.join(missing)} in the archive", severity,
                        rule + (" (the role needs an FMU that runs here)" if role else "")), \
-            None
+            md, False
     kinds = " and ".join(NAMES[i] for i in present)
     return Result(name, PASS, f"FMI {md.fmiVersion} {kinds}, model {md.modelName}, "
-                  f"{len(md.modelVariables)} variables, {', '.join(binaries)}"), md
+                  f"{len(md.modelVariables)} variables, {', '.join(binaries)}"), md, True
 
 
 def select_interfaces(path: Path, md, asked: str | None) -> list[str]:
@@ -378,14 +379,14 @@ def check_fmu(path, role: str | None = None, steps: int = 10, timeout: float = 1
                          f"{', '.join(INTERFACE_CHOICES)})")
     xml = read_model_description_xml(path)
     report = Report(str(path), role, strict=strict)
-    result, md = check_model_description(path, role)
+    result, md, runnable = check_model_description(path, role)
     report.results.append(result)
     if md is None:
         later = ["fmpy validation", XSD_CHECK, "units", *DYNAMIC, EXIT, C_HOST,
                  SELF_CONTAINED]
         later += [f"contract {role}"] if role else []
         report.results += [Result(n, SKIP, "needs a readable FMI 1.0, 2.0 or 3.0 model "
-                                  "description and binary") for n in later]
+                                  "description") for n in later]
         return report
     report.version = md.fmiVersion
     report.interfaces = select_interfaces(path, md, interface)
@@ -394,8 +395,11 @@ def check_fmu(path, role: str | None = None, steps: int = 10, timeout: float = 1
                        check_units(md, required=role is not None, xml=xml)]
     clocks = check_clocks(md)
     report.results += [clocks] if clocks else []
-    for each in report.interfaces:
+    for each in report.interfaces if runnable else ():
         check_interface(report, path, md, each, steps, timeout, xml)
+    if not runnable:  # the model description's checks ran; these need the binary
+        report.results += [Result(n, SKIP, "needs a binary for this platform")
+                           for n in (*DYNAMIC, EXIT, C_HOST, SELF_CONTAINED)]
     if role:
         report.results.append(check_contract(md, role))
     return report
