@@ -35,6 +35,7 @@ import fmpy
 from lxml import etree
 
 from auvtrack.check.fmu_instance import NAMES, binary_of, default_step, interface_of
+from auvtrack.check.references import RULES as REFERENCE_RULES, reference_problems
 from auvtrack.check.report import (ERROR, FAIL, PASS, SKIP, WARNING, Report,  # noqa: F401
                                    Result, as_finding, finding, listing)
 from auvtrack.check.rules import (DESCRIPTION, DISPLAY_UNITS, UNITS, XSD as XSD_RULES, fmpy_rules,
@@ -100,12 +101,28 @@ def interfaces_of(md) -> list[str]:
 def check_model_description(path: Path, role: str | None = None):
     """(Result, model description or None, whether it can run here): FMI 1.0, 2.0 or 3.0,
     an interface, each one's binary (none for this platform: a warning, an error with a
-    role; the model description is still returned for the checks that do not run it)."""
+    role; the model description is still returned for the checks that do not run it), and
+    ModelStructure's references to the variables (``auvtrack.check.references``)."""
     name = "model description"
+    xml = read_model_description_xml(path)
+    unresolved = reference_problems(xml)
+    version = fmi_version(xml)
+    version = "3.0" if version and version.startswith("3.") else version
     try:
         md = fmpy.read_model_description(str(path), validate=False)
     except Exception as e:  # noqa: BLE001 - anything fmpy cannot read is reported
-        return finding(name, f"cannot be read: {e}", ERROR, DESCRIPTION["2.0"]), None, False
+        md, result, runnable = None, finding(name, f"cannot be read: {e}", ERROR, DESCRIPTION.get(
+            version, DESCRIPTION["2.0"])), False
+    else:
+        result, md, runnable = _read_description(path, md, role, name)
+    if unresolved:  # fmpy may have read it (index 0 as the last variable): the later checks run
+        result = finding(name, f"bad references to variables: {listing(unresolved, 5)}", ERROR,
+                         REFERENCE_RULES[version])
+    return result, md, runnable
+
+
+def _read_description(path: Path, md, role: str | None, name: str):
+    """``check_model_description`` of a model description fmpy has read."""
     if md.fmiVersion not in XSDS:
         return finding(name, f"fmiVersion is {md.fmiVersion!r}, not '1.0', '2.0' or '3.0'",
                        ERROR, "FMI 1.0, 2.0, 3.0: fmiVersion is \"1.0\", \"2.0\" or "
