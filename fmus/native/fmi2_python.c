@@ -43,6 +43,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <strings.h>
 #include <unistd.h>
 
 #include "fmi2_binary.h"
@@ -672,7 +673,8 @@ static int hex_value(char c)
 }
 
 /* The folder a resource location names: a file URI (file:///p, file://localhost/p,
- * file:/p, percent-encoded) or, as some hosts pass it, an absolute path; NULL otherwise. */
+ * file:/p, percent-encoded; the scheme and the host in any case, RFC 3986 3.1 and 3.2.2)
+ * or, as some hosts pass it, an absolute path; NULL otherwise. */
 static char *resource_folder(const char *location)
 {
     const char *p = location;
@@ -680,11 +682,11 @@ static char *resource_folder(const char *location)
     size_t n;
     if (!p)
         return NULL;
-    if (strncmp(p, "file:", 5) == 0) {
+    if (strncasecmp(p, "file:", 5) == 0) {
         p += 5;
         if (strncmp(p, "//", 2) == 0) {
             p += 2;
-            if (strncmp(p, "localhost", 9) == 0)
+            if (strncasecmp(p, "localhost", 9) == 0)
                 p += 9;
         }
     }

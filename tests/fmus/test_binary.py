@@ -199,15 +199,25 @@ print(repr(messages))
 """
 
 
-def instantiate_in_other_python(exe, folder: Path, env=None) -> tuple[str, list]:
+def instantiate_in_other_python(exe, folder: Path, env=None, uri=None) -> tuple[str, list]:
     md = read_model_description(str(folder))
     binary = folder / "binaries" / "linux64" / f"{md.coSimulation.modelIdentifier}.so"
     proc = subprocess.run([exe, "-c", INSTANTIATE_IN_ANOTHER_PYTHON, str(binary), md.guid,
-                           (folder / "resources").as_uri()], capture_output=True, text=True,
-                          timeout=60, env=env)
+                           uri or (folder / "resources").as_uri()], capture_output=True,
+                          text=True, timeout=60, env=env)
     assert proc.returncode == 0, proc.stderr
     answer, messages = proc.stdout.splitlines()
     return answer, eval(messages)
+
+
+def test_the_resource_uri_scheme_and_host_in_any_case(folders):
+    """RFC 3986 3.1 and 3.2.2: a URI's scheme and host are case-insensitive, so
+    FILE://LOCALHOST/... names the same folder as file://localhost/... (was refused)."""
+    resources = (folders["Target"] / "resources").as_uri()
+    assert resources.startswith("file:///")
+    uri = "FILE://LOCALHOST" + resources[len("file://"):]
+    assert instantiate_in_other_python(sys.executable, folders["Target"], uri=uri) == (
+        "INSTANCE", [])
 
 
 def test_a_host_running_another_python_runs_the_fmu_in_a_worker(folders):
