@@ -35,6 +35,10 @@ def execute(args) -> int:
     if args.xy and len(args.variables) < 2:
         raise UsageError("--xy needs at least two variables")
     columns = load_columns(path)
+    if "time" not in columns:
+        raise ReportError(f"{path}: no column 'time': not the results of a run")
+    if len(columns["time"]) == 0:
+        raise ReportError(f"{path}: no rows, only the header line")
     unknown = [v for v in args.variables if v not in columns]
     if unknown:
         raise UsageError(f"{path}: no column {', '.join(repr(u) for u in unknown)} "

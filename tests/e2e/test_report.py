@@ -208,3 +208,15 @@ def test_plot_names_an_unknown_variable(oscillator_run):
     proc = auvtrack("plot", oscillator_run, "Osc.q")
     assert proc.returncode == 2
     assert "'Osc.q'" in proc.stderr and "Traceback" not in proc.stderr
+
+
+@pytest.mark.parametrize("text, said", [
+    ("time,Vehicle.x\n", "no rows, only the header line"),             # was an empty figure
+    ("a,Vehicle.x\n1,2\n", "no column 'time': not the results of a run"),  # was a KeyError
+])
+def test_plot_of_results_without_rows_or_time_is_an_error(tmp_path, text, said):
+    (tmp_path / "results.csv").write_text(text)
+    proc = auvtrack("plot", tmp_path, "Vehicle.x")
+    assert proc.returncode == 1 and "Traceback" not in proc.stderr
+    assert proc.stderr.strip() == f"auvtrack: error: {tmp_path / 'results.csv'}: {said}"
+    assert not list(tmp_path.glob("*.png"))
