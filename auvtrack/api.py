@@ -85,14 +85,20 @@ def simulate(ssp: str | Path | None = None, *, stop_time: float | None = None,
     ``results_format``, ``parallel``, ...). Errors raise ``master.MasterError`` or
     ``auvtrack.build.BuildError`` with a one-line message.
     """
-    from master import simulate as run_master
+    from master import arguments, simulate as run_master
 
+    # checked before the scenario is built or anything is written
+    ssp = arguments.path(ssp, "ssp", optional=True)
+    out = arguments.path(out, "out", optional=True)
+    build_dir = arguments.path(build_dir, "build_dir", optional=True)
+    parameters = arguments.mapping(parameters, "parameters")
+    record = arguments.names(record, "record")
     if ssp is None:
         from auvtrack.build import build
         ssp = build(build_dir)
-    texts = {name: str(value) for name, value in (parameters or {}).items()}
+    texts = {name: str(value) for name, value in parameters.items()}
     result = run_master(ssp, out, stop_time=stop_time, step_size=step_size, parameters=texts,
-                        record=list(record), **options)
+                        record=record, **options)
     columns = result.data if out is None else _claims.load_columns(result.results_path)
     summary = summarise(columns, result.parameters)
     if out is not None:

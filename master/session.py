@@ -34,6 +34,7 @@ from typing import Callable
 
 import numpy as np
 
+from master import arguments
 from master.errors import MasterError
 from master.fmi.me import solvers_for
 from master.fmi.model import ModelCache
@@ -126,6 +127,9 @@ class Session:
 
     def __init__(self, ssp_path: str | Path, *, record: list[str] = (),
                  scratch: str | Path | None = None):
+        ssp_path = arguments.path(ssp_path, "ssp_path")
+        record = arguments.names(record, "record")
+        scratch = arguments.path(scratch, "scratch", optional=True)
         self._tmp = tempfile.TemporaryDirectory(prefix="master-session-", dir=scratch,
                                                 ignore_cleanup_errors=True)
         self._execution: Execution | None = None
@@ -182,6 +186,10 @@ class Session:
         if not self.usable:
             raise MasterError("the session is unusable after an FMU failed fatally; open a new one")
         began = _time.perf_counter()
+        parameters = arguments.mapping(parameters, "parameters")
+        parameter_sets = arguments.names(parameter_sets, "parameter_sets")
+        step_multiples = arguments.mapping(step_multiples, "step_multiples", keys="component")
+        events = arguments.path(events, "events", optional=True)
         options = _check_options(record_every, None)
         experiment = resolve_experiment(self.system.experiment, start_time, stop_time, step_size)
         start_values = (self._bindings

@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Sequence
 
-from master import scratch
+from master import arguments, scratch
 from master.errors import Interrupted, MasterError, uninterrupted
 from master.fmi.me import solvers_for
 from master.fmi.model import ModelCache
@@ -107,6 +107,15 @@ def simulate(ssp_path: str | Path, out_dir: str | Path | None = None, *,
     """
     began = _time.perf_counter()
     warn = warn or _LOG.warning
+    ssp_path = arguments.path(ssp_path, "ssp_path")
+    out_dir = arguments.path(out_dir, "out_dir", optional=True)
+    parameters = arguments.mapping(parameters, "parameters")
+    parameter_sets = arguments.names(parameter_sets, "parameter_sets")
+    step_multiples = arguments.mapping(step_multiples, "step_multiples", keys="component")
+    events = arguments.path(events, "events", optional=True)
+    record = arguments.names(record, "record")
+    parallel = arguments.names(parallel, "parallel") if parallel is not None else None
+    solvers = arguments.names(solvers, "solvers")
     options = _check_options(record_every, real_time)
     if fmu_timeout is not None and not (isinstance(fmu_timeout, (int, float))
                                         and math.isfinite(fmu_timeout) and fmu_timeout > 0):
@@ -345,7 +354,8 @@ def _multiples(given: dict[str, int], names: list[str]) -> dict[int, int]:
         if name not in names:
             raise MasterError(f"--step-multiple '{name}={n}': no component '{name}'")
         if isinstance(n, bool) or not isinstance(n, int) or n < 1:
-            raise MasterError(f"--step-multiple '{name}={n}': the multiple must be an integer >= 1")
+            raise MasterError(f"--step-multiple '{name}={n}': the multiple must be an integer >= 1 "
+                              f"(got {n!r})")
         result[names.index(name)] = n
     return result
 
