@@ -101,6 +101,28 @@ class Campaign:
     def parameter_names(self) -> list[str]:
         return [*self.fixed, *self.grid, *self.random, *self.seed_variables]
 
+    def fit_types(self, types: dict[str, str]) -> None:
+        """Fit the values to the FMI types of the variables they set (``types``: name ->
+        "Real", "Integer", ...), before any run: a whole number written as a Real for an
+        Integer or Enumeration variable (``2.0``; the values of ``{ from, to, num }``, which
+        are Reals; a list mixing ``1`` and ``1.5``, read as Reals) is that integer (was:
+        refused, ``'2.0' is not an Integer``, so ``{ from, to, num }`` could not set an
+        Integer). A distribution of Real numbers for a variable that is not Real is a
+        ``CampaignError`` naming it; other values are checked with the runs' values
+        (``runner.check_names``)."""
+        where = str(self.path)
+        for name, value in self.fixed.items():
+            self.fixed[name] = _fit(value, types[name])
+        for name, values in self.grid.items():
+            self.grid[name] = [_fit(v, types[name]) for v in values]
+        for name, (kind, args) in self.random.items():
+            if kind == "choice":
+                self.random[name] = (kind, [_fit(v, types[name]) for v in args])
+            elif kind != "integers" and types[name] != "Real":
+                raise CampaignError(f"{where}: [random] {name!r}: {kind} draws Real numbers, the "
+                                    f"variable is {_article(types[name])} (use integers = "
+                                    f"[low, high] or choice = [...])")
+
     def runs(self, ssp_digest: str) -> list[RunSpec]:
         """Every run of the campaign, in order; ``ssp_digest`` identifies the system."""
         grid_points = list(itertools.product(*self.grid.values())) if self.grid else [()]
@@ -301,6 +323,17 @@ def _values(value, at: str) -> list:
     elif len({type(v) for v in values}) > 1:
         raise CampaignError(f"{at}: values of mixed types")
     return values
+
+
+def _article(type_name: str) -> str:
+    return ("an " if type_name[0] in "AEIOU" else "a ") + type_name
+
+
+def _fit(value, type_name: str):
+    """A whole Real as an integer for an Integer or Enumeration variable (see fit_types)."""
+    if type_name in ("Integer", "Enumeration") and isinstance(value, float) and value.is_integer():
+        return int(value)
+    return value
 
 
 def _opt_str(head: dict, key: str, where: str) -> str | None:

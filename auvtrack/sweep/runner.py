@@ -75,11 +75,13 @@ def pack_ssp(path: Path) -> bytes:
 
 
 def check_names(ssp: Path, names: list[str], variables: list[str],
-                values: dict[str, list] | None = None) -> None:
+                values=None, fit=None) -> None:
     """Refuse, before any run, parameter names the system ``ssp`` (a .ssp, a .ssd or a
     folder) does not have or cannot set, values (``values``: name -> the values the runs
-    give it) that are not of the variable's type or out of its range, and metric variables
-    it does not have (reads the model descriptions only)."""
+    give it, or a function returning them) that are not of the variable's type or out of
+    its range, and metric variables it does not have (reads the model descriptions only).
+    ``fit(types)``, called with the parameters' FMI types (name -> "Real", "Integer", ...)
+    before the values are taken, may fit the campaign's values to them."""
     from master import MasterError
     from master.fmi.model import ModelCache
     from master.run.parameters import (integer_range, not_settable_reason, parse_value,
@@ -94,13 +96,18 @@ def check_names(ssp: Path, names: list[str], variables: list[str],
         system = flatten(load_ssd(source))
         cache = ModelCache(work / "fmus")
         models = [cache.load(c.path, source.display(c.path)) for c in system.components]
+        found = {}
         for name in names:
             i, var = resolve_name(name, system, models, f"parameter '{name}'")
             reason = not_settable_reason(var, models[i].fmi_version)
             if reason:
                 raise MasterError(f"parameter '{name}' cannot be set ({reason})")
-            limits = integer_range(models[i], var)
-            for value in (values or {}).get(name, ()):
+            found[name] = (var, integer_range(models[i], var))
+        if fit is not None:
+            fit({name: var.type for name, (var, _) in found.items()})
+        given = (values() if callable(values) else values) or {}
+        for name, (var, limits) in found.items():
+            for value in given.get(name, ()):
                 try:  # as the worker's session converts it (``master.session``)
                     parse_value(str(value), var.type, limits)
                 except ValueError as e:
@@ -231,9 +238,14 @@ def run_campaign(campaign: Campaign, out_dir: Path, *, workers: int | None = Non
     ssp = resolve_ssp(campaign, build_dir)
     ssp_bytes = pack_ssp(ssp)
     digest = hashlib.sha256(ssp_bytes).hexdigest()
-    specs = campaign.runs(digest)
+    specs = []
+
+    def fit(types: dict[str, str]) -> None:  # the values fitted to the types, then the runs
+        campaign.fit_types(types)
+        specs.extend(campaign.runs(digest))
     try:
-        check_names(ssp, campaign.parameter_names, list(record), distinct_values(specs))
+        check_names(ssp, campaign.parameter_names, list(record),
+                    lambda: distinct_values(specs), fit=fit)
     except MasterError as e:
         raise MasterError(f"{campaign.path}: {e}") from None
     store = RunStore(out_dir, campaign, specs, metric_columns)
