@@ -97,13 +97,19 @@ def simulate(ssp: str | Path | None = None, *, stop_time: float | None = None,
         from auvtrack.build import build
         ssp = build(build_dir)
     texts = {name: str(value) for name, value in parameters.items()}
-    result = run_master(ssp, out, stop_time=stop_time, step_size=step_size, parameters=texts,
-                        record=record, **options)
-    columns = result.data if out is None else _claims.load_columns(result.results_path)
-    summary = summarise(columns, result.parameters)
-    if out is not None:
-        write_records(out, ssp, result, summary, result.algorithm)
-    return Result(columns, result, summary, Path(out) if out is not None else None)
+    from contextlib import nullcontext
+    from master.output.outdir import FolderLock
+
+    # the folder held from the run to its records, as `auvtrack run` holds it: another run
+    # cannot come between the results and the run.json and summary.json that describe them
+    with FolderLock(out) if out is not None else nullcontext():
+        result = run_master(ssp, out, stop_time=stop_time, step_size=step_size,
+                            parameters=texts, record=record, **options)
+        columns = result.data if out is None else _claims.load_columns(result.results_path)
+        summary = summarise(columns, result.parameters)
+        if out is not None:
+            write_records(out, ssp, result, summary, result.algorithm)
+    return Result(columns, result, summary, out)
 
 
 def summarise(columns: dict[str, np.ndarray], parameters: dict) -> _claims.Summary | None:

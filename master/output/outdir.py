@@ -3,8 +3,12 @@
 ``FolderLock(folder)`` creates the folder when needed and takes an exclusive ``flock`` on
 the folder itself (no lock file is left behind). While one process holds it, another
 process's claim is refused with a ``MasterError`` naming the folder. The lock belongs to
-the process: claiming a folder this process holds already only counts (``auvtrack run``
-holds its output folder around ``simulate``, whose recorder claims it again). The kernel
+the thread that took it: claiming a folder this thread holds already only counts
+(``auvtrack run`` holds its output folder around ``simulate``, whose recorder claims it
+again); another thread's claim is refused as another process's is (two ``simulate`` calls
+in two threads of a script into one folder: the second removed the first one's partial
+results, which then failed with a FileNotFoundError, and the folder's run.json could
+describe one run and results.csv another). The kernel
 drops the lock when its process ends, however it ends, so a killed run leaves no stale
 lock; whoever holds the lock may remove the temporary files a killed run left. A folder
 the lock created is removed again when the last claim ends and it is still empty: a run
@@ -16,11 +20,13 @@ from __future__ import annotations
 
 import fcntl
 import os
+import threading
 from pathlib import Path
 
 from master.errors import MasterError
 
-_HELD: dict[str, list] = {}  # real path -> [file descriptor or None, claims]
+_HELD: dict[str, list] = {}  # real path -> [file descriptor or None, claims, thread ident]
+_GUARD = threading.Lock()    # _HELD's entries are made and dropped one thread at a time
 
 
 class FolderLock:
@@ -49,16 +55,21 @@ class FolderLock:
             raise MasterError(f"cannot create the output folder {self.folder}: "
                               f"{e.strerror or e}") from None
         key = os.path.realpath(self.folder)
-        held = _HELD.get(key)
-        if held is None:
-            try:
-                fd = _lock(self.folder)
-            except BaseException:
+        with _GUARD:
+            held = _HELD.get(key)
+            if held is not None and held[2] != threading.get_ident():
                 if created:
                     _remove_if_empty(self.folder)
-                raise
-            held = _HELD[key] = [fd, 0]
-        held[1] += 1
+                raise MasterError(_in_use(self.folder))
+            if held is None:
+                try:
+                    fd = _lock(self.folder)
+                except BaseException:
+                    if created:
+                        _remove_if_empty(self.folder)
+                    raise
+                held = _HELD[key] = [fd, 0, threading.get_ident()]
+            held[1] += 1
         self._key, self._created = key, created
 
     def release(self) -> None:
@@ -66,15 +77,16 @@ class FolderLock:
         key, self._key = self._key, None
         if key is None:
             return
-        held = _HELD[key]
-        held[1] -= 1
-        if held[1]:
-            return
-        del _HELD[key]
-        if self._created:
-            _remove_if_empty(self.folder)
-        if held[0] is not None:
-            os.close(held[0])
+        with _GUARD:  # unlocked before another thread may claim the folder
+            held = _HELD[key]
+            held[1] -= 1
+            if held[1]:
+                return
+            del _HELD[key]
+            if self._created:
+                _remove_if_empty(self.folder)
+            if held[0] is not None:
+                os.close(held[0])
 
 
 def _lock(folder: Path) -> int | None:
@@ -85,9 +97,7 @@ def _lock(folder: Path) -> int | None:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
             os.close(fd)
-            raise MasterError(f"output folder {folder} is in use by another run (it holds "
-                              "the folder's lock); wait for that run to end or choose another "
-                              "folder") from None
+            raise MasterError(_in_use(folder)) from None
         except OSError:  # a file system without flock
             os.close(fd)
             return None
@@ -100,6 +110,11 @@ def _lock(folder: Path) -> int | None:
         os.close(fd)
         folder.mkdir(parents=True, exist_ok=True)
     raise MasterError(f"output folder {folder} keeps being replaced by another process")
+
+
+def _in_use(folder: Path) -> str:
+    return (f"output folder {folder} is in use by another run (it holds the folder's lock); "
+            "wait for that run to end or choose another folder")
 
 
 def _remove_if_empty(folder: Path) -> None:

@@ -343,6 +343,39 @@ def test_a_stale_temporary_file_goes_and_a_locked_folder_is_refused(tmp_path):
     assert other.stdout == "" and other.returncode == 0, other.stderr   # free again
 
 
+def test_another_thread_of_the_process_is_refused_the_folder(tmp_path):
+    """Two runs in two threads of one script into one folder: the second is refused as
+    another process's is (it removed the first one's partial results, whose commit then
+    failed with a FileNotFoundError). The thread holding the folder may claim it again."""
+    import threading
+
+    from master.output.outdir import FolderLock
+
+    out = tmp_path / "out"
+    rec = Recorder(out, (Column("x", 0, "Real"),), "csv")
+    with FolderLock(out):   # this thread's own claim only counts
+        pass
+    seen = []
+
+    def other():
+        try:
+            Recorder(out, (Column("x", 0, "Real"),), "csv")
+        except MasterError as e:
+            seen.append(str(e))
+    thread = threading.Thread(target=other)
+    thread.start()
+    thread.join()
+    assert seen == [f"output folder {out} is in use by another run (it holds the folder's "
+                    "lock); wait for that run to end or choose another folder"]
+    assert [p.name for p in out.iterdir()] == [rec._tmp.name]   # the first run's file stays
+    rec.observe(0.0, [1.0])
+    assert rec.commit().read_text() == "time,x\n0.0,1.0\n"
+    thread = threading.Thread(target=lambda: Recorder(out, (Column("x", 0, "Real"),)).commit())
+    thread.start()
+    thread.join()   # free again, for any thread
+    assert (out / "results.csv").read_text() == "time,x\n"
+
+
 def test_wide_recordings_get_shorter_blocks(tmp_path, monkeypatch):
     import master.output.recorder as recorder
 
