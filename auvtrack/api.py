@@ -98,13 +98,15 @@ def simulate(ssp: str | Path | None = None, *, stop_time: float | None = None,
         ssp = build(build_dir)
     texts = {name: str(value) for name, value in parameters.items()}
     from contextlib import nullcontext
+    from auvtrack.earlier_run import replacing_earlier_run
     from master.output.outdir import FolderLock
 
     # the folder held from the run to its records, as `auvtrack run` holds it: another run
     # cannot come between the results and the run.json and summary.json that describe them
     with FolderLock(out) if out is not None else nullcontext():
-        result = run_master(ssp, out, stop_time=stop_time, step_size=step_size,
-                            parameters=texts, record=record, **options)
+        with replacing_earlier_run(out) if out is not None else nullcontext():
+            result = run_master(ssp, out, stop_time=stop_time, step_size=step_size,
+                                parameters=texts, record=record, **options)
         columns = result.data if out is None else _claims.load_columns(result.results_path)
         summary = summarise(columns, result.parameters)
         if out is not None:

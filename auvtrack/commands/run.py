@@ -228,8 +228,9 @@ def _execute(args) -> int:
     if ssp is None:
         from auvtrack.build import build
         ssp = build(args.build_dir)
-    earlier = _earlier_products(args.out)
-    try:
+    from auvtrack.earlier_run import replacing_earlier_run
+
+    with replacing_earlier_run(args.out):
         if args.engine == "libcosim":
             result = _run_libcosim(args, ssp, parameters)
         else:
@@ -237,48 +238,12 @@ def _execute(args) -> int:
 
             with interrupt.unstuck("an FMU call in this process", before_exit=scratch.remove_all):
                 result = _simulate(args, ssp, parameters, multiples)
-    finally:
-        _remove_stale(args.out, earlier)
     try:
         return _report(args, ssp, result)
     except KeyboardInterrupt:  # after the run: its results are whole, what follows is not
         from master.errors import Interrupted
         raise Interrupted(f"the run was complete, results in {result.results_path}; not all "
                           "of its summary, records, figures and report were written") from None
-
-
-def _identity(path: Path):
-    try:
-        st = path.stat()
-    except OSError:
-        return None
-    return (st.st_ino, st.st_mtime_ns, st.st_size)
-
-
-def _earlier_products(out: Path) -> dict:
-    """What an earlier run left in ``out`` beside its results (run.json, summary.json, the
-    figures, report.html), each with its identity, and the identity of its results file."""
-    from auvtrack.plots import PAPER_FIGURES
-    from master.output.results import results_file
-
-    results = results_file(out)
-    names = ("run.json", "summary.json", "report.html", *PAPER_FIGURES)
-    products = {out / n: _identity(out / n) for n in names}
-    return {"results": (results, results and _identity(results)),
-            "products": {p: i for p, i in products.items() if i is not None}}
-
-
-def _remove_stale(out: Path, earlier: dict) -> None:
-    """Once this run has replaced the earlier run's results (the recorder removes them as
-    it starts), remove what the earlier run wrote beside them and this run has not
-    rewritten: a report, figures, summary or run record of another run must not pass for
-    this one's (this run writes its own after it)."""
-    results, identity = earlier["results"]
-    if not earlier["products"] or (results is not None and _identity(results) == identity):
-        return  # nothing left, or the run failed before it touched the results
-    for path, was in earlier["products"].items():
-        if _identity(path) == was:
-            path.unlink(missing_ok=True)
 
 
 def _report(args, ssp, result) -> int:
