@@ -35,7 +35,6 @@ import fmpy
 from lxml import etree
 
 from auvtrack.check.fmu_instance import NAMES, binary_of, default_step, interface_of
-from auvtrack.check.references import RULES as REFERENCE_RULES, reference_problems
 from auvtrack.check.report import (ERROR, FAIL, PASS, SKIP, WARNING, Report,  # noqa: F401
                                    Result, as_finding, finding, listing)
 from auvtrack.check.rules import (DESCRIPTION, DISPLAY_UNITS, UNITS, XSD as XSD_RULES, fmpy_rules,
@@ -98,11 +97,84 @@ def interfaces_of(md) -> list[str]:
     return [i for i in ("cs", "me") if interface_of(md, i) is not None]
 
 
+# --- ModelStructure's references to the variables -------------------------------------
+# Read from the XML before fmpy reads it: fmpy turns an FMI 2.0 ``index="0"`` into the last
+# variable (Python's ``[-1]``), and an index or FMI 3.0 value reference that names no
+# variable ends its reading with a bare ``list index out of range`` or ``KeyError``.
+# FMI 2.0 §2.2.8: each ``Unknown`` of ``ModelStructure`` names a variable by ``index``, its
+# 1-based position in ``ModelVariables``; ``dependencies`` lists such indices. FMI 3.0
+# 'Model Structure': each element names a variable by ``valueReference``, and
+# ``dependencies`` lists value references; 'Variables': value references are unique.
+
+REFERENCE_RULES = {"2.0": "FMI 2.0 §2.2.8: ModelStructure's index and dependencies are 1-based "
+                "positions in ModelVariables",
+         "3.0": "FMI 3.0 'Model Structure', 'Variables': ModelStructure's valueReference and "
+                "dependencies name variables; value references are unique"}
+
+
+def reference_problems(xml: bytes) -> list[str]:
+    """What the ModelStructure of an FMI 2.0 or 3.0 ``modelDescription.xml`` refers to that
+    is not there (each naming the element and its line), and FMI 3.0 value references
+    given twice; [] for other versions and for XML that does not parse (the schema check
+    reports it)."""
+    try:
+        root = etree.fromstring(xml, etree.XMLParser(resolve_entities=False, no_network=True))
+    except etree.XMLSyntaxError:
+        return []
+    version = root.get("fmiVersion", "")
+    structure = root.find("ModelStructure")
+    if version == "2.0":
+        variables = root.find("ModelVariables")
+        count = 0 if variables is None else len(variables.findall("ScalarVariable"))
+        return _unresolved(structure, "index", lambda i: 1 <= i <= count, f"not 1 .. {count}")
+    if version.startswith("3."):
+        variables = root.find("ModelVariables")
+        known: dict[int, int] = {}
+        problems = []
+        for v in (() if variables is None else variables):
+            if not isinstance(v.tag, str) or v.get("valueReference") is None:
+                continue
+            try:
+                vr = int(v.get("valueReference"))
+            except ValueError:
+                continue  # the schema check reports it
+            if vr in known:
+                problems.append(f"<{v.tag} name=\"{v.get('name')}\"> (line {v.sourceline}): "
+                                f"valueReference {vr} is already that of the variable at "
+                                f"line {known[vr]}")
+            known.setdefault(vr, v.sourceline)
+        return problems + _unresolved(structure, "valueReference", known.__contains__,
+                                      "no variable has it")
+    return []
+
+
+def _unresolved(structure, attribute: str, exists, why: str) -> list[str]:
+    """The references of ``structure``'s elements (``attribute`` and ``dependencies``)
+    that ``exists`` refuses."""
+    problems = []
+    for element in (() if structure is None else structure.iter()):
+        if not isinstance(element.tag, str) or element is structure:
+            continue
+        where = f"<{element.tag}> (line {element.sourceline})"
+        refs = [(attribute, element.get(attribute))] + [
+            ("dependencies", d) for d in (element.get("dependencies") or "").split()]
+        for name, text in refs:
+            if text is None:
+                continue
+            try:
+                ok = exists(int(text))
+            except ValueError:
+                continue  # not a number: the schema check reports it
+            if not ok:
+                problems.append(f"{where}: {name} {text}: {why}")
+    return problems
+
+
 def check_model_description(path: Path, role: str | None = None):
     """(Result, model description or None, whether it can run here): FMI 1.0, 2.0 or 3.0,
     an interface, each one's binary (none for this platform: a warning, an error with a
     role; the model description is still returned for the checks that do not run it), and
-    ModelStructure's references to the variables (``auvtrack.check.references``)."""
+    ModelStructure's references to the variables (``reference_problems``)."""
     name = "model description"
     xml = read_model_description_xml(path)
     unresolved = reference_problems(xml)

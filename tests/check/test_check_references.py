@@ -1,4 +1,4 @@
-"""ModelStructure's references to the variables (auvtrack.check.references), checked in the
+"""ModelStructure's references to the variables (compliance.reference_problems), checked in the
 XML before fmpy reads it. Before, an FMI 2.0 index out of range or an FMI 3.0 value
 reference that no variable has was "cannot be read: list index out of range" (or a bare
 number) under FMI 2.0's zip rule, and index="0" passed (fmpy reads it as the last variable)."""
