@@ -1,4 +1,4 @@
-"""``auvtrack build``: the five FMUs and the paper scenario's SSP."""
+"""``auvtrack build``: our FMUs and the paper scenario's SSP files."""
 from __future__ import annotations
 
 
@@ -9,10 +9,11 @@ NAME = "build"
 
 
 def add_parser(sub):
-    b = sub.add_parser(NAME, help="build the five FMUs and the paper scenario's .ssp",
-                       description="Build the five FMUs (BUILD_DIR/fmus/) and the paper "
-                       "scenario as an SSP folder (BUILD_DIR/paper/) and archive "
-                       "(BUILD_DIR/paper.ssp). Skipped when the sources are unchanged. "
+    b = sub.add_parser(NAME, help="build our FMUs and the paper scenario's .ssp files",
+                       description="Build our FMUs (BUILD_DIR/fmus/: the paper's five, "
+                       "EkfEstimator and VehicleME) and the paper scenario as an SSP folder "
+                       "(BUILD_DIR/paper/) and archive (BUILD_DIR/paper.ssp), and its EKF "
+                       "variant (BUILD_DIR/paper_ekf/, paper_ekf.ssp). Skipped when the sources are unchanged. "
                        "The FMUs are self-contained (each carries the Python runtime it "
                        "needs) unless --tool-coupled.")
     b.add_argument("--build-dir", type=path_arg,
