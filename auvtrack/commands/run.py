@@ -111,7 +111,7 @@ def add_parser(sub):
     r.add_argument("--rollback", action="store_true",
                    help="save every FMU's state before each step, so that a discarded step "
                    "is retried in 2, 4, 8 sub-steps (needs FMU state support; costs time "
-                   "each step: +60%% on the paper run)")
+                   "each step: the paper run 2.61 -> 6.16 s in one process, docs/master.md)")
     r.add_argument("--parallel", action="append", default=None, metavar="COMP",
                    help="run component COMP's FMU in a worker process of its own, stepping "
                    "in parallel with the others; same results (repeatable; default: the "
