@@ -1,7 +1,7 @@
 # Set-up, build, run and test. `make run`, `make build` and `make test` each create the
 # virtual environment and install the project first, so any works on a fresh clone: `run` and
 # `build` the package alone (what running needs), `test` the package and the dev extra (pytest,
-# playwright, libcosimpy, ecospy, hypothesis), added to the same environment.
+# pytest-xdist, playwright, libcosimpy, ecospy, hypothesis, pipx), added to the same environment.
 VENV   ?= .venv
 PYTHON ?= python3
 PY      = $(VENV)/bin/python
