@@ -7,8 +7,11 @@ decompressed) names the extraction, so a copy of the same archive anywhere (the 
 archive holds, the same file in another folder) finds it again. A new FMU is
 extracted into a temporary folder beside the others and renamed into place (two processes
 extracting the same FMU at once: the first rename wins, the other's copy is removed), then
-marked ready; a use touches the mark. When the extractions together exceed ``MAX_BYTES``,
-the least recently used ones not used within ``KEEP_S`` are removed.
+marked ready; a use touches the mark where it can (a read-only folder of extractions, or
+one another user made, is used as it is). When the extractions together exceed
+``MAX_BYTES``, the least recently used ones not used within ``KEEP_S`` are removed. The
+folders get the mode the umask gives (as ``mkdir``), so that users who share a folder of
+extractions (``AUVTRACK_FMU_CACHE``) can read each other's.
 
 The folder is ``$AUVTRACK_FMU_CACHE``, else ``<user cache>/auvtrack/fmus-extracted``
 (``platformdirs``: on Linux ``$XDG_CACHE_HOME``, by default ``~/.cache``);
@@ -20,8 +23,8 @@ from __future__ import annotations
 
 import hashlib
 import os
+import secrets
 import shutil
-import tempfile
 import time
 import zipfile
 from pathlib import Path
@@ -81,16 +84,31 @@ def _prune(root: Path, now: float) -> None:
         total -= size
 
 
+def _new_folder(root: Path, prefix: str) -> Path:
+    """A new folder ``root/prefix<random>`` with the mode the umask gives (tempfile.mkdtemp's
+    is 0700, which would keep other users out of a shared folder of extractions)."""
+    while True:
+        work = root / f"{prefix}{secrets.token_hex(4)}"
+        try:
+            work.mkdir()
+            return work
+        except FileExistsError:
+            continue
+
+
 def extracted(archive: zipfile.ZipFile, root: Path, extract) -> Path:
     """The extraction of the (already checked) ``archive`` under ``root``: an existing one,
     else ``extract(folder)`` into a new folder moved into place."""
     folder = root / fingerprint(archive)
     mark = folder.with_name(folder.name + READY)
     if mark.is_file() and folder.is_dir():
-        os.utime(mark)
+        try:
+            os.utime(mark)
+        except OSError:   # a read-only folder, another user's mark: only its age is lost
+            pass
         return folder
     root.mkdir(parents=True, exist_ok=True)
-    work = Path(tempfile.mkdtemp(prefix=f"{folder.name}.part-", dir=root))
+    work = _new_folder(root, f"{folder.name}.part-")
     try:
         extract(work)
         try:

@@ -120,3 +120,36 @@ def test_the_default_folder_is_in_the_user_cache(monkeypatch, tmp_path):
     monkeypatch.delenv(ex.ENVIRONMENT, raising=False)
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
     assert ex.cache_root() == tmp_path / "auvtrack" / "fmus-extracted"
+
+
+def test_a_ready_extraction_is_used_where_its_mark_cannot_be_touched(fmus, tmp_path, cache,
+                                                                       monkeypatch):
+    """A read-only folder of extractions (a CI image's), or one whose marks another user
+    made: the extraction is there whole, so the run uses it (was: 'cannot extract the FMU
+    into ...: Read-only file system', from touching the mark)."""
+    folder, calls = cache
+    first = simulate(system(fmus, tmp_path / "a"), tmp_path / "out_a")
+    real = os.utime
+
+    def read_only(path, *args, **kwargs):
+        if str(path).startswith(str(folder)):
+            raise OSError(30, "Read-only file system", str(path))
+        return real(path, *args, **kwargs)
+    monkeypatch.setattr(os, "utime", read_only)
+    again = simulate(system(fmus, tmp_path / "b"), tmp_path / "out_b")
+    assert len(calls) == 2
+    assert first.results_path.read_bytes() == again.results_path.read_bytes()
+
+
+def test_extractions_get_the_umask_mode_for_a_shared_folder(fmus, tmp_path):
+    """Users who share AUVTRACK_FMU_CACHE read each other's extractions: a folder has the
+    mode the umask gives, as mkdir's (was tempfile's 0700: another user's run found the
+    extraction ready and could not read it)."""
+    old = os.umask(0o022)
+    try:
+        with zipfile.ZipFile(fmus["source"]) as archive:
+            found = ex.extracted(archive, tmp_path / "root",
+                                 lambda f: fmpy.extract(fmus["source"], f))
+    finally:
+        os.umask(old)
+    assert found.stat().st_mode & 0o777 == 0o755
