@@ -41,8 +41,10 @@ def write_whole(target: Path, write) -> Path:
 
 
 def cache_root() -> Path:
-    import platformdirs
-    return Path(platformdirs.user_cache_dir(APP, appauthor=False))
+    """The per-user cache folder (``master.usercache``: MasterError, one line, where there
+    is none, e.g. no HOME and a user id without a home directory)."""
+    from master import usercache  # noqa: PLC0415
+    return usercache.folder()
 
 
 def run_results(folder: Path) -> Path:

@@ -41,8 +41,8 @@ def cache_root() -> Path | None:
     given = os.environ.get(ENVIRONMENT)
     if given is not None:
         return None if given.strip().lower() in OFF or not given.strip() else Path(given)
-    import platformdirs
-    return Path(platformdirs.user_cache_dir("auvtrack", appauthor=False)) / "fmus-extracted"
+    from master import usercache  # noqa: PLC0415
+    return usercache.folder() / "fmus-extracted"
 
 
 def fingerprint(archive: zipfile.ZipFile) -> str:

@@ -8,10 +8,10 @@ else ``cc`` or ``gcc``) into ``<user cache>/auvtrack/native`` (``platformdirs``)
 after the SHA-256 of the source and the compiler's flags and after the machine, and
 loaded by every later process. Two processes compiling at once each write their own file
 and rename it into place; one killed meanwhile leaves its ``.part`` file, which a later
-compilation removes once it is an hour old. Without a compiler, or when the compilation
-fails (its error is kept beside the library's name, ``.failed``, and it is not tried
-again for this source), ``library`` returns None and the caller uses its Python loop: the
-same results.
+compilation removes once it is an hour old. Without a compiler, without a user cache
+folder (``master.usercache``), or when the compilation fails (its error is kept beside the
+library's name, ``.failed``, and it is not tried again for this source), ``library``
+returns None and the caller uses its Python loop: the same results.
 """
 from __future__ import annotations
 
@@ -26,6 +26,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from master.errors import MasterError
+
 _COMPILE_S = 60.0
 _STALE_S = 3600.0  # a .part file this old belongs to no compilation still running
 # IEEE arithmetic exactly as written (no fused multiply-add): the C loops must give
@@ -35,8 +37,8 @@ _FLAGS = ("-shared", "-fPIC", "-O2", "-ffp-contract=off", "-fvisibility=hidden",
 
 def cache_folder() -> Path:
     """Where the compiled libraries are kept."""
-    import platformdirs  # noqa: PLC0415 - only when a library is looked for
-    return Path(platformdirs.user_cache_dir("auvtrack", appauthor=False)) / "native"
+    from master import usercache  # noqa: PLC0415 - only when a library is looked for
+    return usercache.folder() / "native"
 
 
 def _remove_stale_parts(folder: Path) -> None:
@@ -93,7 +95,7 @@ def library(source: Path):
         if not dest.exists():
             return None
         return ctypes.CDLL(str(dest))
-    except OSError:
+    except (OSError, MasterError):   # MasterError: no user cache folder to keep it in
         return None
 
 
