@@ -84,6 +84,10 @@ def load_model(path: Path, display: str, unzipdir: Path, implementation: str = "
     def extract(folder: Path) -> None:
         try:
             fmpy.extract(path, folder)
+        except OSError as e:
+            if e.filename is not None and Path(e.filename) == Path(path):   # the FMU itself
+                raise MasterError(f"{display}: cannot read the FMU: {e.strerror or e}") from None
+            raise   # writing the extraction (a full disk): the callers name its folder
         except Exception as e:  # fmpy raises plain Exceptions with readable text
             raise MasterError(f"{display}: cannot read the FMU: {e}") from None
 
@@ -100,8 +104,12 @@ def load_model(path: Path, display: str, unzipdir: Path, implementation: str = "
     except zipfile.BadZipFile:
         raise MasterError(f"{display}: not an FMU (not a ZIP archive)") from None
     if extractions is None:
-        unzipdir.mkdir(parents=True)
-        extract(unzipdir)
+        try:
+            unzipdir.mkdir(parents=True)
+            extract(unzipdir)
+        except OSError as e:
+            raise MasterError(f"{display}: cannot extract the FMU into {unzipdir}: "
+                              f"{e.strerror or e}") from None
     return read_extracted(path, display, unzipdir, implementation)
 
 

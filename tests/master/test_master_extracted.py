@@ -7,6 +7,7 @@ import os
 import shutil
 import time
 import zipfile
+from pathlib import Path
 
 import fmpy
 import mastertest_kit as kit
@@ -153,3 +154,24 @@ def test_extractions_get_the_umask_mode_for_a_shared_folder(fmus, tmp_path):
     finally:
         os.umask(old)
     assert found.stat().st_mode & 0o777 == 0o755
+
+
+@pytest.mark.parametrize("where", ["cache", "off"])
+def test_a_full_disk_is_named_as_the_folder_it_fills(fmus, tmp_path, cache, monkeypatch, where):
+    """No space left while extracting: an error naming the folder being written, not the
+    FMU (was 'cannot read the FMU: [Errno 28] No space left on device'), and no partial
+    extraction left."""
+    folder, _ = cache
+    if where == "off":
+        monkeypatch.setenv(ex.ENVIRONMENT, "off")
+
+    def full(fmu, dest, *args, **kwargs):
+        (Path(dest) / "half").write_text("x")
+        raise OSError(28, "No space left on device")
+    monkeypatch.setattr(fmpy, "extract", full)
+    with pytest.raises(MasterError) as e:
+        simulate(system(fmus, tmp_path / "a"), tmp_path / "out")
+    assert "cannot extract the FMU into" in str(e.value), str(e.value)
+    assert "No space left on device" in str(e.value) and "cannot read" not in str(e.value)
+    if where == "cache":
+        assert str(folder) in str(e.value) and not list(folder.glob("*.part-*"))
