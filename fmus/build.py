@@ -54,6 +54,7 @@ from pathlib import Path
 from fmus.runtime import archive, bytecode
 from fmus.compiler import NATIVE, FmuBuildError, compile_native, find_cc
 from fmus.runtime import trace
+from fmus.runtime.cache import entry as cache_entry
 
 HERE = Path(__file__).resolve().parent
 COMPONENTS = HERE.parent / "components"
@@ -265,7 +266,7 @@ def _prebuilt_or_compiled(stamp: str, digest: str, names: tuple[str, ...], compi
                           cache: Path | None = None):
     """The wheel's binaries ``names`` when ``PREBUILT/stamp`` holds ``digest`` (they were
     compiled from these sources); else those ``cache`` keeps for ``digest`` and this
-    compiler (compiled once, into a new folder renamed into place); else (no cache)
+    compiler (compiled once, into a new folder renamed into place, ``fmus.runtime.cache``); else (no cache)
     ``compile_into(a new temporary folder)``."""
     stamp_file = PREBUILT / stamp
     if stamp_file.is_file() and stamp_file.read_text().strip() == digest:
@@ -274,20 +275,9 @@ def _prebuilt_or_compiled(stamp: str, digest: str, names: tuple[str, ...], compi
         folder = Path(tempfile.mkdtemp(prefix="auvtrack_binary_"))
         atexit.register(shutil.rmtree, folder, True)
         return compile_into(folder)
-    entry = cache / _compiler_key(digest)
-    if not all((entry / name).is_file() for name in names):
-        cache.mkdir(parents=True, exist_ok=True)
-        partial = Path(tempfile.mkdtemp(prefix=f"{entry.name}.", dir=cache))
-        try:
-            compile_into(partial)
-            partial.rename(entry)
-        except OSError:      # another build made it meanwhile
-            shutil.rmtree(partial, ignore_errors=True)
-            if not all((entry / name).is_file() for name in names):
-                raise
-        except BaseException:  # a failure or an interruption: nothing half made stays
-            shutil.rmtree(partial, ignore_errors=True)
-            raise
+    # compiled by one build at a time; what a killed build left is removed (runtime/cache.py)
+    entry = cache_entry(cache, _compiler_key(digest),
+                        lambda e: all((e / name).is_file() for name in names), compile_into)
     return tuple(entry / name for name in names)
 
 

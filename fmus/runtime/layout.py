@@ -15,7 +15,8 @@ from what the FMUs need (``collect.Needs``)::
 
 A cache folder (``cache``) keeps each runtime under the digest of its inputs (the files
 used, their sizes and times, this code): a later build with the same Python and packages
-links the tree instead of building it again. The layout is deterministic, so the same
+links the tree instead of building it again; one build at a time lays it out there
+(``fmus.runtime.cache``). The layout is deterministic, so the same
 inputs give the same runtime digest.
 """
 from __future__ import annotations
@@ -35,6 +36,7 @@ from pathlib import Path
 
 from fmus.runtime import bytecode
 from fmus.runtime import archive, elf, relocate
+from fmus.runtime.cache import entry as cache_entry
 from fmus.runtime.collect import STDLIB, Needs
 
 VERSION = f"{sys.version_info.major}.{sys.version_info.minor}"
@@ -96,20 +98,9 @@ def runtime_for(needs: Needs, dest: Path, cache: Path | None = None) -> Runtime:
     holds one of the same inputs, else laid out (and kept there)."""
     if cache is None:
         return _built(needs, dest)
-    entry = cache / inputs_key(needs)
-    if not (entry / "runtime.json").is_file():
-        cache.mkdir(parents=True, exist_ok=True)
-        partial = Path(tempfile.mkdtemp(prefix=f"{entry.name}.", dir=cache))
-        try:
-            _built(needs, partial)
-            partial.rename(entry)
-        except OSError:      # another build made it meanwhile
-            shutil.rmtree(partial, ignore_errors=True)
-            if not (entry / "runtime.json").is_file():
-                raise
-        except BaseException:  # interrupted: nothing half laid out stays in the cache
-            shutil.rmtree(partial, ignore_errors=True)
-            raise
+    # made by one build at a time; what a killed build half laid out is removed (cache.py)
+    entry = cache_entry(cache, inputs_key(needs), lambda e: (e / "runtime.json").is_file(),
+                        lambda partial: _built(needs, partial))
     shutil.rmtree(dest, ignore_errors=True)
     shutil.copytree(entry, dest, copy_function=_link)
     return Runtime.load(dest)
