@@ -80,7 +80,10 @@ def collect(traces: list[dict]) -> Needs:
     for trace in traces:
         for name, file in trace["modules"].items():
             imported.add(name)
-            if not file or name.split(".")[0] in REPLACED:
+            if name.split(".")[0] in REPLACED:
+                continue
+            needs.stdlib.update(_named_source(name))
+            if not file:
                 continue
             path = Path(file).resolve()
             top = site_top(path)
@@ -100,6 +103,19 @@ def collect(traces: list[dict]) -> Needs:
     _add_parents(needs)
     _add_libraries(needs, mapped)
     return needs
+
+
+def _named_source(name: str) -> list[Path]:
+    """The stdlib source that importing the submodule ``name`` runs, which may not be the
+    file of the module ``sys.modules`` holds under that name: a module that puts another in
+    its place (Python 3.13's ``collections/abc.py`` installs ``_collections_abc``, which
+    3.13 freezes, as ``collections.abc``; the trace then names no file for it, and the
+    runtime lacked the file ``import collections.abc`` looks for). A top-level module the
+    build's Python froze is frozen in the runtime's libpython too: nothing to add."""
+    if "." not in name:
+        return []
+    base = STDLIB.joinpath(*name.split("."))
+    return [f for f in (base.with_suffix(".py"), base / "__init__.py") if f.is_file()]
 
 
 def _add_parents(needs: Needs) -> None:
