@@ -45,11 +45,15 @@ def hidden_folders() -> list[str]:
     import auvtrack
     import platformdirs
 
+    try:
+        user_cache = platformdirs.user_cache_dir()
+    except (RuntimeError, KeyError, OSError):  # no home directory: no user cache to hide
+        user_cache = None
     candidates = {sys.prefix, sys.base_prefix, sys.exec_prefix, sys.base_exec_prefix,
                   *(sysconfig.get_paths()[key] for key in ("purelib", "platlib", "stdlib")),
                   os.environ.get("PYENV_ROOT", os.path.expanduser("~/.pyenv")),
                   str(Path(auvtrack.__file__).resolve().parents[1]),
-                  platformdirs.user_cache_dir(), os.path.expanduser("~/.local/lib"),
+                  user_cache, os.path.expanduser("~/.local/lib"),
                   *glob.glob("/usr/lib/python3*"), *glob.glob("/usr/local/lib/python3*"),
                   *glob.glob("/usr/lib64/python3*")}
     folders = sorted({os.path.realpath(c) for c in candidates if c and os.path.isdir(c)})
