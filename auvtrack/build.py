@@ -25,9 +25,11 @@ from __future__ import annotations
 
 import fcntl
 import os
+import re
 import shutil
 import sys
 import sysconfig
+import time
 import zipfile
 from contextlib import contextmanager
 from pathlib import Path
@@ -133,9 +135,12 @@ def build(build_dir: Path | None = None, force: bool = False,
     run --build-dir X`` keeps X tool-coupled), self-contained for a new folder."""
     if tool_coupled is None:
         tool_coupled = build_dir is not None and holds_tool_coupled(build_dir)
+    cached = build_dir is None
     build_dir = (Path(build_dir).resolve() if build_dir is not None
                  else default_build_dir(tool_coupled))
     if not force and is_up_to_date(build_dir, tool_coupled):
+        if cached:
+            _mark_used(build_dir)
         return ssp_path(build_dir)
     for variant in scenario.VARIANTS:
         if not (SSP_SOURCES / variant).is_dir():
@@ -149,7 +154,66 @@ def build(build_dir: Path | None = None, force: bool = False,
         except OSError as e:
             raise BuildError(f"cannot write the build folder {build_dir}: "
                              f"{e.strerror or e} ({e.filename or build_dir})") from None
+    if cached:
+        prune_cache(build_dir)
     return ssp_path(build_dir)
+
+
+# the per-user cache keeps, besides the build in use, the builds used within a day and the
+# KEEP_BUILDS used last (another version, another venv, other installed packages: each has
+# its build, ~340 MB, and none was ever removed: 15 GB after a day of development)
+KEEP_BUILDS = 2
+KEEP_S = 86400.0
+_BUILD_NAME = re.compile(r"^.+-[0-9a-f]{16}$")
+
+
+def _mark_used(build_dir: Path) -> None:
+    """A run's use of a cached build: its stamp's time (best effort: a read-only cache)."""
+    try:
+        os.utime(build_dir / ".stamp")
+    except OSError:
+        pass
+
+
+def prune_cache(current: Path) -> list[Path]:
+    """Remove the cached builds beside ``current`` (a folder of ``default_build_dir``) that
+    were not used within ``KEEP_S`` and are not among the ``KEEP_BUILDS`` used last (one
+    being built, its lock held, stays), then the runtimes no build links any more; called
+    after a new build into the cache. Returns what was removed."""
+    now, builds = time.time(), []
+    for folder in current.parent.iterdir():
+        if folder == current or not _BUILD_NAME.match(folder.name) or not folder.is_dir():
+            continue
+        try:
+            stamp = folder / ".stamp"
+            used = (stamp if stamp.is_file() else folder).stat().st_mtime
+        except OSError:
+            continue
+        builds.append((used, folder))
+    builds.sort(reverse=True)
+    removed = []
+    for used, folder in builds[KEEP_BUILDS:]:
+        if now - used < KEEP_S:
+            continue
+        try:
+            with open(folder / ".lock", "a") as lock:
+                fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                shutil.rmtree(folder, ignore_errors=True)
+                removed.append(folder)
+        except OSError:   # being built (BlockingIOError), or not ours to remove
+            continue
+    from fmus.runtime.cache import prune
+
+    # a runtime's files are hard links in each build's runtime/ that uses it (a copy on
+    # another file system: that build has its own, and a later build lays it out again)
+    return removed + prune(runtime_cache(), lambda entry: _links((entry / "runtime.json")) <= 1)
+
+
+def _links(path: Path) -> int:
+    try:
+        return path.stat().st_nlink
+    except OSError:   # no runtime.json: not a whole runtime
+        return 1
 
 
 def _build(build_dir: Path, tool_coupled: bool) -> None:
@@ -181,9 +245,11 @@ def _package(source: Path, fmu_dir: Path, folder: Path, archive: Path) -> None:
     archive (the FMUs stored, the rest deflated)."""
     shutil.rmtree(folder, ignore_errors=True)
     shutil.copytree(source, folder, ignore=shutil.ignore_patterns("__pycache__", "*.py"))
+    from fmus.runtime.layout import link_or_copy
+
     (folder / "resources").mkdir()
-    for model in set(fmu_models(source.name).values()):
-        shutil.copy2(fmu_dir / f"{model}.fmu", folder / "resources" / f"{model}.fmu")
+    for model in set(fmu_models(source.name).values()):   # linked: the same bytes
+        link_or_copy(fmu_dir / f"{model}.fmu", folder / "resources" / f"{model}.fmu")
     partial = archive.with_suffix(".ssp.part")
     try:
         with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as zf:

@@ -1,6 +1,6 @@
 """A folder made once into a cache shared by later builds (the runtimes of
 ``layout.runtime_for``, the C binaries of ``fmus.build``): ``entry(cache, name, ready,
-make)``.
+make)``; ``prune(cache, unused)`` removes the entries no build uses any more.
 
 The entry is made in ``cache/<name>.part`` by one process at a time, holding an exclusive
 ``flock`` of ``cache/<name>.lock``, and renamed into place when whole. Another build that
@@ -15,6 +15,7 @@ are removed once an hour old.
 from __future__ import annotations
 
 import fcntl
+import os
 import shutil
 import time
 from pathlib import Path
@@ -30,6 +31,7 @@ def entry(cache: Path, name: str, ready: Callable[[Path], bool],
     renamed into place (one process at a time; see the module docstring)."""
     folder = cache / name
     if ready(folder):
+        _touch(folder)
         return folder
     cache.mkdir(parents=True, exist_ok=True)
     with open(cache / f"{name}{LOCK}", "a") as lock:
@@ -61,3 +63,36 @@ def _remove_stale(cache: Path, name: str) -> None:
                 shutil.rmtree(left, ignore_errors=True)
         except OSError:
             pass
+
+
+def _touch(folder: Path) -> None:
+    """Mark ``folder`` as used now (its time), for ``prune``; best effort (a read-only cache)."""
+    try:
+        os.utime(folder)
+    except OSError:
+        pass
+
+
+def prune(cache: Path, unused: Callable[[Path], bool], keep_s: float = STALE_S) -> list[Path]:
+    """Remove the entries of ``cache`` that ``unused`` says no build needs and that were
+    neither made nor used (``entry``) within ``keep_s``; one that a build is making (its
+    lock held) stays. Returns the entries removed."""
+    removed = []
+    now = time.time()
+    for folder in sorted(cache.glob("*")) if cache.is_dir() else ():
+        if folder.suffix in (PART, LOCK) or not folder.is_dir():
+            continue
+        try:
+            if now - folder.stat().st_mtime < keep_s or not unused(folder):
+                continue
+            with open(cache / f"{folder.name}{LOCK}", "a") as lock:
+                try:
+                    fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                except BlockingIOError:   # being made or remade now
+                    continue
+                if now - folder.stat().st_mtime >= keep_s and unused(folder):
+                    shutil.rmtree(folder, ignore_errors=True)
+                    removed.append(folder)
+        except OSError:   # gone meanwhile, or a read-only cache
+            continue
+    return removed

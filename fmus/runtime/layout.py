@@ -102,11 +102,12 @@ def runtime_for(needs: Needs, dest: Path, cache: Path | None = None) -> Runtime:
     entry = cache_entry(cache, inputs_key(needs), lambda e: (e / "runtime.json").is_file(),
                         lambda partial: _built(needs, partial))
     shutil.rmtree(dest, ignore_errors=True)
-    shutil.copytree(entry, dest, copy_function=_link)
+    shutil.copytree(entry, dest, copy_function=link_or_copy)
     return Runtime.load(dest)
 
 
-def _link(src: str, dst: str) -> None:
+def link_or_copy(src, dst) -> None:
+    """``dst`` a hard link of ``src``; a copy where a link cannot be made."""
     try:
         os.link(src, dst)
     except OSError:          # another file system
