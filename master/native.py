@@ -9,9 +9,13 @@ after the SHA-256 of the source and the compiler's flags and after the machine, 
 loaded by every later process. Two processes compiling at once each write their own file
 and rename it into place; one killed meanwhile leaves its ``.part`` file, which a later
 compilation removes once it is an hour old. Without a compiler, without a user cache
-folder (``master.usercache``), or when the compilation fails (its error is kept beside the
-library's name, ``.failed``, and it is not tried again for this source), ``library``
-returns None and the caller uses its Python loop: the same results.
+folder (``master.usercache``), or when the compilation fails, ``library`` returns None and
+the caller uses its Python loop: the same results. A compiler's error is kept beside the
+library's name (``.failed``, its first line the compiler's command line), and this source
+is not compiled again with that compiler (another ``$CC``, or a compiler installed later,
+tries again); a compilation that did not finish (killed by a signal, over ``_COMPILE_S``
+on a busy machine, the disk full) is no verdict on the source and is tried again by the
+next process.
 """
 from __future__ import annotations
 
@@ -52,33 +56,49 @@ def _remove_stale_parts(folder: Path) -> None:
             pass
 
 
-def _compile(source: Path, dest: Path) -> None:
-    """``source`` compiled into the shared library ``dest`` (renamed into place); its
-    error kept in ``dest.failed`` when it cannot be."""
+def _compiler() -> list[str]:
+    """The C compiler's command line: ``$CC`` (e.g. "ccache gcc"), else ``cc`` or ``gcc``
+    on the PATH; [] when there is none."""
     try:
-        given = shlex.split(os.environ.get("CC", ""))  # e.g. "ccache gcc"
+        given = shlex.split(os.environ.get("CC", ""))
     except ValueError:  # unbalanced quotes: taken as one program, which then fails
         given = [os.environ["CC"]]
-    cc = given or [c for c in (shutil.which("cc") or shutil.which("gcc"),) if c]
-    if not cc:
-        return
+    return given or [c for c in (shutil.which("cc") or shutil.which("gcc"),) if c]
+
+
+def _failed_with(failed: Path) -> str | None:
+    """The compiler command line that could not compile the library of ``failed``."""
+    try:
+        return failed.read_text().partition("\n")[0]
+    except OSError:
+        return None
+
+
+def _compile(source: Path, dest: Path, cc: list[str]) -> None:
+    """``source`` compiled by ``cc`` into the shared library ``dest`` (renamed into place);
+    the compiler's error kept in ``dest.failed`` (its first line ``cc``) when it refuses
+    the source; nothing kept when the compilation did not finish."""
     failed = dest.with_suffix(".failed")
     dest.parent.mkdir(parents=True, exist_ok=True)
     _remove_stale_parts(dest.parent)
     fd, part = tempfile.mkstemp(prefix=dest.name + ".", suffix=".part", dir=dest.parent)
     os.close(fd)
+    command = " ".join(cc)
     try:
         proc = subprocess.run([*cc, *_FLAGS, "-o", part, str(source)], capture_output=True,
                               text=True, timeout=_COMPILE_S, stdin=subprocess.DEVNULL)
-        if proc.returncode != 0:
-            failed.write_text(proc.stderr or f"{' '.join(cc)} exited with {proc.returncode}")
-            return
-        os.replace(part, dest)
-    except (OSError, subprocess.SubprocessError) as e:
+        if proc.returncode > 0:   # the compiler's verdict (< 0: killed by a signal)
+            failed.write_text(f"{command}\n"
+                              f"{proc.stderr or f'{command} exited with {proc.returncode}'}")
+        elif proc.returncode == 0:
+            os.replace(part, dest)
+    except FileNotFoundError as e:   # no such program: $CC names none
         try:
-            failed.write_text(f"{type(e).__name__}: {e}")
+            failed.write_text(f"{command}\n{type(e).__name__}: {e}")
         except OSError:
             pass
+    except (OSError, subprocess.SubprocessError):   # a timeout, a full disk: try again later
+        pass
     finally:
         if os.path.exists(part):
             os.unlink(part)
@@ -90,8 +110,10 @@ def library(source: Path):
     try:
         digest = hashlib.sha256(source.read_bytes() + " ".join(_FLAGS).encode()).hexdigest()[:16]
         dest = cache_folder() / f"{source.stem}-{digest}-{platform.machine()}.so"
-        if not dest.exists() and not dest.with_suffix(".failed").exists():
-            _compile(source, dest)
+        if not dest.exists():
+            cc = _compiler()
+            if cc and _failed_with(dest.with_suffix(".failed")) != " ".join(cc):
+                _compile(source, dest, cc)
         if not dest.exists():
             return None
         return ctypes.CDLL(str(dest))

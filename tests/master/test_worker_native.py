@@ -96,6 +96,28 @@ def test_a_library_that_cannot_be_compiled_leaves_the_python_loop(fmus, tmp_path
     [failed] = folder.glob("stepper-*.failed")
     assert "false exited with 1" in failed.read_text()
     assert list(folder.glob("*.part")) == [fresh]  # its own removed, and the stale one
-    monkeypatch.delenv("CC")  # the failure is remembered for this source: not tried again
-    assert native.library() is None
+    made = failed.stat().st_mtime_ns   # remembered for this source and this compiler:
+    time.sleep(0.01)
+    assert native.library() is None and failed.stat().st_mtime_ns == made   # not tried again
     assert results == simulate(path, tmp_path / "serial", parallel=()).results_path.read_bytes()
+    monkeypatch.delenv("CC")   # another compiler (cc) tries again, and compiles it
+    assert native.library() is not None and list(folder.glob("*.part")) == [fresh]
+
+
+@pytest.mark.parametrize("script", ["sleep 30", "kill -KILL $$"])
+def test_a_compilation_that_did_not_finish_is_tried_again(tmp_path, monkeypatch, script):
+    """Over the time limit (a busy machine) or killed by a signal: no verdict on the source,
+    so no ``.failed`` (before, one slow compilation turned the C loops off for good)."""
+    from master import native as compiled
+
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    monkeypatch.setattr(compiled, "_COMPILE_S", 1.0)
+    cc = tmp_path / "cc"
+    cc.write_text(f"#!/bin/sh\n{script}\n")
+    cc.chmod(0o755)
+    monkeypatch.setenv("CC", str(cc))
+    assert native.library() is None
+    folder = tmp_path / "cache" / "auvtrack" / "native"
+    assert list(folder.glob("*.failed")) == [] and list(folder.glob("*.part")) == []
+    monkeypatch.delenv("CC")
+    assert native.library() is not None
