@@ -26,10 +26,26 @@
  * first call of FUNCTION made when the FMU's time is at least T (default: the first call);
  * the calls after it behave normally. Kinds a function cannot give (fmi2Error from the
  * void fmi2FreeInstance, NULL from anything but fmi2Instantiate) are ignored.
+ *
+ * Faults from outside the FMI statuses (docs/master.md "Faults from outside the FMI
+ * statuses"): exit (exit(0)), abort, fork (a child that sleeps 60 s, its pid written to the
+ * file FAULTY_FMU_CHILD names), block (SIGINT, SIGTERM and SIGHUP blocked in the calling
+ * thread), ignore (the three set to SIG_IGN), catch (handlers of its own that do nothing),
+ * thread (a detached thread that calls the logger every 20 ms, after fmi2FreeInstance
+ * too), leak (memory taken and touched until malloc fails, never freed), closestd (fds 0-2
+ * closed), closeall (every fd from 3 closed), noise (1 MB each on stdout and stderr), nan
+ * (r_out is NaN from then on): the call then goes on as usual, and the faults named after it
+ * for the same call fire too (e.g. "F:fmi2DoStep:ignore@0.1;F:fmi2DoStep:hang@0.1").
+ * logthread (a message from another thread), logfmt (a message full of % and {}), logutf8
+ * (invalid UTF-8), loghuge (a 10 MB message): logged with fmi2Error, which the call then
+ * returns; logmany: 100000 messages (fmi2OK); bogus: the call returns 42, no FMI status;
+ * corrupt: the heap's bookkeeping before the instance is overwritten (fmi2FreeInstance's
+ * free fails).
  * The FMI 2.0 types are declared here (same ABI as the standard's headers).
  */
-#define _POSIX_C_SOURCE 200809L /* strtok_r */
+#define _POSIX_C_SOURCE 200809L /* strtok_r, sigaction, nanosleep */
 #include <math.h>
+#include <pthread.h>
 #include <signal.h>
 #include <stddef.h>
 #include <stdio.h>
@@ -48,8 +64,15 @@ typedef struct {
     void *allocate, *free, *step_finished, *environment;
 } Callbacks;
 
-enum { K_NONE, K_ERROR, K_FATAL, K_DISCARD, K_NULL, K_CRASH, K_HANG };
-static const char *const KINDS[] = {"", "error", "fatal", "discard", "null", "crash", "hang"};
+enum { K_NONE, K_ERROR, K_FATAL, K_DISCARD, K_NULL, K_CRASH, K_HANG,
+       /* faults from outside the FMI statuses (they do not change the call's status) */
+       K_EXIT, K_ABORT, K_FORK, K_BLOCK, K_IGNORE, K_CATCH, K_THREAD, K_LOGTHREAD,
+       K_LOGFMT, K_LOGUTF8, K_LOGHUGE, K_LOGMANY, K_LEAK, K_CLOSESTD, K_CLOSEALL, K_NOISE,
+       K_NAN, K_BOGUS, K_CORRUPT, K_LAST = K_CORRUPT };
+static const char *const KINDS[] = {"", "error", "fatal", "discard", "null", "crash", "hang",
+    "exit", "abort", "fork", "block", "ignore", "catch", "thread", "logthread", "logfmt",
+    "logutf8", "loghuge", "logmany", "leak", "closestd", "closeall", "noise", "nan", "bogus",
+    "corrupt"};
 #define MAX_FAULTS 8
 
 typedef struct {
@@ -66,6 +89,7 @@ typedef struct {
 
 typedef struct {
     Vars v;
+    int nan;
     Fault faults[MAX_FAULTS];
     int count;
     Logger logger;
@@ -100,7 +124,7 @@ static int parse(const char *name, Fault *faults)
             faults[count].at = strtod(at, NULL);
         }
         faults[count].kind = K_NONE;
-        for (int k = K_ERROR; k <= K_HANG; ++k)
+        for (int k = K_ERROR; k <= K_LAST; ++k)
             if (strcmp(kind, KINDS[k]) == 0)
                 faults[count].kind = k;
         strncpy(faults[count].function, function, sizeof faults[count].function - 1);
@@ -110,9 +134,155 @@ static int parse(const char *name, Fault *faults)
     return count;
 }
 
-/* Crash or hang now when that is the fault; else its kind (once), K_NONE when none is due. */
-static int strike(Fault *faults, int count, const char *function, double t)
+typedef struct {
+    Logger logger;
+    void *environment;
+    char name[64];
+    int forever;
+} Talker;
+
+static void *talk(void *arg)
 {
+    Talker *t = arg;
+    do {
+        t->logger(t->environment, t->name, t->forever ? OK : ERROR, "logStatusError",
+                  "a message from another thread");
+        if (t->forever) {
+            struct timespec nap = {0, 20 * 1000 * 1000};
+            nanosleep(&nap, NULL);
+        }
+    } while (t->forever);
+    return NULL;
+}
+
+static void nothing(int sig) { (void)sig; }
+
+/* the kinds that fail the call (fmi2Error, or the status 42 of K_BOGUS) after their act */
+#define FAILS(k) ((k) == K_LOGTHREAD || (k) == K_LOGFMT || (k) == K_LOGUTF8 \
+                  || (k) == K_LOGHUGE || (k) == K_BOGUS)
+
+/* The kinds that do something besides the call's status (exit, fork, threads, signals, log
+ * messages, memory, file descriptors): done now; the call then goes on as usual. */
+static void act(int kind, Logger logger, void *environment, const char *name, int *nan)
+{
+    static Talker talker; /* one per process: the thread outlives the instance */
+    sigset_t set;
+    struct sigaction sa;
+    pthread_t thread;
+    sigemptyset(&set);
+    sigaddset(&set, SIGINT);
+    sigaddset(&set, SIGTERM);
+    sigaddset(&set, SIGHUP);
+    switch (kind) {
+    case K_EXIT:
+        exit(0);
+    case K_ABORT:
+        abort();
+    case K_FORK: { /* a child that outlives the FMU (60 s at most), its pid in FAULTY_FMU_CHILD */
+        pid_t pid = fork();
+        if (pid == 0) {
+            sleep(60);
+            _exit(0);
+        }
+        const char *mark = getenv("FAULTY_FMU_CHILD");
+        FILE *file = mark ? fopen(mark, "w") : NULL;
+        if (file) {
+            fprintf(file, "%d\n", (int)pid);
+            fclose(file);
+        }
+        break;
+    }
+    case K_BLOCK:
+        pthread_sigmask(SIG_BLOCK, &set, NULL);
+        break;
+    case K_IGNORE:
+        signal(SIGINT, SIG_IGN);
+        signal(SIGTERM, SIG_IGN);
+        signal(SIGHUP, SIG_IGN);
+        break;
+    case K_CATCH:
+        memset(&sa, 0, sizeof sa);
+        sa.sa_handler = nothing;
+        sigaction(SIGINT, &sa, NULL);
+        sigaction(SIGTERM, &sa, NULL);
+        sigaction(SIGHUP, &sa, NULL);
+        break;
+    case K_THREAD: /* logs every 20 ms for ever, after fmi2FreeInstance too */
+    case K_LOGTHREAD: /* logs once from another thread, joined before the call returns */
+        if (logger == NULL)
+            break;
+        talker.logger = logger;
+        talker.environment = environment;
+        strncpy(talker.name, name ? name : "", sizeof talker.name - 1);
+        talker.forever = kind == K_THREAD;
+        if (pthread_create(&thread, NULL, talk, &talker) == 0) {
+            if (kind == K_THREAD)
+                pthread_detach(thread);
+            else
+                pthread_join(thread, NULL);
+        }
+        break;
+    case K_LOGFMT: /* % in the message itself (given as an argument of "%s") */
+        if (logger)
+            logger(environment, name, ERROR, "logStatusError", "%s",
+                   "100%s done %d %n %(x)s {0} {} %%");
+        break;
+    case K_LOGUTF8:
+        if (logger)
+            logger(environment, name, ERROR, "logStatusError", "bad \xff\xfe\xc3( bytes");
+        break;
+    case K_LOGHUGE: { /* a 10 MB message */
+        size_t n = 10 * 1024 * 1024;
+        char *text = malloc(n + 1);
+        if (text && logger) {
+            memset(text, 'x', n);
+            text[n] = '\0';
+            logger(environment, name, ERROR, "logStatusError", "%s", text);
+        }
+        free(text);
+        break;
+    }
+    case K_LOGMANY: /* 100000 messages in one call */
+        for (int i = 0; logger && i < 100000; ++i)
+            logger(environment, name, OK, "logStatusError", "message %d", i);
+        break;
+    case K_LEAK: { /* takes memory, touched, until malloc fails (or 64 GB), never freed */
+        for (int i = 0; i < 1024; ++i) {
+            char *block = malloc(64u << 20);
+            if (block == NULL)
+                break;
+            memset(block, 1, 64u << 20);
+        }
+        break;
+    }
+    case K_CLOSESTD:
+        close(0);
+        close(1);
+        close(2);
+        break;
+    case K_CLOSEALL:
+        for (int fd = 3; fd < 4096; ++fd)
+            close(fd);
+        break;
+    case K_NOISE: /* 1 MB on stdout and on stderr, unbuffered and through stdio */
+        for (int i = 0; i < 16384; ++i) {
+            fputs("noise on stdout from the FMU, 64 bytes a line ................\n", stdout);
+            fputs("noise on stderr from the FMU, 64 bytes a line ................\n", stderr);
+        }
+        fflush(stdout);
+        break;
+    case K_NAN:
+        if (nan)
+            *nan = 1;
+        break;
+    }
+}
+
+/* Crash or hang now when that is the fault; else its kind (once), K_NONE when none is due. */
+static int strike_with(Fault *faults, int count, const char *function, double t, Logger logger,
+                       void *environment, const char *name, int *nan)
+{
+    int due = K_NONE;
     for (int i = 0; i < count; ++i) {
         Fault *f = &faults[i];
         if (f->kind == K_NONE || strcmp(f->function, function) != 0 || t < f->at - 1e-9)
@@ -129,21 +299,34 @@ static int strike(Fault *faults, int count, const char *function, double t)
             for (;;)
                 sleep(1000);
         }
-        return kind;
+        act(kind, logger, environment, name, nan);
+        if (kind < K_EXIT || FAILS(kind))
+            return kind;
+        due = kind; /* the faults after it at this call fire too */
     }
-    return K_NONE;
+    return due;
 }
+
+#define strike(faults, count, function, t) \
+    strike_with(faults, count, function, t, NULL, NULL, NULL, NULL)
 
 /* The status a function returns: ``status``, or the injected failure (logged). */
 static S fault(Model *m, const char *function, S status)
 {
-    int kind = strike(m->faults, m->count, function, m->v.t);
+    int kind = strike_with(m->faults, m->count, function, m->v.t, m->logger, m->environment,
+                           m->name, &m->nan);
     if (kind == K_ERROR || kind == K_FATAL || kind == K_DISCARD) {
         S injected = kind == K_ERROR ? ERROR : kind == K_FATAL ? FATAL : DISCARD;
         m->logger(m->environment, m->name, injected, "logStatusError",
                   "injected %s in %s at t = %g", KINDS[kind], function, m->v.t);
         return injected;
     }
+    if (kind == K_BOGUS) /* a status FMI 2.0 does not have */
+        return 42;
+    if (FAILS(kind)) /* after its own log message */
+        return ERROR;
+    if (kind == K_CORRUPT) /* writes over the heap's bookkeeping before the instance */
+        memset((char *)m - 16, 0xa5, 16);
     return status;
 }
 #define FAULT(c) do { S s_ = fault((Model *)(c), __func__, OK); if (s_ != OK) return s_; } while (0)
@@ -162,7 +345,8 @@ EXPORT C fmi2Instantiate(const char *name, int type, const char *guid, const cha
     int count = parse(name, faults);
     Model *m;
     (void)res; (void)visible; (void)logging;
-    if (strike(faults, count, "fmi2Instantiate", -INFINITY) == K_NULL) {
+    if (strike_with(faults, count, "fmi2Instantiate", -INFINITY, cb ? cb->logger : NULL,
+                    cb ? cb->environment : NULL, name, NULL) == K_NULL) {
         if (cb && cb->logger)
             cb->logger(cb->environment, name, ERROR, "logStatusError",
                        "injected null in fmi2Instantiate");
@@ -181,7 +365,11 @@ EXPORT C fmi2Instantiate(const char *name, int type, const char *guid, const cha
 }
 EXPORT void fmi2FreeInstance(C c)
 {
-    strike(((Model *)c)->faults, ((Model *)c)->count, __func__, ((Model *)c)->v.t);
+    Model *m = (Model *)c;
+    int kind = strike_with(m->faults, m->count, __func__, m->v.t, m->logger, m->environment,
+                           m->name, &m->nan);
+    if (kind == K_CORRUPT)
+        memset((char *)m - 16, 0xa5, 16);
     free(c);
 }
 EXPORT S fmi2SetupExperiment(C c, int td, double tol, double start, int sd, double stop)
@@ -208,7 +396,7 @@ EXPORT S fmi2GetReal(C c, const VR vr[], size_t n, double value[])
     for (size_t i = 0; i < n; ++i) {
         if (vr[i] > 1)
             return ERROR;
-        value[i] = vr[i] == 0 ? v->r_in : v->t;
+        value[i] = vr[i] == 0 ? v->r_in : ((Model *)c)->nan ? NAN : v->t;
     }
     return OK;
 }
