@@ -21,11 +21,15 @@ from master.errors import MasterError
 from master.fmi.adapter import call_name
 from master.fmi.callbacks import absorbed, callbacks_for
 from master.fmi.fmicall import buffer_of, exchange_call
+from master.fmi.handlers import reassert
 from master.fmi.model import FmuModel
 from master.fmi.versions import adapted
 
 _LOG = logging.getLogger("master.fmu")
 STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
+# the start-up calls after which the stop signals' handlers are set again (master.fmi.handlers)
+_START = frozenset({"fmi2SetupExperiment", "fmi2EnterInitializationMode",
+                    "fmi2ExitInitializationMode"})
 _ABANDONED: list[object] = []  # instances after fmi2Fatal, and their logs: kept alive, never freed
 
 
@@ -115,6 +119,7 @@ class Slave:
                                              instanceName=self.name)
                 finally:  # fmpy stays in the FMU's binaries folder when the library fails to load
                     os.chdir(cwd)
+                    reassert()  # its library's constructors may have set handlers of their own
         except MasterError:
             self.close()
             raise
@@ -127,6 +132,9 @@ class Slave:
             self.fmu.freeLibrary()
             self.fmu = None
             raise self.failure("fmi2Instantiate", None, self.when()) from None
+        finally:
+            if not self.remote:
+                reassert()
         self.state = "instantiated"
         self.call("fmi2SetupExperiment", self.fmu.setupExperiment, None, start_time, stop_time,
                   when=self.when())
@@ -151,6 +159,9 @@ class Slave:
             return method(*args)
         except FMICallException as e:
             raise self.failure(function, e.status, when, e.function) from None
+        finally:
+            if function in _START and not self.remote:
+                reassert()
 
     def exchange(self, direction: str, kind: str, vrs):
         """(function, component, n, buffer) to call fmi2``direction````kind`` (Get or Set

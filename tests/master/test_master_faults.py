@@ -465,3 +465,32 @@ def test_a_get_failing_while_a_worker_steps_reads_as_in_serial(pair, tmp_path, m
             simulate(pair, out, warn=lambda w: None, **mode)
         assert str(e.value).replace(str(out), "OUT") == message, mode
         assert remaining_workers(str(tmp_path)) == {}
+
+
+# --- faults from outside the FMI statuses (faulty.c's other kinds) ----------------------------
+
+def wait_until_stepping(proc, out: Path, tmp_path: Path, seconds: float = 30) -> None:
+    """Until the run records (its hidden temporary results file exists)."""
+    deadline = time.monotonic() + seconds
+    while (not list(out.glob(".results-*.tmp")) and proc.poll() is None
+           and time.monotonic() < deadline):
+        time.sleep(0.02)
+    assert list(out.glob(".results-*.tmp")), (tmp_path / "stderr").read_text()
+    time.sleep(0.2)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("faults, stop", [
+    ("F:fmi2Instantiate:ignore", signal.SIGTERM),             # SIG_IGN for the three
+    ("F:fmi2ExitInitializationMode:catch", signal.SIGINT)])   # handlers that do nothing
+def test_an_fmu_taking_the_stop_signals_in_the_masters_process(system, tmp_path, faults, stop):
+    # the FMU installs handlers of its own (as runtimes embedded in FMUs do): the master sets
+    # its own again after each start-up call, so a signal still stops the run cleanly
+    # (before, the run went on; only SIGKILL ended it, leaving its temporary files)
+    proc, out, _ = cli_run(system, tmp_path, faults, "--stop-time", "1e6", where="--serial")
+    wait_until_stepping(proc, out, tmp_path)
+    proc.send_signal(stop)
+    code, stdout, stderr = ended(proc, tmp_path, timeout=15)
+    assert code == 128 + stop and stdout == "", stderr
+    assert stderr.startswith(f"auvtrack: interrupted by {stop.name}") and stderr.endswith(
+        f"kept in {out / 'results.incomplete.csv'}\n") and stderr.count("\n") == 1, stderr
