@@ -48,10 +48,23 @@ def running(process: subprocess.Popen) -> bool:
     return _peek(process, block=False) is None
 
 
-def wait(process: subprocess.Popen, timeout: float | None = None) -> int | None:
+def _kill_group(process: subprocess.Popen) -> None:
+    """SIGKILL to the process group that ``process`` leads (started with
+    ``start_new_session``): what it left there (an FMU's forked children) ends with it.
+    Only while ``process`` is not reaped: until then no other group can have its id."""
+    if process.returncode is None:
+        try:
+            os.killpg(process.pid, signal.SIGKILL)
+        except (ProcessLookupError, PermissionError):
+            pass
+
+
+def wait(process: subprocess.Popen, timeout: float | None = None,
+         group: bool = False) -> int | None:
     """Wait at most ``timeout`` s (None: until it ends) for ``process`` to end; its
     ``returncode`` (negative: the signal that ended it), None when it still runs or its
-    status is lost."""
+    status is lost. ``group``: once it has ended, and before it is reaped, the rest of the
+    process group it leads is killed (``_kill_group``)."""
     if _WAITID is None:
         try:
             return process.wait(timeout)
@@ -65,6 +78,8 @@ def wait(process: subprocess.Popen, timeout: float | None = None) -> int | None:
             if status is False:
                 break
             if status is not None:
+                if group:
+                    _kill_group(process)
                 process.poll()  # reaps it (unless the lock is held: the status stays known)
                 if process.returncode is None:
                     killed = status.si_code in (os.CLD_KILLED, os.CLD_DUMPED)
@@ -98,9 +113,13 @@ def _exit_watch(process: subprocess.Popen):
             os.close(fd)
 
 
-def kill(process: subprocess.Popen) -> None:
-    """End ``process`` now (SIGKILL) and wait for it; nothing if it ended already."""
-    if running(process):
+def kill(process: subprocess.Popen, group: bool = False) -> None:
+    """End ``process`` now (SIGKILL) and wait for it; nothing if it ended already.
+    ``group``: with the rest of the process group it leads (``_kill_group``), also when it
+    had ended but was not reaped yet."""
+    if group and _WAITID is not None:
+        _kill_group(process)
+    elif running(process):
         try:
             os.kill(process.pid, signal.SIGKILL)
         except ProcessLookupError:

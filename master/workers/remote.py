@@ -432,7 +432,7 @@ class RemoteFmu:
 
     def _gone(self) -> MasterError:
         """The error of a worker that ended (crashed, was killed) inside an FMU call."""
-        code = children.wait(self._process, 1.0)
+        code = children.wait(self._process, 1.0, group=True)
         how = f"exit code {code}" if code is not None and code >= 0 else (
             f"signal {-code}: {_signal_name(-code)}" if code is not None else "no exit code")
         function, when = self._call()
@@ -473,7 +473,7 @@ class RemoteFmu:
         if others is None or others <= BUSY_CORES:
             return False
         self._loading, self._closed, self.fallback, self._watch = False, True, False, None
-        children.kill(self._process)
+        children.kill(self._process, group=True)
         self._conn.close()
         _LOG.info("component '%s' runs in the master's process: other processes kept %.1f "
                   "cores busy", self.name, others)
@@ -705,10 +705,10 @@ class RemoteFmu:
                 self._conn.send(("exit", ()))
                 self._shared.control[0] = REQUEST
                 self._shared.go.release()
-                children.wait(process, 2.0)
+                children.wait(process, 2.0, group=True)
             except Exception:  # noqa: BLE001
                 pass
-        children.kill(process)
+        children.kill(process, group=True)
         self._conn.close()
 
     def kill(self) -> None:
@@ -718,7 +718,7 @@ class RemoteFmu:
         self._closed = True
         if self._local is not None:
             return
-        children.kill(self._process)
+        children.kill(self._process, group=True)
         self._conn.close()
 
 

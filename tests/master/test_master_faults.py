@@ -494,3 +494,38 @@ def test_an_fmu_taking_the_stop_signals_in_the_masters_process(system, tmp_path,
     assert code == 128 + stop and stdout == "", stderr
     assert stderr.startswith(f"auvtrack: interrupted by {stop.name}") and stderr.endswith(
         f"kept in {out / 'results.incomplete.csv'}\n") and stderr.count("\n") == 1, stderr
+
+
+def gone(pid: int, seconds: float = 5) -> bool:
+    """Whether process ``pid`` has ended (a zombie not yet reaped by its new parent too)."""
+    deadline = time.monotonic() + seconds
+    while time.monotonic() < deadline:
+        try:
+            state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+        except (FileNotFoundError, ProcessLookupError):
+            return True
+        if state in ("Z", "X"):
+            return True
+        time.sleep(0.02)
+    return False
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("faults, code", [
+    ("F:fmi2DoStep:fork@0.25", 0),                              # the run then ends as usual
+    ("F:fmi2DoStep:fork@0.25;F:fmi2DoStep:crash@0.25", 1)])     # its worker crashes after
+def test_a_child_forked_by_an_fmu_in_a_worker_ends_with_the_worker(system, tmp_path, monkeypatch,
+                                                                    faults, code):
+    # the child (a copy of the worker, sleeping 60 s) is in the worker's process group:
+    # the master kills the group with the worker (before, it outlived the run)
+    child = tmp_path / "child"
+    monkeypatch.setenv("FAULTY_FMU_CHILD", str(child))
+    proc, out, _ = cli_run(system, tmp_path, faults)
+    try:
+        result = ended(proc, tmp_path)
+    finally:
+        pid = int(child.read_text()) if child.exists() else None
+        if pid is not None and not gone(pid, 0):
+            os.kill(pid, signal.SIGKILL)
+    assert result[0] == code, result[2]
+    assert pid is not None and gone(pid)
