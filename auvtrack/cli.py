@@ -67,7 +67,9 @@ def _parser():
 
 def main(argv: list[str] | None = None) -> int:
     from master.errors import MasterError
+    from master.fmi import exitguard
 
+    exitguard.PROGRAM = "auvtrack"   # its line, should an FMU end the process, is ours
     previous = interrupt.install()
     try:
         args = _parser().parse_args(argv)

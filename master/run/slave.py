@@ -21,6 +21,7 @@ from master.errors import MasterError
 from master.fmi.adapter import call_name
 from master.fmi.callbacks import absorbed, callbacks_for
 from master.fmi.fmicall import buffer_of, exchange_call
+from master.fmi import exitguard
 from master.fmi.handlers import reassert
 from master.fmi.model import FmuModel
 from master.fmi.versions import adapted
@@ -78,6 +79,7 @@ class Slave:
         self.state = "new"  # new, instantiated, initializing, initialized, terminated
         self.status = "ok"  # ok, or the worst failure seen: discard, error, fatal
         self.time = 0.0  # the FMU's time [s]: the start time, then where its last step ended
+        self._guarded = False  # loaded in this process: its exit() an error (exitguard)
 
     def start(self) -> None:
         """A remote slave's worker process (started here unless given) starts loading the
@@ -120,6 +122,8 @@ class Slave:
                 finally:  # fmpy stays in the FMU's binaries folder when the library fails to load
                     os.chdir(cwd)
                     reassert()  # its library's constructors may have set handlers of their own
+                exitguard.arm()   # an exit() of the FMU's is now an error (master.fmi.exitguard)
+                self._guarded = True
         except MasterError:
             self.close()
             raise
@@ -131,6 +135,7 @@ class Slave:
         except Exception:
             self.fmu.freeLibrary()
             self.fmu = None
+            self._unguard()
             raise self.failure("fmi2Instantiate", None, self.when()) from None
         finally:
             if not self.remote:
@@ -241,9 +246,16 @@ class Slave:
             fmu.close()
         elif corrupted or self.status == "fatal":
             _ABANDONED.append((fmu, self.log))
+        self._unguard()
         if interrupted is not None:
             raise interrupted
         return failure
+
+    def _unguard(self) -> None:
+        """The FMU's calls are over: its exit() no longer guarded (``exitguard``)."""
+        if self._guarded:
+            self._guarded = False
+            exitguard.disarm()
 
     def kill(self) -> None:
         """Stop a remote slave's worker process now, whatever it is doing (never raises)."""

@@ -69,7 +69,7 @@ def test_the_wheel_is_a_platform_wheel_with_the_binary(pipx_installed):
         names = set(archive.namelist())
     assert carried == PREBUILT
     # the master's C loops, compiled on first use (master.native)
-    assert {"master/run/exchange.c", "master/workers/stepper.c"} <= names
+    assert {"master/run/exchange.c", "master/workers/stepper.c", "master/fmi/exit_guard.c"} <= names
     site = run([str(pipx_installed["venv"] / "bin" / "python"), "-c",
                 "import fmus, pathlib; print(pathlib.Path(fmus.__file__).parent)"],
                cwd=pipx_installed["venv"]).stdout

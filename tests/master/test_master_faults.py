@@ -529,3 +529,18 @@ def test_a_child_forked_by_an_fmu_in_a_worker_ends_with_the_worker(system, tmp_p
             os.kill(pid, signal.SIGKILL)
     assert result[0] == code, result[2]
     assert pid is not None and gone(pid)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("fault", ["fmi2DoStep:exit@0.25", "fmi2ExitInitializationMode:exit"])
+def test_an_fmu_calling_exit_in_the_masters_process_is_an_error(system, tmp_path, fault):
+    # C's exit() skips Python's finalization: the run ended with status 0 and nothing
+    # printed, as if it had succeeded (master.fmi.exitguard)
+    # (its temporary folder stays, as after a crash: nothing of Python runs after exit())
+    proc, out, _ = cli_run(system, tmp_path, f"F:{fault}", where="--serial")
+    code, stdout, stderr = ended(proc, tmp_path, timeout=30, clean=False)
+    assert code == 1, (code, stderr)
+    assert stderr == ("auvtrack: error: an FMU in this process ended it by calling exit() "
+                      "during the run; the run did not finish (run the FMUs in worker "
+                      "processes, --parallel COMP, to see which one) (exit status 0)\n")
+    assert not (out / "results.csv").exists()
