@@ -136,9 +136,11 @@ def add_parser(sub):
                    "FMUs that jump to their stop-time state when given one (--engine "
                    "libcosim never passes it)")
     r.add_argument("--parameter-set", action="append", default=[], metavar="NAME",
-                   help="apply the SSP's parameter set NAME (an .ssv file in the SSP whose "
-                   "ssv:ParameterSet name is NAME; names Component.variable), after the SSD's "
-                   "bindings and before --param (repeatable)")
+                   help="apply the SSP's parameter sets named NAME (ssv:ParameterSet name): "
+                   "those the SSD's bindings hold, inline or as .ssv files, again to their "
+                   "components (e.g. the paper's initial_conditions, bound to the Vehicle), "
+                   "and any other .ssv file of that name in the SSP, with Component.variable "
+                   "names; after the SSD's bindings and before --param (repeatable)")
     r.add_argument("--param", action="append", default=[], metavar="COMP.VAR=VALUE",
                    help="set a parameter, after the SSD's parameter bindings (repeatable)")
     r.add_argument("--events", type=path_arg, metavar="FILE",

@@ -185,27 +185,49 @@ def find_parameter_sets(source: SspSource) -> dict[str, list[Path]]:
 
 def named_set_values(names: list[str], source: SspSource, system: SystemStructure,
                      models: list[FmuModel]) -> list[StartValue]:
-    """The parameter sets called ``names`` (``ssv:ParameterSet name``, searched among
-    the SSP's .ssv files), with ``Component.variable`` names, in the order given."""
+    """The parameter sets called ``names`` (``ssv:ParameterSet name``), in the order given.
+
+    A set that ParameterBindings of components hold (inline, or the ``.ssv`` file a binding's
+    ``source`` names) applies again to each of those components, as its binding did (names
+    relative to the component, after the binding's prefix and mapping): e.g. the paper SSP's
+    ``initial_conditions``, bound to the Vehicle, or its inline sets ``paper``; Ecos's
+    ``--parameterSet NAME`` chooses sets so. Any other ``.ssv`` file of the SSP (anywhere under
+    its root) of that name holds ``Component.variable`` names."""
     if not names:
         return []
     available = find_parameter_sets(source)
     values = []
     for name in names:
-        paths = available.get(name, [])
-        if not paths:
-            known = ", ".join(sorted(available)) or "none"
+        bound = [(i, b) for i, comp in enumerate(system.components) for b in comp.bindings
+                 if b.set_name == name]
+        bound_files = {b.path.resolve() for _, b in bound if b.path is not None}
+        paths = [p for p in available.get(name, []) if p.resolve() not in bound_files]
+        if not paths and not bound:
+            known = ", ".join(sorted(set(available) | {
+                b.set_name for c in system.components for b in c.bindings if b.set_name}))
             raise MasterError(f"--parameter-set '{name}': the SSP has no parameter set of that "
-                              f"name (it has: {known})")
+                              f"name (it has: {known or 'none'})")
         if len(paths) > 1:
             raise MasterError(f"--parameter-set '{name}': ambiguous, defined by "
                               f"{', '.join(source.display(p) for p in paths)}")
-        for p in load_ssv(paths[0], source.display(paths[0])):
-            where = f"{p.origin}: parameter '{p.name}'"
-            i, var = resolve_name(p.name, system, models, where)
-            value = _start_value(i, var, p, where, system.enumerations, models[i].fmi_version)
-            values.append(_in_variable_unit(value, p, system.components[i], models[i], system,
-                                            where))
+        for i, binding in bound:
+            comp, model = system.components[i], models[i]
+            for p in binding.values:
+                where = f"--parameter-set '{name}': {p.origin}: component '{comp.name}': " \
+                        f"parameter '{p.name}'"
+                var = model.variables.get(p.name)
+                if var is None:
+                    raise MasterError(f"{where}: the FMU ({model.display}) has no such variable")
+                value = _start_value(i, var, p, where, system.enumerations, model.fmi_version)
+                values.append(_in_variable_unit(value, p, comp, model, system, where))
+        for path in paths:
+            for p in load_ssv(path, source.display(path)):
+                where = f"{p.origin}: parameter '{p.name}'"
+                i, var = resolve_name(p.name, system, models, where)
+                value = _start_value(i, var, p, where, system.enumerations,
+                                     models[i].fmi_version)
+                values.append(_in_variable_unit(value, p, system.components[i], models[i],
+                                                system, where))
     return values
 
 

@@ -25,7 +25,8 @@ from master.errors import MasterError
 from master.ssp.package import SspSource
 from master.ssp.ssb import Dictionary, load_ssb, read_dictionary
 from master.ssp.ssm import load_ssm, map_values, read_mapping
-from master.ssp.ssv import ParameterValue, fmi2_type, load_ssv, read_parameter_set
+from master.ssp.ssv import (ParameterValue, fmi2_type, load_ssv, parameter_set_name,
+                            read_parameter_set)
 from master.ssp.transforms import Linear, Mapping, first_transform
 from master.ssp.units import UnitDef, read_units
 from master.ssp.xmlio import (MASTER_ANNOTATION, MASTER_NS, OSP_NS, SSB_NS, SSC_NS, SSD_NS, SSM_NS,
@@ -65,10 +66,14 @@ class Connector:
 
 @dataclass(frozen=True)
 class Binding:
-    """One ParameterBinding: its values (names already prefixed) and where it came from."""
+    """One ParameterBinding: its values (names already prefixed and mapped), where it came
+    from, and the ``name`` of its ``ssv:ParameterSet`` and, for one in an ``.ssv`` file, the
+    resolved ``path`` of that file (``--parameter-set NAME`` applies it again by name)."""
 
     values: tuple[ParameterValue, ...]
     origin: str
+    set_name: str | None = None
+    path: Path | None = None
 
 
 @dataclass(frozen=True)
@@ -89,6 +94,7 @@ class Component:
     own_process: bool = False
     solver: tuple[tuple[str, str], ...] | None = None  # Model Exchange: master:Solver's attributes
     implementation: str = "any"  # the SSD's: any, CoSimulation, ModelExchange
+    bindings: tuple[Binding, ...] = ()  # its own ParameterBindings, in order ("parameters")
 
     def connector(self, name: str) -> Connector | None:
         return next((c for c in self.connectors if c.name == name), None)
@@ -260,7 +266,7 @@ def _component(e, source: SspSource, display: str, expanding: tuple[str, ...]):
                    for x in a.iterfind(qname(MASTER_NS, "Solver"))), None)
     return Component(name, e.get("source"), path, _connectors(e, f"component '{name}'", display),
                      tuple(v for b in bindings for v in b.values), e.sourceline, own_process,
-                     solver, implementation)
+                     solver, implementation, bindings)
 
 
 def _referenced_system(e, ident: str, source: SspSource, display: str,
@@ -322,15 +328,17 @@ def _bindings(owner, owner_label: str, source: SspSource, display: str) -> tuple
             if pset is None:
                 raise MasterError(f"{here}: ssd:ParameterValues holds no ssv:ParameterSet")
             found = read_parameter_set(pset, display)
+            set_name, path = pset.get("name"), None
         else:
             path = _referenced_file(href, source, here)
             found = load_ssv(path, source.display(path))
+            set_name = parameter_set_name(path, source.display(path))
         prefix = b.get("prefix", "")
         found = [replace(p, name=prefix + p.name) for p in found]
         mapping = b.find(_d("ParameterMapping"))
         if mapping is not None:
             found = map_values(found, _mapping(mapping, source, display, here))
-        bindings.append(Binding(tuple(found), here))
+        bindings.append(Binding(tuple(found), here, set_name, path))
     return tuple(bindings)
 
 

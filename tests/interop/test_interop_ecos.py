@@ -88,6 +88,35 @@ def test_ecos_applies_the_one_named_parameter_set(build_dir, tmp_path):
                     "initial_conditions": (100.0, 270.0), "no_such_set": (100.0, 0.0)}
 
 
+
+def test_our_master_chooses_parameter_sets_by_name_as_ecos_does(build_dir, tmp_path):
+    """``--parameter-set NAME`` (ours) and ``--parameterSet NAME`` (Ecos) apply the same
+    sets of our SSP: on a copy whose Vehicle has, after its initial_conditions.ssv, an inline
+    set "paper" that puts it at x0 = 5, initial_conditions gives x = 270 and paper 5 in both.
+    Before, ours refused the Vehicle's own .ssv ("parameter 'x0': expected
+    Component.variable") and knew no inline set by name."""
+    from master import simulate
+    ssp = tmp_path / "named"
+    shutil.copytree(build_dir / "paper", ssp)
+    tree = etree.parse(str(ssp / "SystemStructure.ssd"))
+    (bindings,) = tree.xpath("//ssd:Component[@name='Vehicle']/ssd:ParameterBindings",
+                             namespaces=SSD_NS)
+    bindings.append(etree.fromstring(
+        f'<ssd:ParameterBinding xmlns:ssd="{SSD_NS["ssd"]}" xmlns:ssv="{SSD_NS["ssv"]}">'
+        '<ssd:ParameterValues><ssv:ParameterSet version="1.0" name="paper"><ssv:Parameters>'
+        '<ssv:Parameter name="x0"><ssv:Real value="5.0"/></ssv:Parameter>'
+        '</ssv:Parameters></ssv:ParameterSet></ssd:ParameterValues></ssd:ParameterBinding>'))
+    tree.write(str(ssp / "SystemStructure.ssd"), xml_declaration=True, encoding="UTF-8")
+    theirs, ours = {}, {}
+    for name in ("initial_conditions", "paper"):
+        folder = tmp_path / f"ecos_{name}"
+        run_ecos(ssp, folder, stop_time=1.0, step_size=0.1, parameter_set=name, log_level="warn")
+        theirs[name] = ecos.read_results(ecos.result_file(folder, ssp))["Vehicle.x"][0]
+        r = simulate(ssp, tmp_path / f"ours_{name}", stop_time=0.2, parameter_sets=[name])
+        ours[name] = load_columns(r.results_path)["Vehicle.x"][0]
+    assert theirs == ours == {"initial_conditions": 270.0, "paper": 5.0}
+
+
 def test_result_file_and_usage_errors(paper_ssp, tmp_path):
     """Ecos names its CSV after the SSP file, in its working folder; a second
     --parameterSet is a usage error (exit status 114)."""

@@ -190,8 +190,26 @@ def test_parameter_sets_selected_by_name(fmus, tmp_path):
     r = run(fmus, tmp_path, comps, parameter_sets=["strong", "late"], parameters={"Src.n0": "11"})
     assert (first(r, "Src.y"), first(r, "Src.n")) == (4.0, 11)  # after the bindings, before --param
     with pytest.raises(MasterError, match=r"^--parameter-set 'weak': the SSP has no parameter set of that "
-                                          r"name \(it has: late, strong\)$"):
+                                          r"name \(it has: late, params, strong\)$"):
         run(fmus, tmp_path, comps, parameter_sets=["weak"])
+
+
+def test_parameter_sets_that_bindings_hold_apply_by_name_to_their_components(fmus, tmp_path):
+    # Ecos's --parameterSet NAME chooses so: our paper SSP's initial_conditions.ssv (bound to
+    # the Vehicle, bare names) and its inline sets "paper"; before, the .ssv was refused
+    # ("expected Component.variable") and an inline set was "no parameter set of that name"
+    folder = tmp_path / "sys"
+    folder.mkdir()
+    kit.ssv_file(folder / "start.ssv", [("c", "Real", "4.0")])
+    (folder / "start.ssv").write_text((folder / "start.ssv").read_text().replace('name="params"', 'name="start"'))
+    comps = [kit.component("Src", "source", inline=[("c", "Real", "1.0")], ssv=["start.ssv"]),
+             kit.component("Src2", "source", inline=[("c", "Real", "2.0")])]
+    r = run(fmus, tmp_path, comps)
+    assert (first(r, "Src.y"), first(r, "Src2.y")) == (4.0, 2.0)  # the bindings, in order
+    r = run(fmus, tmp_path, comps, parameter_sets=["params"])  # both inline sets, again
+    assert (first(r, "Src.y"), first(r, "Src2.y")) == (1.0, 2.0)
+    r = run(fmus, tmp_path, comps, parameter_sets=["params", "start"], parameters={"Src2.c": "5"})
+    assert (first(r, "Src.y"), first(r, "Src2.y")) == (4.0, 5.0)  # in order, before --param
 
 
 @pytest.mark.parametrize("x_unit, g_unit, expected", [
