@@ -170,7 +170,12 @@ obs = CosimObserver.create_last_value(); ex.add_observer(obs)
 ex.step(14400)                                        # libcosim ignores stopTime
 i = ex.slave_index_from_instance_name("Vehicle")
 print(obs.last_real_values(i, [v.reference for v in ex.slave_variables(i) if v.name == b"x"]))
+del ex                                                # free the FMUs before Python ends
 ```
+
+Without the `del`, libcosim terminates the FMUs only as Python shuts down, and each of the
+five logs `fmi2Terminate: the host's Python has shut down` (status fatal; the script still
+exits 0).
 
 Results agree with auvtrack's master step for step (auvtrack's `run --engine libcosim`
 does this in a child process and writes results.csv). libcosim has no observation of the
@@ -230,7 +235,11 @@ is missing is said by `fmi2Instantiate`, as one error message. Or rebuild from t
 checkout there (`make build`, or `pip install -e . && auvtrack build`; Python 3.10+ with a
 shared libpython, its headers and a C compiler). Hosts may exit normally (a
 Python script ends or calls `sys.exit`, a C host returns from `main`): free the instances
-and unload the FMUs as usual, or leave them to the process's end.
+and unload the FMUs as usual, or leave them to the process's end. A Python host whose
+FMUs run in its own interpreter should free them before it shuts down: an FMI call made
+while the interpreter shuts down (e.g. by the destructor of a libcosimpy `CosimExecution`
+never deleted) returns fmi2Fatal with one logged error, "the host's Python has shut down",
+and runs no Python.
 
 """
 
@@ -269,7 +278,10 @@ installed and nothing outside the unzipped FMU is read, besides glibc and the sy
 
 Hosts may exit normally (a Python script ends or calls `sys.exit`, a C host returns from
 `main`): free the instances and unload the FMUs as usual, or leave them to the process's
-end.
+end. A Python host whose FMUs run in its own interpreter should free them before it
+shuts down: an FMI call made while the interpreter shuts down (e.g. by the destructor of a
+libcosimpy `CosimExecution` never deleted) returns fmi2Fatal with one logged error, "the
+host's Python has shut down", and runs no Python.
 """
 
 

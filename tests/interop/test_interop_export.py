@@ -1,9 +1,12 @@
 """``auvtrack export DIR``: the FMUs, the .ssp files and a README for another tool."""
 from __future__ import annotations
 
+import re
 import subprocess
 import sys
 import zipfile
+
+import pytest
 
 from interop_kit import ROOT, auvtrack
 
@@ -58,6 +61,28 @@ def test_export_writes_fmus_ssps_and_a_readme(build_dir, tmp_path):
     # a second export into the same folder needs --force
     assert "folder is not empty (use --force" in one_line_error(run("export", dest, "--build-dir", build_dir))
     assert run("export", dest, "--build-dir", build_dir, "--force").returncode == 0
+
+
+
+def test_the_readmes_libcosim_script_runs_and_ends_cleanly(build_dir, tmp_path):
+    """The README's libcosim script, as written but 100 steps, in the export folder: it
+    prints the Vehicle's x and ends with exit status 0 and no FMU error. Before, it left
+    the execution to Python's shutdown, and each FMU logged a fatal
+    "fmi2Terminate: the host's Python has shut down" at exit."""
+    pytest.importorskip("libcosimpy")
+    dest = tmp_path / "export"
+    assert run("export", dest, "--build-dir", build_dir).returncode == 0
+    readme = (dest / "README.md").read_text()
+    script = readme.split("## OSP libcosim", 1)[1].split("```python\n", 1)[1].split("```", 1)[0]
+    assert "ex.step(14400)" in script
+    proc = subprocess.run([sys.executable, "-c", script.replace("ex.step(14400)", "ex.step(100)")],
+                          cwd=dest, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert "has shut down" not in proc.stdout + proc.stderr
+    out = proc.stdout + proc.stderr     # libcosim logs to stdout
+    assert "status=fatal" not in out and "] [error]" not in out, out[-2000:]
+    (printed,) = re.findall(r"^\[(\d+\.\d+)\]$", proc.stdout, re.M)   # [x] of the Vehicle
+    assert 270.0 < float(printed) < 271.0
 
 
 def test_tool_coupled_export_says_which_python_the_fmus_need(tool_coupled_dir, tmp_path):
