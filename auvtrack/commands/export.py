@@ -187,8 +187,12 @@ state after initialization: its first values are those after the first step.
 initial_conditions` (PyPI `ecospy`; its program is `ecospy/binaries/ecos` in site-packages
 and needs Debian's `libtbb12`) writes `paper.csv` into the working folder. Ecos applies one
 parameter set, the one named: `initial_conditions` is the Vehicle's start (the inline sets,
-named `paper`, hold the FMUs' defaults). Its Reals are printed with six decimals; they agree
-with auvtrack's master to within 1e-6.
+named `paper`, hold the FMUs' defaults). Its Reals are printed with six decimals: over the
+1440 s run the positions, angles and speeds agree with auvtrack's master to within 1e-6 (m,
+rad, m/s), the Controller's thrust F to 3.3e-5 N and torque T to 3.0e-6 N m (made from those
+with large gains). Ecos steps while its summed clock plus the step is at most the stop
+time, so `--stopTime 60` ends at 59.9 s (`60.05` gives the row at 60); its `--startTime`
+sets the FMUs up at that time but steps them from 0: leave it at 0.
 
 ## OMSimulator (unverified)
 
