@@ -156,7 +156,9 @@ print(result["x"][-1])
 
 `fmpy.ssp.simulation.simulate_ssp("paper.ssp", stop_time=60, step_size=0.1)` runs the
 system, but differently from OSP libcosim or auvtrack's master: it applies none of the SSD's
-parameter bindings (pass them as `parameter_set`, names `Component.variable`), it does no
+parameter bindings (pass them as `parameter_set`, names `Component.variable`; the names of
+`initial_conditions.ssv` as `fmpy.ssp.ssd.read_ssv` reads them, `x0` ..., are bare and
+ignored without a word), it does no
 initialization (every connector starts at 0.0, so the first ping sees the AUV and the
 target at (0, 0)), and its row at time t holds the values after the step from t.
 
