@@ -156,7 +156,9 @@ print(result["x"][-1])
 
 `fmpy.ssp.simulation.simulate_ssp("paper.ssp", stop_time=60, step_size=0.1)` runs the
 system, but differently from OSP libcosim or auvtrack's master: it applies none of the SSD's
-parameter bindings (pass them as `parameter_set`, names `Component.variable`), it does no
+parameter bindings (pass them as `parameter_set`, names `Component.variable`; the names of
+`initial_conditions.ssv` as `fmpy.ssp.ssd.read_ssv` reads them, `x0` ..., are bare and
+ignored without a word), it does no
 initialization (every connector starts at 0.0, so the first ping sees the AUV and the
 target at (0, 0)), and its row at time t holds the values after the step from t.
 
@@ -170,7 +172,12 @@ obs = CosimObserver.create_last_value(); ex.add_observer(obs)
 ex.step(14400)                                        # libcosim ignores stopTime
 i = ex.slave_index_from_instance_name("Vehicle")
 print(obs.last_real_values(i, [v.reference for v in ex.slave_variables(i) if v.name == b"x"]))
+del ex                                                # free the FMUs before Python ends
 ```
+
+Without the `del`, libcosim terminates the FMUs only as Python shuts down, and each of the
+five logs `fmi2Terminate: the host's Python has shut down` (status fatal; the script still
+exits 0).
 
 Results agree with auvtrack's master step for step (auvtrack's `run --engine libcosim`
 does this in a child process and writes results.csv). libcosim has no observation of the
@@ -182,8 +189,12 @@ state after initialization: its first values are those after the first step.
 initial_conditions` (PyPI `ecospy`; its program is `ecospy/binaries/ecos` in site-packages
 and needs Debian's `libtbb12`) writes `paper.csv` into the working folder. Ecos applies one
 parameter set, the one named: `initial_conditions` is the Vehicle's start (the inline sets,
-named `paper`, hold the FMUs' defaults). Its Reals are printed with six decimals; they agree
-with auvtrack's master to within 1e-6.
+named `paper`, hold the FMUs' defaults). Its Reals are printed with six decimals: over the
+1440 s run the positions, angles and speeds agree with auvtrack's master to within 1e-6 (m,
+rad, m/s), the Controller's thrust F to 3.3e-5 N and torque T to 3.0e-6 N m (made from those
+with large gains). Ecos steps while its summed clock plus the step is at most the stop
+time, so `--stopTime 60` ends at 59.9 s (`60.05` gives the row at 60); its `--startTime`
+sets the FMUs up at that time but steps them from 0: leave it at 0.
 
 ## OMSimulator (unverified)
 
@@ -230,7 +241,11 @@ is missing is said by `fmi2Instantiate`, as one error message. Or rebuild from t
 checkout there (`make build`, or `pip install -e . && auvtrack build`; Python 3.10+ with a
 shared libpython, its headers and a C compiler). Hosts may exit normally (a
 Python script ends or calls `sys.exit`, a C host returns from `main`): free the instances
-and unload the FMUs as usual, or leave them to the process's end.
+and unload the FMUs as usual, or leave them to the process's end. A Python host whose
+FMUs run in its own interpreter should free them before it shuts down: an FMI call made
+while the interpreter shuts down (e.g. by the destructor of a libcosimpy `CosimExecution`
+never deleted) returns fmi2Fatal with one logged error, "the host's Python has shut down",
+and runs no Python.
 
 """
 
@@ -269,7 +284,10 @@ installed and nothing outside the unzipped FMU is read, besides glibc and the sy
 
 Hosts may exit normally (a Python script ends or calls `sys.exit`, a C host returns from
 `main`): free the instances and unload the FMUs as usual, or leave them to the process's
-end.
+end. A Python host whose FMUs run in its own interpreter should free them before it
+shuts down: an FMI call made while the interpreter shuts down (e.g. by the destructor of a
+libcosimpy `CosimExecution` never deleted) returns fmi2Fatal with one logged error, "the
+host's Python has shut down", and runs no Python.
 """
 
 
