@@ -82,16 +82,21 @@ def not_settable_reason(var: ModelVariable, fmi_version: str = "2.0") -> str | N
 
 def binding_values(system: SystemStructure, models: list[FmuModel]) -> list[StartValue]:
     """The parameter bindings of every component, checked against its FMU."""
-    values = []
-    for i, (comp, model) in enumerate(zip(system.components, models)):
-        for p in comp.parameters:
-            where = f"{p.origin}: component '{comp.name}': parameter '{p.name}'"
-            var = model.variables.get(p.name)
-            if var is None:
-                raise MasterError(f"{where}: the FMU ({model.display}) has no such variable")
-            value = _start_value(i, var, p, where, system.enumerations, model.fmi_version)
-            values.append(_in_variable_unit(value, p, comp, model, system, where))
-    return values
+    return [bound_value(i, p, f"{p.origin}: component '{comp.name}': parameter '{p.name}'",
+                        system, models)
+            for i, comp in enumerate(system.components) for p in comp.parameters]
+
+
+def bound_value(i: int, p: ParameterValue, where: str, system: SystemStructure,
+                models: list[FmuModel]) -> StartValue:
+    """Parameter ``p`` bound to component number ``i`` (its name relative to the component)
+    as the start value of that FMU's variable, checked, in the variable's unit."""
+    comp, model = system.components[i], models[i]
+    var = model.variables.get(p.name)
+    if var is None:
+        raise MasterError(f"{where}: the FMU ({model.display}) has no such variable")
+    value = _start_value(i, var, p, where, system.enumerations, model.fmi_version)
+    return _in_variable_unit(value, p, comp, model, system, where)
 
 
 def _in_variable_unit(value: StartValue, p: ParameterValue, comp, model: FmuModel,
@@ -210,16 +215,10 @@ def named_set_values(names: list[str], source: SspSource, system: SystemStructur
         if len(paths) > 1:
             raise MasterError(f"--parameter-set '{name}': ambiguous, defined by "
                               f"{', '.join(source.display(p) for p in paths)}")
-        for i, binding in bound:
-            comp, model = system.components[i], models[i]
-            for p in binding.values:
-                where = f"--parameter-set '{name}': {p.origin}: component '{comp.name}': " \
-                        f"parameter '{p.name}'"
-                var = model.variables.get(p.name)
-                if var is None:
-                    raise MasterError(f"{where}: the FMU ({model.display}) has no such variable")
-                value = _start_value(i, var, p, where, system.enumerations, model.fmi_version)
-                values.append(_in_variable_unit(value, p, comp, model, system, where))
+        values += [bound_value(i, p, f"--parameter-set '{name}': {p.origin}: component "
+                               f"'{system.components[i].name}': parameter '{p.name}'",
+                               system, models)
+                   for i, binding in bound for p in binding.values]
         for path in paths:
             for p in load_ssv(path, source.display(path)):
                 where = f"{p.origin}: parameter '{p.name}'"
