@@ -84,9 +84,14 @@ def _compile(source: Path, dest: Path, cc: list[str]) -> None:
     fd, part = tempfile.mkstemp(prefix=dest.name + ".", suffix=".part", dir=dest.parent)
     os.close(fd)
     command = " ".join(cc)
+    # the compiler's own temporary files (gcc's cc*.s, cc*.o) in a folder of ours, removed
+    # however the compilation ends: subprocess.run kills a compiler it times out or that a
+    # signal interrupts (SIGKILL: gcc cannot remove them), which left them in $TMPDIR
+    scratch = tempfile.TemporaryDirectory(prefix="auvtrack-cc-", ignore_cleanup_errors=True)
     try:
         proc = subprocess.run([*cc, *_FLAGS, "-o", part, str(source)], capture_output=True,
-                              text=True, timeout=_COMPILE_S, stdin=subprocess.DEVNULL)
+                              text=True, timeout=_COMPILE_S, stdin=subprocess.DEVNULL,
+                              env=dict(os.environ, TMPDIR=scratch.name))
         if proc.returncode > 0:   # the compiler's verdict (< 0: killed by a signal)
             failed.write_text(f"{command}\n"
                               f"{proc.stderr or f'{command} exited with {proc.returncode}'}")
@@ -100,6 +105,7 @@ def _compile(source: Path, dest: Path, cc: list[str]) -> None:
     except (OSError, subprocess.SubprocessError):   # a timeout, a full disk: try again later
         pass
     finally:
+        scratch.cleanup()
         if os.path.exists(part):
             os.unlink(part)
 

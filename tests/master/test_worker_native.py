@@ -4,6 +4,7 @@ serial run, the Python loop when asked for or when the library cannot be compile
 from __future__ import annotations
 
 import os
+import tempfile
 import time
 from pathlib import Path
 
@@ -107,17 +108,23 @@ def test_a_library_that_cannot_be_compiled_leaves_the_python_loop(fmus, tmp_path
 @pytest.mark.parametrize("script", ["sleep 30", "kill -KILL $$"])
 def test_a_compilation_that_did_not_finish_is_tried_again(tmp_path, monkeypatch, script):
     """Over the time limit (a busy machine) or killed by a signal: no verdict on the source,
-    so no ``.failed`` (before, one slow compilation turned the C loops off for good)."""
+    so no ``.failed`` (before, one slow compilation turned the C loops off for good); and
+    the compiler's temporary files go with it (a killed gcc left its cc*.s in $TMPDIR)."""
     from master import native as compiled
 
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
     monkeypatch.setattr(compiled, "_COMPILE_S", 1.0)
+    temporary = tmp_path / "compiler_tmp"
+    temporary.mkdir()
+    monkeypatch.setenv("TMPDIR", str(temporary))
+    monkeypatch.setattr(tempfile, "tempdir", str(temporary))
     cc = tmp_path / "cc"
-    cc.write_text(f"#!/bin/sh\n{script}\n")
+    cc.write_text(f'#!/bin/sh\necho half > "$TMPDIR/ccX.s"\n{script}\n')
     cc.chmod(0o755)
     monkeypatch.setenv("CC", str(cc))
     assert native.library() is None
     folder = tmp_path / "cache" / "auvtrack" / "native"
     assert list(folder.glob("*.failed")) == [] and list(folder.glob("*.part")) == []
+    assert list(temporary.iterdir()) == []
     monkeypatch.delenv("CC")
     assert native.library() is not None
