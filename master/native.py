@@ -51,7 +51,10 @@ def _remove_stale_parts(folder: Path) -> None:
     for part in folder.glob("*.part"):
         try:
             if now - part.stat().st_mtime > _STALE_S:
-                part.unlink()
+                if part.is_dir():   # a compiler's temporary folder
+                    shutil.rmtree(part, ignore_errors=True)
+                else:
+                    part.unlink()
         except OSError:
             pass
 
@@ -84,14 +87,16 @@ def _compile(source: Path, dest: Path, cc: list[str]) -> None:
     fd, part = tempfile.mkstemp(prefix=dest.name + ".", suffix=".part", dir=dest.parent)
     os.close(fd)
     command = " ".join(cc)
-    # the compiler's own temporary files (gcc's cc*.s, cc*.o) in a folder of ours, removed
-    # however the compilation ends: subprocess.run kills a compiler it times out or that a
-    # signal interrupts (SIGKILL: gcc cannot remove them), which left them in $TMPDIR
-    scratch = tempfile.TemporaryDirectory(prefix="auvtrack-cc-", ignore_cleanup_errors=True)
+    # the compiler's own temporary files (gcc's cc*.s, cc*.o) in a folder beside the
+    # library, removed however the compilation ends (and, should this process be killed,
+    # by a later compilation once stale, as the .part files): subprocess.run kills a
+    # compiler it times out or that a signal interrupts (SIGKILL: gcc cannot remove them),
+    # which left them in $TMPDIR
+    scratch = tempfile.mkdtemp(prefix=dest.name + ".", suffix=".tmp.part", dir=dest.parent)
     try:
         proc = subprocess.run([*cc, *_FLAGS, "-o", part, str(source)], capture_output=True,
                               text=True, timeout=_COMPILE_S, stdin=subprocess.DEVNULL,
-                              env=dict(os.environ, TMPDIR=scratch.name))
+                              env=dict(os.environ, TMPDIR=scratch))
         if proc.returncode > 0:   # the compiler's verdict (< 0: killed by a signal)
             failed.write_text(f"{command}\n"
                               f"{proc.stderr or f'{command} exited with {proc.returncode}'}")
@@ -105,7 +110,7 @@ def _compile(source: Path, dest: Path, cc: list[str]) -> None:
     except (OSError, subprocess.SubprocessError):   # a timeout, a full disk: try again later
         pass
     finally:
-        scratch.cleanup()
+        shutil.rmtree(scratch, ignore_errors=True)
         if os.path.exists(part):
             os.unlink(part)
 

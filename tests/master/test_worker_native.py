@@ -125,6 +125,6 @@ def test_a_compilation_that_did_not_finish_is_tried_again(tmp_path, monkeypatch,
     assert native.library() is None
     folder = tmp_path / "cache" / "auvtrack" / "native"
     assert list(folder.glob("*.failed")) == [] and list(folder.glob("*.part")) == []
-    assert list(temporary.iterdir()) == []
+    assert list(temporary.iterdir()) == []   # and nothing in $TMPDIR
     monkeypatch.delenv("CC")
     assert native.library() is not None
